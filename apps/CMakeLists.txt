@@ -8,7 +8,13 @@ target_include_directories(disc_app_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_app_common PUBLIC disc_model nlohmann_json::nlohmann_json)
 
 # discsim: the forward simulator.
-add_library(disc_sim_app discsim.cc sweep.cc)
-target_link_libraries(disc_sim_app PUBLIC disc_app_common disc_model Threads::Threads)
-add_executable(discsim discsim_main.cc)
-target_link_libraries(discsim PRIVATE disc_sim_app CLI11::CLI11)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/discsim_main.cc)
+  add_library(disc_sim_app discsim.cc sweep.cc)
+  target_link_libraries(disc_sim_app PUBLIC disc_app_common disc_model Threads::Threads)
+  add_executable(discsim discsim_main.cc)
+  target_link_libraries(discsim PRIVATE disc_sim_app CLI11::CLI11)
+endif()
+
+# Module apps owned by their issues: disctrack + render (tracking.cmake), discfit (fitting.cmake).
+include(${CMAKE_CURRENT_SOURCE_DIR}/tracking.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/fitting.cmake OPTIONAL)

@@ -1,1 +1,6 @@
-# populated by its module
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_model.cc)
+  add_executable(bench_model bench_model.cc)
+  target_link_libraries(bench_model PRIVATE disc_model Threads::Threads)
+endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/tracking.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/fitting.cmake OPTIONAL)

@@ -1,1 +1,6 @@
-# populated by its module
+include(GoogleTest)
+foreach(module model apps tracking fitting)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()
