@@ -1,5 +1,6 @@
 #include "model/params.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <sstream>
 
