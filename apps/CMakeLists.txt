@@ -16,5 +16,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/discsim_main.cc)
 endif()
 
 # Module apps owned by their issues: disctrack + render (tracking.cmake), discfit (fitting.cmake).
-include(${CMAKE_CURRENT_SOURCE_DIR}/tracking.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/fitting.cmake OPTIONAL)
+if(DISC_WITH_TRACKING)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/tracking.cmake OPTIONAL)
+endif()
+if(DISC_WITH_FITTING)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/fitting.cmake OPTIONAL)
+endif()

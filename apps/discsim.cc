@@ -1,0 +1,249 @@
+#include "apps/discsim.h"
+
+#include <cmath>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <sstream>
+
+#include "apps/common/coefficients_json.h"
+#include "apps/common/track_csv.h"
+#include "model/error.h"
+
+namespace disc {
+
+const std::vector<std::string>& OverrideNames() {
+  static const std::vector<std::string> names = {
+      "phi-deg", "beta-deg", "alpha-deg", "azimuth-deg", "speed", "height", "spin-hz", "mass",
+      "radius",  "thickness", "cd",       "cm",          "e",     "rho",    "g"};
+  return names;
+}
+
+FlightSpec BuildSpec(const SimSetup& s) {
+  FlightSpec spec = Preset(s.preset);
+  spec.formulation = ParseFormulation(s.model);
+  if (!s.coefficients_file.empty()) {
+    const CoefficientFile c = ReadCoefficientFile(s.coefficients_file);
+    spec.model.coef = c.Values();
+    if (c.has_disc) spec.model.disc = c.disc;
+    if (c.has_air) spec.model.air = c.air;
+  }
+  for (const auto& [name, v] : s.overrides) {
+    if (!std::isfinite(v)) {
+      throw InvalidArgument("--" + name + " = " + std::to_string(v) + ": must be a finite number");
+    }
+    if (name == "phi-deg") spec.launch.phi0_rad = v * kDegToRad;
+    else if (name == "beta-deg") spec.launch.beta_rad = v * kDegToRad;
+    else if (name == "alpha-deg") spec.launch.alpha0_rad = v * kDegToRad;
+    else if (name == "azimuth-deg") spec.launch.azimuth_rad = v * kDegToRad;
+    else if (name == "speed") spec.launch.speed_m_s = v;
+    else if (name == "height") spec.launch.height_m = v;
+    else if (name == "spin-hz") spec.model.disc.spin_hz = v;
+    else if (name == "mass") spec.model.disc.mass_kg = v;
+    else if (name == "radius") spec.model.disc.radius_m = v;
+    else if (name == "thickness") spec.model.disc.thickness_m = v;
+    else if (name == "cd") spec.model.coef.c_d = v;
+    else if (name == "cm") spec.model.coef.c_m = v;
+    else if (name == "e") spec.model.coef.e = v;
+    else if (name == "rho") spec.model.air.rho_kg_m3 = v;
+    else if (name == "g") spec.model.air.g_m_s2 = v;
+    else throw InvalidArgument("unknown parameter --" + name);
+  }
+  if (!s.normal.empty()) {
+    if (s.normal.size() != 3) throw InvalidArgument("--normal: expected three numbers nx ny nz");
+    spec.launch.use_normal = true;
+    spec.launch.normal = Eigen::Vector3d(s.normal[0], s.normal[1], s.normal[2]);
+  }
+  spec.Validate();
+  return spec;
+}
+
+IntegratorOptions BuildIntegrator(const SimSetup& s) {
+  IntegratorOptions o;
+  o.kind = ParseIntegrator(s.integrator);
+  o.rtol = s.rtol;
+  o.atol = s.atol > 0 ? s.atol : s.rtol / 100;
+  o.t_max_s = s.t_max_s;
+  o.max_steps = s.max_steps;
+  o.Validate();
+  return o;
+}
+
+namespace {
+std::string Num(double v) { return FormatDouble(v); }
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,
+                                                                const FlightSpec& spec,
+                                                                const IntegratorOptions& io) {
+  const auto& d = spec.model.disc;
+  const auto& c = spec.model.coef;
+  const auto& a = spec.model.air;
+  const auto& l = spec.launch;
+  std::vector<std::pair<std::string, std::string>> m = {
+      {"model", FormulationName(spec.formulation)},
+      {"preset", s.preset},
+      {"coefficients_file", s.coefficients_file.empty() ? "none" : s.coefficients_file},
+      {"mass_kg", Num(d.mass_kg)},
+      {"radius_m", Num(d.radius_m)},
+      {"thickness_m", Num(d.thickness_m)},
+      {"spin_hz", Num(d.spin_hz)},
+      {"c_d", Num(c.c_d)},
+      {"c_m", Num(c.c_m)},
+      {"e", Num(c.e)},
+      {"rho_kg_m3", Num(a.rho_kg_m3)},
+      {"g_m_s2", Num(a.g_m_s2)},
+      {"speed_m_s", Num(l.speed_m_s)},
+      {"beta_deg", Num(l.beta_rad / kDegToRad)},
+      {"azimuth_deg", Num(l.azimuth_rad / kDegToRad)},
+      {"height_m", Num(l.height_m)},
+  };
+  if (l.use_normal) {
+    m.emplace_back("normal", Num(l.normal.x()) + " " + Num(l.normal.y()) + " " + Num(l.normal.z()));
+  } else {
+    m.emplace_back("alpha0_deg", Num(l.alpha0_rad / kDegToRad));
+    m.emplace_back("phi0_deg", Num(l.phi0_rad / kDegToRad));
+  }
+  m.emplace_back("integrator", IntegratorName(io.kind));
+  m.emplace_back("rtol", Num(io.rtol));
+  m.emplace_back("atol", Num(io.atol));
+  m.emplace_back("t_max_s", Num(io.t_max_s));
+  m.emplace_back("max_steps", std::to_string(io.max_steps));
+  return m;
+}
+
+namespace {
+
+TrackTable TrajectoryTable(const FlightResult& r) {
+  TrackTable t;
+  t.columns = {"t_s",       "x_m",       "y_m",       "z_m",       "vx_m_s",    "vy_m_s",
+               "vz_m_s",    "nx",        "ny",        "nz",        "alpha_deg", "phi_deg",
+               "lift_x_N",  "lift_y_N",  "lift_z_N",  "drag_x_N",  "drag_y_N",  "drag_z_N",
+               "magnus_x_N", "magnus_y_N", "magnus_z_N", "gravity_y_N"};
+  for (const Sample& s : r.trajectory) {
+    t.rows.push_back({s.t_s, s.r.x(), s.r.y(), s.r.z(), s.v.x(), s.v.y(), s.v.z(), s.n.x(),
+                      s.n.y(), s.n.z(), s.alpha_rad / kDegToRad, s.phi_rad / kDegToRad,
+                      s.lift.x(), s.lift.y(), s.lift.z(), s.drag.x(), s.drag.y(), s.drag.z(),
+                      s.magnus.x(), s.magnus.y(), s.magnus.z(), s.gravity.y()});
+  }
+  return t;
+}
+
+}  // namespace
+
+int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
+  const FlightSpec spec = BuildSpec(o.setup);
+  const IntegratorOptions io = BuildIntegrator(o.setup);
+  if (!o.trajectory_csv.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
+    throw InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
+  }
+  SampleRequest req;
+  req.dt_s = o.dt_s;
+  const bool want_traj = !o.trajectory_csv.empty();
+  const FlightResult r = Simulate(spec, io, want_traj ? &req : nullptr);
+  const bool failed = !r.landed && r.status.rfind("no landing", 0) != 0;
+  if (failed) {
+    err << "discsim fly: error: integration failed: " << r.status << "\n";
+    return 1;
+  }
+  const auto params = DescribeSetup(o.setup, spec, io);
+  if (want_traj) {
+    TrackTable t = TrajectoryTable(r);
+    t.metadata = {{"format", "discflight-track 1"},
+                  {"tool", "discsim fly"},
+                  {"version", DISC_VERSION},
+                  {"command", o.command_line},
+                  {"frame", "lab: x downrange (azimuth 0), y up, z lateral; origin below launch"}};
+    for (const auto& kv : params) t.metadata.push_back(kv);
+    t.metadata.emplace_back("landed", r.landed ? "yes" : "no");
+    t.metadata.emplace_back("flight_time_s", Num(r.flight_time_s));
+    t.metadata.emplace_back("range_m", Num(r.range_m));
+    t.metadata.emplace_back("dt_s", Num(o.dt_s));
+    WriteTrackCsv(o.trajectory_csv, t);
+  }
+  if (o.json) {
+    nlohmann::json j;
+    j["landed"] = r.landed;
+    j["status"] = r.status;
+    j["flight_time_s"] = r.flight_time_s;
+    j["range_m"] = r.range_m;
+    j["downrange_m"] = r.downrange_m;
+    j["lateral_m"] = r.lateral_m;
+    j["apex_height_m"] = r.apex_height_m;
+    j["apex_time_s"] = r.apex_time_s;
+    j["landing_velocity_m_s"] = {r.landing_velocity.x(), r.landing_velocity.y(),
+                                 r.landing_velocity.z()};
+    j["landing_alpha_deg"] = r.landing_alpha_rad / kDegToRad;
+    j["landing_phi_deg"] = r.landing_phi_rad / kDegToRad;
+    j["steps"] = r.steps;
+    j["rhs_evals"] = r.rhs_evals;
+    if (want_traj) j["trajectory_csv"] = o.trajectory_csv;
+    nlohmann::json p;
+    for (const auto& kv : params) p[kv.first] = kv.second;
+    j["parameters"] = p;
+    j["version"] = DISC_VERSION;
+    out << j.dump(2) << "\n";
+  } else {
+    out << std::fixed;
+    out << "discsim fly: model " << FormulationName(spec.formulation) << ", preset "
+        << o.setup.preset << ", " << IntegratorName(io.kind) << " (rtol " << std::scientific
+        << std::setprecision(1) << io.rtol << ")" << std::fixed << "\n";
+    out << std::setprecision(4);
+    if (r.landed) {
+      out << "  landed        after " << r.flight_time_s << " s\n";
+    } else {
+      out << "  NOT LANDED    " << r.status << "\n";
+    }
+    out << "  range         " << r.range_m << " m   (sqrt(x^2+z^2) at landing)\n";
+    out << "  downrange     " << r.downrange_m << " m\n";
+    out << "  lateral       " << r.lateral_m << " m\n";
+    out << "  apex          " << r.apex_height_m << " m at t = " << r.apex_time_s << " s\n";
+    out << "  landing speed " << r.landing_velocity.norm() << " m/s  (vy "
+        << r.landing_velocity.y() << " m/s)\n";
+    out << "  landing alpha " << std::setprecision(2) << r.landing_alpha_rad / kDegToRad
+        << " deg, phi " << r.landing_phi_rad / kDegToRad << " deg\n";
+    out << "  cost          " << r.steps << " steps, " << r.rhs_evals << " RHS evaluations\n";
+    if (want_traj) {
+      out << "  trajectory    " << o.trajectory_csv << " (" << r.trajectory.size()
+          << " samples)\n";
+    }
+  }
+  if (!r.landed) err << "discsim fly: warning: " << r.status << "\n";
+  return 0;
+}
+
+std::vector<double> ParseGrid(const std::string& spec, const std::string& option) {
+  auto bad = [&](const std::string& why) {
+    return InvalidArgument("--" + option + " '" + spec + "': " + why +
+                           " (expected start:stop:step, a list a,b,c, or one value)");
+  };
+  auto num = [&](const std::string& tok) {
+    double v;
+    if (!ParseFiniteDouble(tok, &v)) throw bad("'" + tok + "' is not a finite number");
+    return v;
+  };
+  std::vector<double> out;
+  if (spec.empty()) throw bad("empty");
+  if (spec.find(':') != std::string::npos) {
+    std::vector<std::string> parts;
+    std::stringstream ss(spec);
+    std::string p;
+    while (std::getline(ss, p, ':')) parts.push_back(p);
+    if (parts.size() != 3) throw bad("a range needs exactly start:stop:step");
+    const double a = num(parts[0]), b = num(parts[1]), st = num(parts[2]);
+    if (!(st > 0)) throw bad("step must be > 0");
+    if (b < a) throw bad("stop is below start");
+    // Mathematica's Range: a, a+st, ... up to b, b included when it lies on the grid.
+    const double n = std::floor((b - a) / st + 1e-9);
+    if (n > 1e7) throw bad("more than 10 million values");
+    for (long i = 0; i <= static_cast<long>(n); ++i) out.push_back(a + i * st);
+  } else {
+    std::stringstream ss(spec);
+    std::string p;
+    while (std::getline(ss, p, ',')) out.push_back(num(p));
+  }
+  if (out.empty()) throw bad("no values");
+  return out;
+}
+
+}  // namespace disc

@@ -1,0 +1,79 @@
+// discsim: the forward simulator (fly, sweep, merge). Each command is a testable Run function;
+// discsim_main.cc only parses options.
+#pragma once
+
+#include <iosfwd>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "model/params.h"
+#include "model/simulate.h"
+
+namespace disc {
+
+// Model setup shared by every discsim command. Precedence: preset < --coefficients file <
+// explicit options (`overrides`).
+struct SimSetup {
+  std::string preset = "ruellia";
+  std::string model = "vector";
+  std::string coefficients_file;  // JSON written by discfit (apps/common/coefficients_json.h)
+  // Option name (without "--") to value, in the units the name says: phi-deg, beta-deg,
+  // alpha-deg, azimuth-deg, speed, height, spin-hz, mass, radius, thickness, cd, cm, e, rho, g.
+  std::map<std::string, double> overrides;
+  std::vector<double> normal;  // optional n(0), lab frame, vector model only
+  std::string integrator = "rk45";
+  double rtol = 1e-8;
+  double atol = 0;  // 0: rtol / 100
+  double t_max_s = 10;
+  long max_steps = 200000;
+};
+
+FlightSpec BuildSpec(const SimSetup& s);                // throws InvalidArgument / InputError
+IntegratorOptions BuildIntegrator(const SimSetup& s);  // throws InvalidArgument
+// Every effective parameter as (key, value) text, for file metadata and JSON.
+std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,
+                                                                const FlightSpec& spec,
+                                                                const IntegratorOptions& io);
+// The names accepted in SimSetup::overrides.
+const std::vector<std::string>& OverrideNames();
+
+struct FlyOptions {
+  SimSetup setup;
+  bool json = false;
+  std::string trajectory_csv;  // write the sampled trajectory here (track CSV format)
+  double dt_s = 0.001;         // trajectory sample interval
+  std::string command_line;    // recorded in outputs
+};
+// Prints a summary (or JSON) on `out`. Returns the exit code: 0 landed or not landed within
+// t_max, 1 when the integration failed (message on `err`).
+int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err);
+
+struct SweepOptions {
+  SimSetup setup;
+  // Grids: "start:stop:step" (stop included when on the grid, as Mathematica's Range), a
+  // comma-separated list, or one value. Empty: the setup's single value.
+  std::string phi_deg, beta_deg, spin_hz, height_m, speed_m_s;
+  std::string out = "sweep.csv";
+  int threads = 0;  // 0: every core
+  bool resume = false;
+  std::string shard = "1/1";  // K/N: rows with index % N == K-1
+  bool progress = true;
+  std::string command_line;
+};
+int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err);
+
+struct MergeOptions {
+  std::vector<std::string> inputs;
+  std::string out = "sweep.csv";
+};
+int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream& err);
+
+// Parses a grid specification; `option` names the option in error messages.
+std::vector<double> ParseGrid(const std::string& spec, const std::string& option);
+
+// Path of the best-phi summary beside a sweep file: "runs/s.csv" -> "runs/s_best_phi.csv".
+std::string BestPhiPath(const std::string& sweep_csv);
+
+}  // namespace disc

@@ -1,0 +1,514 @@
+// discsim sweep and merge: grids of flights, streamed to disk, resumable and shardable.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "apps/common/atomic_file.h"
+#include "apps/common/track_csv.h"
+#include "apps/discsim.h"
+#include "model/error.h"
+
+namespace disc {
+namespace {
+
+// Loop order, outermost first (thesis: Table[..., {φ}, {ω}, {β}] per height; speed innermost).
+struct Axis {
+  const char* name;    // column name
+  const char* option;  // CLI option
+  std::string spec;
+  std::vector<double> values;
+};
+
+struct Grid {
+  std::vector<Axis> axes;  // height, phi, spin, beta, speed
+  long size() const {
+    long n = 1;
+    for (const Axis& a : axes) n *= static_cast<long>(a.values.size());
+    return n;
+  }
+  // Values of every axis at a flat index.
+  std::vector<double> At(long index) const {
+    std::vector<double> v(axes.size());
+    for (int i = static_cast<int>(axes.size()) - 1; i >= 0; --i) {
+      const long n = static_cast<long>(axes[i].values.size());
+      v[i] = axes[i].values[index % n];
+      index /= n;
+    }
+    return v;
+  }
+};
+
+const char* const kColumns[] = {"index",  "phi0_deg", "beta0_deg",  "spin_hz",
+                                "height_m", "speed_m_s", "landed",   "flight_time_s",
+                                "range_m",  "downrange_m", "lateral_m", "apex_height_m",
+                                "status"};
+constexpr int kNumColumns = 13;
+
+Grid MakeGrid(const SweepOptions& o, const FlightSpec& base) {
+  auto axis = [](const char* name, const char* option, const std::string& spec, double dflt) {
+    Axis a{name, option, spec, {}};
+    if (spec.empty()) {
+      a.spec = FormatDouble(dflt);
+      a.values = {dflt};
+    } else {
+      a.values = ParseGrid(spec, option);
+    }
+    return a;
+  };
+  Grid g;
+  g.axes.push_back(axis("height_m", "height", o.height_m, base.launch.height_m));
+  g.axes.push_back(axis("phi0_deg", "phi-deg", o.phi_deg, base.launch.phi0_rad / kDegToRad));
+  g.axes.push_back(axis("spin_hz", "spin-hz", o.spin_hz, base.model.disc.spin_hz));
+  g.axes.push_back(axis("beta0_deg", "beta-deg", o.beta_deg, base.launch.beta_rad / kDegToRad));
+  g.axes.push_back(axis("speed_m_s", "speed", o.speed_m_s, base.launch.speed_m_s));
+  // Validate every grid value through the model's own rules before any work starts.
+  for (const Axis& a : g.axes) {
+    for (double v : a.values) {
+      FlightSpec s = base;
+      const std::string n = a.name;
+      if (n == "height_m") s.launch.height_m = v;
+      if (n == "spin_hz") s.model.disc.spin_hz = v;
+      if (n == "beta0_deg") s.launch.beta_rad = v * kDegToRad;
+      if (n == "speed_m_s") s.launch.speed_m_s = v;
+      try {
+        s.Validate();
+      } catch (const InvalidArgument& e) {
+        throw InvalidArgument("--" + std::string(a.option) + " value " + FormatDouble(v) + ": " +
+                              e.what());
+      }
+    }
+  }
+  return g;
+}
+
+void ParseShard(const std::string& s, long* k, long* n) {
+  const auto slash = s.find('/');
+  double a = 0, b = 0;
+  if (slash == std::string::npos || !ParseFiniteDouble(s.substr(0, slash), &a) ||
+      !ParseFiniteDouble(s.substr(slash + 1), &b) || a != std::floor(a) || b != std::floor(b) ||
+      b < 1 || a < 1 || a > b) {
+    throw InvalidArgument("--shard '" + s + "': expected K/N with 1 <= K <= N");
+  }
+  *k = static_cast<long>(a);
+  *n = static_cast<long>(b);
+}
+
+using Meta = std::vector<std::pair<std::string, std::string>>;
+
+// Metadata that must agree between a partial file and a resumed run, or between shards.
+Meta IdentityMeta(const Grid& g, const Meta& params) {
+  Meta m;
+  for (const Axis& a : g.axes) {
+    m.emplace_back(std::string("grid_") + a.name,
+                   a.spec + " (" + std::to_string(a.values.size()) + " values)");
+  }
+  m.emplace_back("grid_order", "height_m, phi0_deg, spin_hz, beta0_deg, speed_m_s (last fastest)");
+  m.emplace_back("grid_size", std::to_string(g.size()));
+  for (const auto& kv : params) {
+    // Swept values are per row; the base value of a swept axis is not part of the identity.
+    m.push_back(kv);
+  }
+  return m;
+}
+
+std::string RowText(const std::vector<double>& r) {
+  std::string s;
+  for (std::size_t j = 0; j < r.size(); ++j) {
+    if (j) s += ',';
+    s += j == 0 || j == 6 || j == 12 ? std::to_string(static_cast<long>(r[j])) : FormatDouble(r[j]);
+  }
+  s += '\n';
+  return s;
+}
+
+std::string Header() {
+  std::string s;
+  for (int j = 0; j < kNumColumns; ++j) s += (j ? "," : "") + std::string(kColumns[j]);
+  return s + "\n";
+}
+
+// Drops a trailing partial line (a run killed mid-write) so the file ends with '\n'.
+void TruncateToLastNewline(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto nl = content.find_last_of('\n');
+  const std::size_t keep = nl == std::string::npos ? 0 : nl + 1;
+  if (keep != content.size()) std::filesystem::resize_file(path, keep);
+}
+
+std::string MetaValue(const Meta& m, const std::string& key) {
+  for (const auto& kv : m) {
+    if (kv.first == key) return kv.second;
+  }
+  return "";
+}
+
+// Compares identity metadata; returns the first differing key or "".
+std::string FirstDifference(const Meta& want, const TrackTable& have) {
+  for (const auto& kv : want) {
+    if (have.Meta(kv.first, "<missing>") != kv.second) return kv.first;
+  }
+  return "";
+}
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void OnSigint(int) { g_interrupted = true; }
+
+std::string Duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  const long t = static_cast<long>(s + 0.5);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  return buf;
+}
+
+class Progress {
+ public:
+  Progress(long total, bool enabled, std::ostream& err)
+      : total_(total), enabled_(enabled), tty_(isatty(2)), err_(err),
+        start_(std::chrono::steady_clock::now()), last_(start_) {}
+  void Update(long done, bool final = false) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    const double since = std::chrono::duration<double>(now - last_).count();
+    if (!final && since < (tty_ ? 0.25 : 10.0)) return;
+    last_ = now;
+    const double el = std::chrono::duration<double>(now - start_).count();
+    const double rate = el > 0 ? done / el : 0;
+    const double frac = total_ > 0 ? static_cast<double>(done) / total_ : 1;
+    const int w = 30, filled = static_cast<int>(frac * w);
+    std::ostringstream os;
+    os << "[" << std::string(filled, '#') << std::string(w - filled, '.') << "] " << std::fixed
+       << std::setprecision(1) << 100 * frac << "% " << done << "/" << total_ << "  "
+       << std::setprecision(0) << rate << " flights/s  elapsed " << Duration(el) << "  ETA "
+       << Duration(rate > 0 ? (total_ - done) / rate : -1);
+    if (tty_) {
+      err_ << "\r" << os.str() << (final ? "\n" : "") << std::flush;
+    } else {
+      err_ << os.str() << "\n" << std::flush;
+    }
+  }
+
+ private:
+  long total_;
+  bool enabled_, tty_;
+  std::ostream& err_;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+// Writes the finished sweep: rows sorted by index, atomically; then the best-phi summary.
+void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vector<double>> rows,
+            std::ostream& out) {
+  std::sort(rows.begin(), rows.end(),
+            [](const auto& a, const auto& b) { return a[0] < b[0]; });
+  {
+    AtomicFile f(out_path);
+    for (const auto& kv : meta) f.stream() << "# " << kv.first << ": " << kv.second << "\n";
+    f.stream() << Header();
+    for (const auto& r : rows) f.stream() << RowText(r);
+    f.Commit();
+  }
+  // Best phi per (beta0, spin, height, speed), MODEL.md §8: scan phi upwards, take the first
+  // strict maximum of range; the running maximum starts at 0 so failures never win.
+  std::map<std::tuple<double, double, double, double>, std::pair<double, double>> best;
+  std::map<std::tuple<double, double, double, double>, long> failures;
+  for (const auto& r : rows) {
+    const auto key = std::make_tuple(r[3], r[4], r[5], r[2]);  // spin, height, speed, beta
+    auto it = best.find(key);
+    if (it == best.end()) it = best.emplace(key, std::make_pair(0.0, std::nan(""))).first;
+    const double range = r[6] == 1 ? r[8] : -1;
+    if (range < 0) ++failures[key];
+    if (range > it->second.first) it->second = {range, r[1]};  // rows are in phi order per key
+  }
+  const std::string best_path = BestPhiPath(out_path);
+  AtomicFile f(best_path);
+  f.stream() << "# format: discflight-best-phi 1\n# source: " << out_path
+             << "\n# rule: first strict maximum of range scanning phi0 upwards (MODEL.md §8); "
+                "failures never win\n";
+  for (const auto& kv : meta) {
+    if (kv.first.rfind("grid_", 0) == 0 || kv.first == "model" || kv.first == "preset") {
+      f.stream() << "# " << kv.first << ": " << kv.second << "\n";
+    }
+  }
+  f.stream() << "beta0_deg,spin_hz,height_m,speed_m_s,best_phi0_deg,max_range_m,failures\n";
+  double top = -1, top_phi = 0, top_beta = 0, top_spin = 0, top_h = 0;
+  for (const auto& [key, v] : best) {
+    const auto [spin, h, speed, beta] = key;
+    f.stream() << FormatDouble(beta) << "," << FormatDouble(spin) << "," << FormatDouble(h) << ","
+               << FormatDouble(speed) << "," << (std::isnan(v.second) ? "nan" : FormatDouble(v.second))
+               << "," << FormatDouble(v.first) << "," << failures[key] << "\n";
+    if (v.first > top) {
+      top = v.first;
+      top_phi = v.second;
+      top_beta = beta;
+      top_spin = spin;
+      top_h = h;
+    }
+  }
+  f.Commit();
+  long nfail = 0;
+  for (const auto& kv : failures) nfail += kv.second;
+  out << "sweep: " << rows.size() << " flights in " << out_path << " (" << nfail
+      << " without landing or failed)\n";
+  out << "best phi0 per (beta0, spin, height, speed): " << best_path << " (" << best.size()
+      << " rows)\n";
+  if (top > 0) {
+    out << "longest flight: range " << FormatDouble(std::round(top * 1e4) / 1e4) << " m at phi0 "
+        << FormatDouble(top_phi) << " deg, beta0 " << FormatDouble(top_beta) << " deg, spin "
+        << FormatDouble(top_spin) << " Hz, height " << FormatDouble(top_h) << " m\n";
+  }
+}
+
+}  // namespace
+
+std::string BestPhiPath(const std::string& sweep_csv) {
+  std::string base = sweep_csv;
+  if (base.size() > 4 && base.substr(base.size() - 4) == ".csv") base.resize(base.size() - 4);
+  return base + "_best_phi.csv";
+}
+
+int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
+  const FlightSpec base = BuildSpec(o.setup);
+  const IntegratorOptions io = BuildIntegrator(o.setup);
+  if (base.launch.use_normal) {
+    throw InvalidArgument("--normal cannot be combined with a sweep over phi0; use angles");
+  }
+  const Grid grid = MakeGrid(o, base);
+  long shard_k, shard_n;
+  ParseShard(o.shard, &shard_k, &shard_n);
+  if (o.out.empty()) throw InvalidArgument("--out: an output file is required");
+  if (o.threads < 0) throw InvalidArgument("--threads must be >= 0");
+
+  Meta params = DescribeSetup(o.setup, base, io);
+  // Swept quantities vary per row; keep their base values out of the header to avoid confusion.
+  const std::set<std::string> swept = {"height_m", "phi0_deg", "spin_hz", "beta_deg", "speed_m_s"};
+  Meta fixed;
+  for (const auto& kv : params) {
+    if (!swept.count(kv.first)) fixed.push_back(kv);
+  }
+  Meta identity = IdentityMeta(grid, fixed);
+  identity.emplace_back("shard", std::to_string(shard_k) + "/" + std::to_string(shard_n));
+  Meta meta = {{"format", "discflight-sweep 1"}, {"tool", "discsim sweep"},
+               {"version", DISC_VERSION}, {"command", o.command_line}};
+  for (const auto& kv : identity) meta.push_back(kv);
+
+  // Indices of this shard.
+  std::vector<long> todo;
+  for (long i = shard_k - 1; i < grid.size(); i += shard_n) todo.push_back(i);
+  const long shard_total = static_cast<long>(todo.size());
+
+  const std::string partial = o.out + ".partial";
+  std::vector<std::vector<double>> rows;
+  const bool have_partial = std::filesystem::exists(partial);
+  if (have_partial && !o.resume) {
+    throw InvalidArgument(partial + " exists from an interrupted run: rerun with --resume to "
+                          "finish it, or delete it to start over");
+  }
+  if (o.resume && have_partial) {
+    TruncateToLastNewline(partial);
+    const TrackTable t = ReadTrackCsv(partial);
+    const std::string diff = FirstDifference(identity, t);
+    if (!diff.empty()) {
+      throw InputError(partial, 0, "cannot resume: '" + diff + "' differs from this run (file: '" +
+                                       t.Meta(diff, "<missing>") + "', now: '" +
+                                       MetaValue(identity, diff) + "')");
+    }
+    if (static_cast<int>(t.columns.size()) != kNumColumns) {
+      throw InputError(partial, 0, "cannot resume: unexpected columns");
+    }
+    std::set<long> done;
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      const long idx = static_cast<long>(t.rows[i][0]);
+      if (!done.insert(idx).second) {
+        throw InputError(partial, t.row_lines[i], "index " + std::to_string(idx) + " twice");
+      }
+      rows.push_back(t.rows[i]);
+    }
+    todo.erase(std::remove_if(todo.begin(), todo.end(), [&](long i) { return done.count(i) > 0; }),
+               todo.end());
+    err << "discsim sweep: resuming " << partial << ": " << done.size() << " of " << shard_total
+        << " flights already done\n";
+  } else if (o.resume && !have_partial && std::filesystem::exists(o.out)) {
+    out << "sweep: " << o.out << " is already complete (no " << partial << "); nothing to do\n";
+    return 0;
+  }
+
+  // Open the partial file for appending (create with metadata and header when new).
+  {
+    const bool fresh = !(o.resume && have_partial);
+    std::ofstream f(partial, fresh ? std::ios::trunc : std::ios::app);
+    if (!f) throw InputError(partial, 0, "cannot create sweep output");
+    if (fresh) {
+      for (const auto& kv : meta) f << "# " << kv.first << ": " << kv.second << "\n";
+      f << Header();
+    }
+  }
+  std::ofstream pf(partial, std::ios::app);
+  if (!pf) throw InputError(partial, 0, "cannot open sweep output for appending");
+
+  const int nthreads = o.threads > 0 ? o.threads
+                                     : std::max(1u, std::thread::hardware_concurrency());
+  std::atomic<long> next{0};
+  std::mutex mu;
+  long done_count = static_cast<long>(rows.size());
+  Progress progress(shard_total, o.progress, err);
+  g_interrupted = false;
+  auto old_handler = std::signal(SIGINT, OnSigint);
+  std::exception_ptr worker_error;
+  auto worker = [&]() {
+    std::string buffer;
+    std::vector<std::vector<double>> local;
+    auto flush = [&]() {
+      std::lock_guard<std::mutex> lock(mu);
+      pf << buffer << std::flush;
+      for (auto& r : local) rows.push_back(std::move(r));
+      done_count += static_cast<long>(local.size());
+      buffer.clear();
+      local.clear();
+      progress.Update(done_count);
+    };
+    try {
+      for (;;) {
+        if (g_interrupted) break;
+        const long chunk = 16;
+        const long start = next.fetch_add(chunk);
+        if (start >= static_cast<long>(todo.size())) break;
+        const long end = std::min<long>(start + chunk, static_cast<long>(todo.size()));
+        for (long j = start; j < end; ++j) {
+          const long idx = todo[j];
+          const std::vector<double> v = grid.At(idx);  // height, phi, spin, beta, speed
+          FlightSpec s = base;
+          s.launch.height_m = v[0];
+          s.launch.phi0_rad = v[1] * kDegToRad;
+          s.model.disc.spin_hz = v[2];
+          s.launch.beta_rad = v[3] * kDegToRad;
+          s.launch.speed_m_s = v[4];
+          const FlightResult r = Simulate(s, io);
+          const double status = r.landed ? 0 : (r.status.rfind("no landing", 0) == 0 ? 1 : 2);
+          std::vector<double> row = {static_cast<double>(idx), v[1], v[3], v[2], v[0], v[4],
+                                     r.landed ? 1.0 : 0.0, r.flight_time_s, r.range_m,
+                                     r.downrange_m, r.lateral_m, r.apex_height_m, status};
+          buffer += RowText(row);
+          local.push_back(std::move(row));
+        }
+        flush();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      worker_error = std::current_exception();
+      g_interrupted = true;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 0; i < nthreads; ++i) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  std::signal(SIGINT, old_handler);
+  pf.close();
+  if (worker_error) std::rethrow_exception(worker_error);
+  if (g_interrupted) {
+    progress.Update(done_count, true);
+    err << "discsim sweep: interrupted; " << done_count << " of " << shard_total
+        << " flights kept in " << partial << "; rerun the same command with --resume\n";
+    return 1;
+  }
+  progress.Update(done_count, true);
+  Finish(o.out, meta, std::move(rows), out);
+  std::filesystem::remove(partial);
+  return 0;
+}
+
+int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream&) {
+  if (o.inputs.empty()) throw InvalidArgument("merge: no input files");
+  std::vector<TrackTable> tables;
+  for (const std::string& p : o.inputs) {
+    if (p == o.out) throw InvalidArgument("merge: output " + o.out + " is also an input");
+    tables.push_back(ReadTrackCsv(p));
+    if (tables.back().Meta("format") != "discflight-sweep 1") {
+      throw InputError(p, 0, "not a discsim sweep file (no '# format: discflight-sweep 1')");
+    }
+  }
+  const TrackTable& first = tables.front();
+  long n_shards = 0, k0 = 0;
+  ParseShard(first.Meta("shard", "1/1"), &k0, &n_shards);
+  const long grid_size = std::stol(first.Meta("grid_size", "0"));
+  // Identity: every key of the first file except per-run ones must match in every other file.
+  const std::set<std::string> per_run = {"command", "shard", "version", "tool"};
+  std::map<long, std::string> owner;
+  std::vector<std::vector<double>> rows;
+  std::set<long> shards_seen;
+  for (const TrackTable& t : tables) {
+    for (const auto& kv : first.metadata) {
+      if (per_run.count(kv.first)) continue;
+      if (t.Meta(kv.first, "<missing>") != kv.second) {
+        throw InputError(t.source, 0, "does not belong to the sweep of " + first.source + ": '" +
+                                          kv.first + "' differs");
+      }
+    }
+    long k, n;
+    ParseShard(t.Meta("shard", "1/1"), &k, &n);
+    if (n != n_shards) throw InputError(t.source, 0, "shard count differs from " + first.source);
+    if (!shards_seen.insert(k).second) {
+      throw InputError(t.source, 0, "shard " + std::to_string(k) + "/" + std::to_string(n) +
+                                        " given twice");
+    }
+    if (static_cast<int>(t.columns.size()) != kNumColumns) {
+      throw InputError(t.source, 0, "unexpected columns");
+    }
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      const long idx = static_cast<long>(t.rows[i][0]);
+      if (idx < 0 || idx >= grid_size) {
+        throw InputError(t.source, t.row_lines[i], "index " + std::to_string(idx) + " off the grid");
+      }
+      auto [it, fresh] = owner.emplace(idx, t.source);
+      if (!fresh) {
+        throw InputError(t.source, t.row_lines[i], "flight " + std::to_string(idx) +
+                                                       " is also in " + it->second);
+      }
+      rows.push_back(t.rows[i]);
+    }
+  }
+  if (static_cast<long>(owner.size()) != grid_size) {
+    std::ostringstream os;
+    os << "merge: " << grid_size - static_cast<long>(owner.size()) << " of " << grid_size
+       << " flights missing (first missing index";
+    long shown = 0;
+    for (long i = 0; i < grid_size && shown < 5; ++i) {
+      if (!owner.count(i)) {
+        os << (shown ? ", " : " ") << i;
+        ++shown;
+      }
+    }
+    os << "; shards present:";
+    for (long k : shards_seen) os << " " << k << "/" << n_shards;
+    os << ")";
+    throw InvalidArgument(os.str());
+  }
+  Meta meta;
+  for (const auto& kv : first.metadata) {
+    if (kv.first == "shard") {
+      meta.emplace_back("shard", "1/1");
+      meta.emplace_back("merged_from", std::to_string(tables.size()) + " shards of " +
+                                           std::to_string(n_shards));
+    } else if (kv.first == "tool") {
+      meta.emplace_back("tool", "discsim sweep (merged by discsim merge)");
+    } else {
+      meta.push_back(kv);
+    }
+  }
+  Finish(o.out, meta, std::move(rows), out);
+  return 0;
+}
+
+}  // namespace disc
