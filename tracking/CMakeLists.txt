@@ -1,1 +1,11 @@
-# populated by its module
+# tracking: video -> detections -> tracks. Depends on OpenCV only (STYLE.md: knows nothing of the model).
+add_library(disc_tracking
+  background.cc
+  calibration.cc
+  detector.cc
+  frame_source.cc
+  kinematics.cc
+  linker.cc
+)
+target_include_directories(disc_tracking PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(disc_tracking PUBLIC opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

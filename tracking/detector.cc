@@ -1,0 +1,231 @@
+#include "tracking/detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "tracking/background.h"
+#include "tracking/error.h"
+
+namespace disc {
+namespace {
+
+constexpr double kRadToDeg = 57.295779513082320876798;
+
+cv::Rect Grow(const cv::Rect& r, int by) { return {r.x - by, r.y - by, r.width + 2 * by, r.height + 2 * by}; }
+
+}  // namespace
+
+void DetectorOptions::Validate() const {
+  if (!(std::isfinite(threshold) && threshold > 0)) {
+    throw TrackingOptionError("DetectorOptions.threshold = " + std::to_string(threshold) +
+                              ": must be > 0 grey levels");
+  }
+  if (min_area_px < 1) {
+    throw TrackingOptionError("DetectorOptions.min_area_px = " + std::to_string(min_area_px) +
+                              ": must be >= 1");
+  }
+  if (max_area_px < min_area_px) {
+    throw TrackingOptionError("DetectorOptions.max_area_px = " + std::to_string(max_area_px) +
+                              ": must be >= min_area_px (" + std::to_string(min_area_px) + ")");
+  }
+  if (margin_px < 0 || margin_px > 20) {
+    throw TrackingOptionError("DetectorOptions.margin_px = " + std::to_string(margin_px) +
+                              ": must be in [0, 20]");
+  }
+  if (acquire_stride < 1 || acquire_stride > 16) {
+    throw TrackingOptionError("DetectorOptions.acquire_stride = " +
+                              std::to_string(acquire_stride) + ": must be in [1, 16]");
+  }
+}
+
+Detector::Detector(const cv::Mat& background, const DetectorOptions& options,
+                   const cv::Rect& region)
+    : background_(background), options_(options), region_(region) {
+  options_.Validate();
+  if (background.empty() || background.type() != CV_32FC1) {
+    throw TrackingOptionError("Detector: background must be a CV_32FC1 image");
+  }
+  region_ &= cv::Rect(0, 0, background.cols, background.rows);
+  if (region_.area() <= 0) throw TrackingOptionError("Detector: the region lies outside the frame");
+  const int s = options_.acquire_stride;
+  const int gw = (region_.width + s - 1) / s, gh = (region_.height + s - 1) / s;
+  grid_lo_.create(gh, gw, CV_32F);
+  grid_hi_.create(gh, gw, CV_32F);
+  for (int j = 0; j < gh; ++j) {
+    for (int i = 0; i < gw; ++i) {
+      const float b = background_.at<float>(region_.y + j * s, region_.x + i * s);
+      grid_lo_.at<float>(j, i) = b - static_cast<float>(options_.threshold);
+      grid_hi_.at<float>(j, i) = b + static_cast<float>(options_.threshold);
+    }
+  }
+}
+
+template <typename T, int C>
+void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
+                           const std::vector<cv::Rect>& exclude) const {
+  const int s = options_.acquire_stride;
+  const bool bright = options_.polarity == Polarity::kBright;
+  for (int j = 0; j < hits->rows; ++j) {
+    const int y = region_.y + j * s;
+    const T* row = frame.ptr<T>(y);
+    const float* lo = grid_lo_.ptr<float>(j);
+    const float* hi = grid_hi_.ptr<float>(j);
+    unsigned char* h = hits->ptr<unsigned char>(j);
+    for (int i = 0; i < hits->cols; ++i) {
+      const int x = region_.x + i * s;
+      float v;
+      if (C == 1) {
+        v = static_cast<float>(row[x]);
+      } else {
+        const T* p = row + 3 * x;  // BGR
+        v = 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
+      }
+      if (bright ? v > hi[i] : v < lo[i]) h[i] = 1;
+    }
+  }
+  // Clear grid points inside excluded windows (after the scan: cheaper than testing each point).
+  for (const cv::Rect& r : exclude) {
+    const int i0 = std::max(0, (r.x - region_.x + s - 1) / s);
+    const int j0 = std::max(0, (r.y - region_.y + s - 1) / s);
+    const int i1 = std::min(hits->cols, (r.x + r.width - region_.x + s - 1) / s);
+    const int j1 = std::min(hits->rows, (r.y + r.height - region_.y + s - 1) / s);
+    if (i1 > i0 && j1 > j0) (*hits)(cv::Rect(i0, j0, i1 - i0, j1 - j0)).setTo(0);
+  }
+}
+
+std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
+                                        const std::vector<cv::Rect>& exclude) const {
+  cv::Mat hits = cv::Mat::zeros(grid_lo_.size(), CV_8U);
+  const int depth = frame.depth(), ch = frame.channels();
+  if (depth == CV_8U && ch == 1) AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
+  else if (depth == CV_8U && ch == 3) AcquireGrid<unsigned char, 3>(frame, &hits, exclude);
+  else if (depth == CV_16U && ch == 1) AcquireGrid<unsigned short, 1>(frame, &hits, exclude);
+  else if (depth == CV_16U && ch == 3) AcquireGrid<unsigned short, 3>(frame, &hits, exclude);
+  else throw TrackingOptionError("Detector: unsupported frame type");
+  std::vector<cv::Rect> windows;
+  if (cv::countNonZero(hits) == 0) return windows;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(hits, labels, stats, centroids, 8, CV_32S);
+  const int s = options_.acquire_stride;
+  const int pad = s + options_.margin_px + 3;
+  for (int c = 1; c < n; ++c) {
+    cv::Rect r(region_.x + stats.at<int>(c, cv::CC_STAT_LEFT) * s,
+               region_.y + stats.at<int>(c, cv::CC_STAT_TOP) * s,
+               (stats.at<int>(c, cv::CC_STAT_WIDTH) - 1) * s + 1,
+               (stats.at<int>(c, cv::CC_STAT_HEIGHT) - 1) * s + 1);
+    windows.push_back(Grow(r, pad) & region_);
+  }
+  // Merge overlapping windows so a blob is measured once.
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t a = 0; a < windows.size() && !merged; ++a) {
+      for (std::size_t b = a + 1; b < windows.size(); ++b) {
+        if ((windows[a] & windows[b]).area() > 0) {
+          windows[a] |= windows[b];
+          windows.erase(windows.begin() + static_cast<long>(b));
+          merged = true;
+          break;
+        }
+      }
+    }
+  }
+  return windows;
+}
+
+std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& window_in) const {
+  std::vector<Detection> out;
+  const cv::Rect window = window_in & region_;
+  if (window.width < 1 || window.height < 1) return out;
+  cv::Mat d;
+  ToGray32F(frame, window, &d);
+  d -= background_(window);
+  if (options_.polarity == Polarity::kDark) d = -d;
+  cv::Mat mask = d > options_.threshold;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  const int m = options_.margin_px;
+  for (int c = 1; c < n; ++c) {
+    const int area = stats.at<int>(c, cv::CC_STAT_AREA);
+    if (area < options_.min_area_px || area > options_.max_area_px) continue;
+    const cv::Rect box(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP),
+                       stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
+    const cv::Rect grown = Grow(box, m) & cv::Rect(0, 0, window.width, window.height);
+    // Weighted region: the component dilated by `margin`, without pixels of other components.
+    cv::Mat own = labels(grown) == c;
+    cv::Mat region_mask;
+    if (m > 0) {
+      cv::dilate(own, region_mask, cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
+      region_mask &= (labels(grown) == 0) | own;
+    } else {
+      region_mask = own;
+    }
+    // Moments with the signed residual as weight: noise averages out instead of being clipped.
+    double s0 = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    for (int y = 0; y < grown.height; ++y) {
+      const unsigned char* mk = region_mask.ptr<unsigned char>(y);
+      const float* w = d.ptr<float>(grown.y + y) + grown.x;
+      for (int x = 0; x < grown.width; ++x) {
+        if (!mk[x]) continue;
+        const double wv = w[x];
+        s0 += wv;
+        sx += wv * x;
+        sy += wv * y;
+        sxx += wv * x * x;
+        syy += wv * y * y;
+        sxy += wv * x * y;
+      }
+    }
+    if (!(s0 > 0)) continue;
+    Detection det;
+    const double cx = sx / s0, cy = sy / s0;
+    det.x_px = window.x + grown.x + cx;
+    det.y_px = window.y + grown.y + cy;
+    det.area_px = area;
+    det.intensity = s0;
+    const double mxx = sxx / s0 - cx * cx, myy = syy / s0 - cy * cy, mxy = sxy / s0 - cx * cy;
+    const double tr = 0.5 * (mxx + myy);
+    const double disc = std::sqrt(std::max(0.0, 0.25 * (mxx - myy) * (mxx - myy) + mxy * mxy));
+    const double l1 = tr + disc, l2 = tr - disc;
+    // A uniform ellipse with semi-axes a, b has second moments a^2/4 and b^2/4.
+    det.semi_major_px = l1 > 0 ? 2.0 * std::sqrt(l1) : 0.0;
+    det.semi_minor_px = l2 > 0 ? 2.0 * std::sqrt(l2) : 0.0;
+    double ang = 0.5 * std::atan2(2.0 * mxy, mxx - myy) * kRadToDeg;
+    if (ang < 0) ang += 180.0;
+    if (ang >= 180.0) ang -= 180.0;
+    det.angle_deg = ang;
+    if (!(l1 > 0) || !(l2 > 0) || area < 3) det.quality |= kQualityDegenerate;
+    const cv::Rect abs_box(window.x + box.x, window.y + box.y, box.width, box.height);
+    const cv::Rect abs_grown = Grow(abs_box, m);
+    if (abs_grown.x < region_.x || abs_grown.y < region_.y ||
+        abs_grown.x + abs_grown.width > region_.x + region_.width ||
+        abs_grown.y + abs_grown.height > region_.y + region_.height) {
+      det.quality |= kQualityEdge;
+    }
+    const bool inner_x0 = abs_grown.x < window.x && window.x > region_.x;
+    const bool inner_y0 = abs_grown.y < window.y && window.y > region_.y;
+    const bool inner_x1 = abs_grown.x + abs_grown.width > window.x + window.width &&
+                          window.x + window.width < region_.x + region_.width;
+    const bool inner_y1 = abs_grown.y + abs_grown.height > window.y + window.height &&
+                          window.y + window.height < region_.y + region_.height;
+    det.touches_window = inner_x0 || inner_y0 || inner_x1 || inner_y1;
+    out.push_back(det);
+  }
+  return out;
+}
+
+std::vector<Detection> Detector::DetectGrowing(const cv::Mat& frame, cv::Rect window) const {
+  std::vector<Detection> dets;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    dets = DetectIn(frame, window);
+    bool touching = false;
+    for (const Detection& d : dets) touching = touching || d.touches_window;
+    if (!touching) break;
+    window = Grow(window, std::max(window.width, window.height) / 2 + 4);
+  }
+  return dets;
+}
+
+}  // namespace disc

@@ -1,0 +1,72 @@
+// Seed detection against a static background: threshold of the background-subtracted frame,
+// connected components with area limits, intensity-weighted sub-pixel centroid, area and the
+// ellipse of the blob's second moments.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace disc {
+
+enum class Polarity { kBright, kDark };
+
+struct DetectorOptions {
+  Polarity polarity = Polarity::kBright;
+  double threshold = 0;   // grey levels above (bright) / below (dark) the background; > 0
+  int min_area_px = 3;    // components smaller or larger are ignored
+  int max_area_px = 100000;
+  int margin_px = 2;      // the centroid sums over the component grown by this many pixels,
+                          // so the faint anti-aliased rim is not cut off by the threshold
+  int acquire_stride = 2;  // grid step of the full-frame acquisition search (seeds must span
+                           // at least this many pixels)
+  void Validate() const;   // throws TrackingOptionError
+};
+
+// Quality flags of a detection (bit mask; 0 is a clean detection).
+enum DetectionQuality : int {
+  kQualityEdge = 1,        // the blob touches the frame or analysis-region edge (centroid biased)
+  kQualityMerged = 2,      // shared by two tracks (set by the linker)
+  kQualityDegenerate = 4,  // moments give no ellipse (line-like or too few pixels)
+};
+
+struct Detection {
+  double x_px = 0, y_px = 0;  // intensity-weighted centroid, OpenCV image coordinates
+  double area_px = 0;         // pixels above threshold
+  double intensity = 0;       // summed background-subtracted signal (grey levels)
+  double semi_major_px = 0, semi_minor_px = 0;  // of the uniform ellipse with these moments
+  double angle_deg = 0;  // major axis, from image +x towards image +y (down), in [0, 180)
+  int quality = 0;
+  bool touches_window = false;  // blob reaches the search window's edge (window too small)
+};
+
+class Detector {
+ public:
+  // `background` is CV_32FC1 of the frame size; `region` restricts all searches (the ROI).
+  Detector(const cv::Mat& background, const DetectorOptions& options, const cv::Rect& region);
+
+  // Detections whose pixels lie in `window` (clipped to the region). Blobs touching the window
+  // edge are flagged `touches_window`; the caller may retry with a larger window.
+  std::vector<Detection> DetectIn(const cv::Mat& frame, const cv::Rect& window) const;
+
+  // Full-frame acquisition on a grid of step `acquire_stride`: windows around clusters of
+  // above-threshold grid points, ignoring points inside `exclude` (windows of known tracks).
+  std::vector<cv::Rect> Acquire(const cv::Mat& frame, const std::vector<cv::Rect>& exclude) const;
+
+  // DetectIn, growing the window (up to three times) while a blob touches its edge.
+  std::vector<Detection> DetectGrowing(const cv::Mat& frame, cv::Rect window) const;
+
+  const cv::Rect& region() const { return region_; }
+  const DetectorOptions& options() const { return options_; }
+
+ private:
+  template <typename T, int C>
+  void AcquireGrid(const cv::Mat& frame, cv::Mat* hits, const std::vector<cv::Rect>& exclude) const;
+
+  cv::Mat background_;
+  cv::Mat grid_lo_, grid_hi_;  // per grid point: thresholds in grey levels (float)
+  DetectorOptions options_;
+  cv::Rect region_;
+};
+
+}  // namespace disc

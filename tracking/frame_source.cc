@@ -1,0 +1,193 @@
+#include "tracking/frame_source.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "tracking/error.h"
+
+namespace disc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string SizeText(const cv::Size& s) {
+  return std::to_string(s.width) + "x" + std::to_string(s.height);
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool IsImageFile(const fs::path& p) {
+  const std::string ext = Lower(p.extension().string());
+  return ext == ".png" || ext == ".tif" || ext == ".tiff";
+}
+
+class VideoFileSource : public FrameSource {
+ public:
+  explicit VideoFileSource(const std::string& path) {
+    info_.path = path;
+    OpenCapture();
+    cv::Mat first;
+    if (!cap_.read(first) || first.empty()) {
+      throw VideoError(path, "holds no frame that can be decoded (empty or corrupt video)");
+    }
+    if (first.depth() != CV_8U && first.depth() != CV_16U) {
+      throw VideoError(path, "unsupported pixel depth (expected 8 or 16 bit)");
+    }
+    info_.size = first.size();
+    info_.depth = first.depth();
+    info_.channels = first.channels();
+    const double fps = cap_.get(cv::CAP_PROP_FPS);
+    info_.container_fps = std::isfinite(fps) && fps > 0 ? fps : 0.0;
+    pending_ = first;  // hand out the frame already decoded
+    has_pending_ = true;
+  }
+
+  bool Read(cv::Mat* frame) override {
+    if (has_pending_) {
+      pending_.copyTo(*frame);
+      has_pending_ = false;
+    } else if (!cap_.read(*frame) || frame->empty()) {
+      return false;
+    }
+    CheckFrame(*frame);
+    ++position_;
+    return true;
+  }
+
+  bool Skip() override {
+    if (has_pending_) {
+      has_pending_ = false;
+    } else if (!cap_.grab()) {
+      return false;
+    }
+    ++position_;
+    return true;
+  }
+
+  void Rewind() override {
+    OpenCapture();
+    position_ = 0;
+    has_pending_ = false;
+  }
+
+ private:
+  void OpenCapture() {
+    cap_.release();
+    if (!cap_.open(info_.path, cv::CAP_FFMPEG) || !cap_.isOpened()) {
+      throw VideoError(info_.path, "cannot open as a video (unknown or corrupt container)");
+    }
+  }
+
+  cv::VideoCapture cap_;
+  cv::Mat pending_;
+  bool has_pending_ = false;
+};
+
+class ImageSequenceSource : public FrameSource {
+ public:
+  ImageSequenceSource(const std::string& path, std::vector<std::string> files)
+      : files_(std::move(files)) {
+    info_.path = path;
+    info_.is_sequence = true;
+    cv::Mat first = Load(0);
+    info_.size = first.size();
+    info_.depth = first.depth();
+    info_.channels = first.channels();
+  }
+
+  bool Read(cv::Mat* frame) override {
+    if (position_ >= static_cast<long>(files_.size())) return false;
+    *frame = Load(static_cast<std::size_t>(position_));
+    CheckFrame(*frame);
+    ++position_;
+    return true;
+  }
+
+  bool Skip() override {
+    if (position_ >= static_cast<long>(files_.size())) return false;
+    ++position_;
+    return true;
+  }
+
+  void Rewind() override { position_ = 0; }
+
+ private:
+  cv::Mat Load(std::size_t i) const {
+    cv::Mat m = cv::imread(files_[i], cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+    if (m.empty()) throw VideoError(files_[i], "cannot read image (missing or corrupt)");
+    if (m.depth() != CV_8U && m.depth() != CV_16U) {
+      throw VideoError(files_[i], "unsupported pixel depth (expected 8 or 16 bit)");
+    }
+    if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2BGR);
+    if (m.channels() == 2) throw VideoError(files_[i], "unsupported image with 2 channels");
+    return m;
+  }
+
+  std::vector<std::string> files_;
+};
+
+std::vector<std::string> PatternFiles(const std::string& pattern) {
+  std::vector<std::string> files;
+  char buf[4096];
+  for (int start : {0, 1}) {
+    for (long i = start;; ++i) {
+      std::snprintf(buf, sizeof buf, pattern.c_str(), static_cast<int>(i));
+      if (!fs::exists(buf)) break;
+      files.emplace_back(buf);
+    }
+    if (!files.empty()) break;
+  }
+  return files;
+}
+
+}  // namespace
+
+void FrameSource::CheckFrame(const cv::Mat& frame) const {
+  if (frame.size() != info_.size) {
+    throw VideoError(info_.path, "frame " + std::to_string(position_) + " is " +
+                                     SizeText(frame.size()) + " but frame 0 is " +
+                                     SizeText(info_.size) + " (frames of different sizes)");
+  }
+  if (frame.depth() != info_.depth || frame.channels() != info_.channels) {
+    throw VideoError(info_.path, "frame " + std::to_string(position_) +
+                                     " has a different pixel type from frame 0");
+  }
+}
+
+std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path) {
+  if (path.empty()) throw VideoError("(empty path)", "no input given");
+  if (path.find('%') != std::string::npos) {
+    std::vector<std::string> files = PatternFiles(path);
+    if (files.empty()) throw VideoError(path, "no image matches this pattern (empty sequence)");
+    return std::make_unique<ImageSequenceSource>(path, std::move(files));
+  }
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw VideoError(path, "no such file or directory");
+  if (fs::is_directory(path, ec)) {
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(path, ec)) {
+      if (e.is_regular_file() && IsImageFile(e.path())) files.push_back(e.path().string());
+    }
+    if (ec) throw VideoError(path, "cannot list the folder: " + ec.message());
+    std::sort(files.begin(), files.end());
+    if (files.empty()) throw VideoError(path, "folder holds no PNG or TIFF image (empty sequence)");
+    return std::make_unique<ImageSequenceSource>(path, std::move(files));
+  }
+  if (fs::file_size(path, ec) == 0) throw VideoError(path, "file is empty");
+  if (IsImageFile(path)) {
+    return std::make_unique<ImageSequenceSource>(path, std::vector<std::string>{path});
+  }
+  return std::make_unique<VideoFileSource>(path);
+}
+
+}  // namespace disc

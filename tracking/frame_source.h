@@ -1,0 +1,49 @@
+// Frames from a video file (OpenCV's FFmpeg backend: AVI, MOV, MP4, MKV, Phantom .cine where
+// FFmpeg reads it) or an image sequence (PNG/TIFF, 8 or 16 bit; a folder, or a printf pattern
+// such as "frames/img_%05d.png").
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace disc {
+
+struct FrameSourceInfo {
+  std::string path;
+  bool is_sequence = false;
+  cv::Size size;            // every frame has this size (checked on each read)
+  int depth = CV_8U;        // CV_8U or CV_16U
+  int channels = 1;         // 1 or 3 (FFmpeg delivers BGR even for grey video)
+  double container_fps = 0;  // rate stored in the container; 0 when there is none
+};
+
+// Sequential frame reader. Frames are returned in their native type (CV_8UC1, CV_8UC3,
+// CV_16UC1 ...); use ToGray32F (background.h) for a grey view.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // Opens `path` and reads its first frame to learn size and type. Throws VideoError when the
+  // path is missing, cannot be opened or decoded, or holds no frame.
+  static std::unique_ptr<FrameSource> Open(const std::string& path);
+
+  // Reads the next frame into *frame. Returns false at the end. Throws VideoError when a frame
+  // cannot be decoded or its size or type differs from the first frame's.
+  virtual bool Read(cv::Mat* frame) = 0;
+  // Advances past the next frame without converting it (cheap for raw video). False at the end.
+  virtual bool Skip() = 0;
+  // Starts again at frame 0.
+  virtual void Rewind() = 0;
+
+  long position() const { return position_; }  // index of the next frame to be read
+  const FrameSourceInfo& info() const { return info_; }
+
+ protected:
+  void CheckFrame(const cv::Mat& frame) const;  // size/type against info_
+  FrameSourceInfo info_;
+  long position_ = 0;
+};
+
+}  // namespace disc

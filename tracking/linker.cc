@@ -1,0 +1,211 @@
+#include "tracking/linker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <tuple>
+
+#include "tracking/error.h"
+
+namespace disc {
+namespace {
+
+// Least-squares polynomial (degree 0..2) through (s_i, v_i); returns its value at s.
+double PolyPredict(const std::vector<double>& s, const std::vector<double>& v, int degree,
+                   double at) {
+  const int m = degree + 1;
+  double a[3][4] = {};
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    double pw[3] = {1, s[i], s[i] * s[i]};
+    for (int r = 0; r < m; ++r) {
+      for (int c = 0; c < m; ++c) a[r][c] += pw[r] * pw[c];
+      a[r][m] += pw[r] * v[i];
+    }
+  }
+  // Gauss-Jordan with partial pivoting on the small normal equations.
+  for (int c = 0; c < m; ++c) {
+    int piv = c;
+    for (int r = c + 1; r < m; ++r) {
+      if (std::fabs(a[r][c]) > std::fabs(a[piv][c])) piv = r;
+    }
+    for (int k = 0; k <= m; ++k) std::swap(a[c][k], a[piv][k]);
+    if (std::fabs(a[c][c]) < 1e-12) return v.back();
+    for (int r = 0; r < m; ++r) {
+      if (r == c) continue;
+      const double f = a[r][c] / a[c][c];
+      for (int k = c; k <= m; ++k) a[r][k] -= f * a[c][k];
+    }
+  }
+  double pw[3] = {1, at, at * at}, out = 0;
+  for (int r = 0; r < m; ++r) out += a[r][m] / a[r][r] * pw[r];
+  return out;
+}
+
+}  // namespace
+
+void LinkerOptions::Validate() const {
+  if (!(gate_px > 0)) {
+    throw TrackingOptionError("LinkerOptions.gate_px = " + std::to_string(gate_px) + ": must be > 0");
+  }
+  if (!(max_step_px > 0)) {
+    throw TrackingOptionError("LinkerOptions.max_step_px = " + std::to_string(max_step_px) +
+                              ": must be > 0");
+  }
+  if (max_gap < 0) {
+    throw TrackingOptionError("LinkerOptions.max_gap = " + std::to_string(max_gap) + ": must be >= 0");
+  }
+  if (min_length < 2) {
+    throw TrackingOptionError("LinkerOptions.min_length = " + std::to_string(min_length) +
+                              ": must be >= 2");
+  }
+  if (history < 3) {
+    throw TrackingOptionError("LinkerOptions.history = " + std::to_string(history) + ": must be >= 3");
+  }
+}
+
+Linker::Linker(const LinkerOptions& options, const cv::Rect& region)
+    : options_(options), region_(region) {
+  options_.Validate();
+}
+
+bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) const {
+  const auto& pts = t.track.points;
+  if (pts.empty()) return false;
+  const long gap = frame - t.last_frame;  // >= 1
+  const std::size_t n = std::min<std::size_t>(pts.size(), static_cast<std::size_t>(options_.history));
+  if (n == 1) {
+    *p = {pts.back().det.x_px, pts.back().det.y_px};
+    *gate = options_.max_step_px * static_cast<double>(gap);
+    return true;
+  }
+  std::vector<double> s, x, y;
+  for (std::size_t i = pts.size() - n; i < pts.size(); ++i) {
+    s.push_back(static_cast<double>(pts[i].frame - t.last_frame));
+    x.push_back(pts[i].det.x_px);
+    y.push_back(pts[i].det.y_px);
+  }
+  const int degree = n >= 3 ? 2 : 1;  // constant acceleration once three points are known
+  const double at = static_cast<double>(gap);
+  *p = {PolyPredict(s, x, degree, at), PolyPredict(s, y, degree, at)};
+  // The gate grows with the extrapolation distance; with two points the acceleration is unknown.
+  const double g = options_.gate_px * (degree == 1 ? 2.0 : 1.0);
+  *gate = g * (1.0 + 0.5 * static_cast<double>(gap - 1)) +
+          (degree == 1 ? 0.1 * options_.max_step_px * at : 0.0);
+  return true;
+}
+
+double Linker::BlobRadius(const Live& t) const {
+  const auto& pts = t.track.points;
+  return pts.empty() ? 2.0 : std::max(2.0, pts.back().det.semi_major_px);
+}
+
+std::vector<cv::Rect> Linker::SearchWindows(long frame) const {
+  std::vector<cv::Rect> out;
+  for (const Live& t : live_) {
+    cv::Point2d p;
+    double gate;
+    if (!Predict(t, frame, &p, &gate)) continue;
+    const double half = gate + 2.0 * BlobRadius(t) + 3.0;
+    const int x0 = static_cast<int>(std::floor(p.x - half)), y0 = static_cast<int>(std::floor(p.y - half));
+    const int x1 = static_cast<int>(std::ceil(p.x + half)), y1 = static_cast<int>(std::ceil(p.y + half));
+    cv::Rect r(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+    r &= region_;
+    if (r.area() > 0) out.push_back(r);
+  }
+  return out;
+}
+
+void Linker::Update(long frame, const std::vector<Detection>& dets) {
+  const std::size_t nt = live_.size(), nd = dets.size();
+  std::vector<cv::Point2d> pred(nt);
+  std::vector<double> gate(nt, 0);
+  for (std::size_t i = 0; i < nt; ++i) Predict(live_[i], frame, &pred[i], &gate[i]);
+  // Candidate pairs inside the gate.
+  std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;
+  std::vector<int> claims(nd, 0);
+  for (std::size_t i = 0; i < nt; ++i) {
+    for (std::size_t j = 0; j < nd; ++j) {
+      const double dist = std::hypot(dets[j].x_px - pred[i].x, dets[j].y_px - pred[i].y);
+      if (dist <= gate[i]) {
+        pairs.emplace_back(dist, i, j);
+        ++claims[j];
+      }
+    }
+  }
+  // A blob claimed by two tracks whose predictions overlap is the two seeds merged while crossing:
+  // it is given to neither (both bridge the gap), so neither centroid is corrupted.
+  std::vector<bool> merged(nd, false);
+  for (std::size_t j = 0; j < nd; ++j) {
+    if (claims[j] < 2) continue;
+    std::vector<std::size_t> who;
+    for (const auto& pr : pairs) {
+      if (std::get<2>(pr) == j) who.push_back(std::get<1>(pr));
+    }
+    for (std::size_t a = 0; a < who.size() && !merged[j]; ++a) {
+      for (std::size_t b = a + 1; b < who.size(); ++b) {
+        const double sep = std::hypot(pred[who[a]].x - pred[who[b]].x, pred[who[a]].y - pred[who[b]].y);
+        const double reach = BlobRadius(live_[who[a]]) + BlobRadius(live_[who[b]]) + 2.0;
+        if (sep < reach) {
+          merged[j] = true;
+          break;
+        }
+      }
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<bool> track_used(nt, false), det_used(nd, false);
+  for (const auto& [dist, i, j] : pairs) {
+    if (track_used[i] || det_used[j] || merged[j]) continue;
+    track_used[i] = true;
+    det_used[j] = true;
+    TrackPoint tp{frame, dets[j]};
+    live_[i].track.points.push_back(tp);
+    live_[i].last_frame = frame;
+  }
+  // New tracks from detections that no track gates.
+  for (std::size_t j = 0; j < nd; ++j) {
+    if (det_used[j] || merged[j] || claims[j] > 0) continue;
+    Live t;
+    t.track.id = next_id_++;
+    t.track.points.push_back({frame, dets[j]});
+    t.last_frame = frame;
+    live_.push_back(t);
+  }
+  // End tracks that missed too many frames or whose prediction left the frame.
+  std::vector<Live> keep;
+  for (Live& t : live_) {
+    cv::Point2d p;
+    double g;
+    bool end = frame - t.last_frame > options_.max_gap;
+    if (!end && t.track.points.size() >= 2 && Predict(t, frame + 1, &p, &g)) {
+      const double r = BlobRadius(t);
+      end = p.x < region_.x - r || p.y < region_.y - r || p.x > region_.x + region_.width - 1 + r ||
+            p.y > region_.y + region_.height - 1 + r;
+    }
+    if (end) {
+      done_.push_back(std::move(t.track));
+    } else {
+      keep.push_back(std::move(t));
+    }
+  }
+  live_.swap(keep);
+}
+
+std::vector<Track> Linker::Finish() {
+  for (Live& t : live_) done_.push_back(std::move(t.track));
+  live_.clear();
+  std::vector<Track> out;
+  for (Track& t : done_) {
+    if (static_cast<int>(t.points.size()) >= options_.min_length) out.push_back(std::move(t));
+  }
+  done_.clear();
+  std::sort(out.begin(), out.end(), [](const Track& a, const Track& b) {
+    return a.points.front().frame != b.points.front().frame
+               ? a.points.front().frame < b.points.front().frame
+               : a.points.front().det.x_px < b.points.front().det.x_px;
+  });
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].id = static_cast<int>(i + 1);
+  return out;
+}
+
+}  // namespace disc

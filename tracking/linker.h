@@ -1,0 +1,62 @@
+// Frame-to-frame linking of detections into tracks: constant-acceleration prediction from the
+// recent points, gating, bridging of missed frames, crossing seeds (a blob claimed by two tracks
+// is given to neither), tracks that leave the frame ended, short fragments dropped.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "tracking/detector.h"
+
+namespace disc {
+
+struct LinkerOptions {
+  double gate_px = 4;        // gate radius around a constant-acceleration prediction (>= 3 points)
+  double max_step_px = 40;   // largest displacement per frame when a track has one point
+  int max_gap = 8;           // missed frames bridged; a longer gap ends the track
+  int min_length = 5;        // tracks with fewer points are dropped
+  int history = 8;           // points used for the prediction
+  void Validate() const;     // throws TrackingOptionError
+};
+
+struct TrackPoint {
+  long frame = 0;
+  Detection det;
+};
+
+struct Track {
+  int id = 0;  // 1-based, in order of the first frame after dropping short fragments
+  std::vector<TrackPoint> points;
+};
+
+class Linker {
+ public:
+  Linker(const LinkerOptions& options, const cv::Rect& region);
+
+  // Search windows (one per live track) for `frame`: the prediction plus gate and blob size.
+  std::vector<cv::Rect> SearchWindows(long frame) const;
+  // Links the detections of `frame` (frames must increase).
+  void Update(long frame, const std::vector<Detection>& detections);
+  // Ends every track and returns those with at least min_length points, numbered from 1.
+  std::vector<Track> Finish();
+
+  std::size_t live_tracks() const { return live_.size(); }
+
+ private:
+  struct Live {
+    Track track;
+    long last_frame = 0;
+  };
+  // Prediction for `frame`; false if the track has no point. *gate is the gate radius.
+  bool Predict(const Live& t, long frame, cv::Point2d* p, double* gate) const;
+  double BlobRadius(const Live& t) const;
+
+  LinkerOptions options_;
+  cv::Rect region_;
+  std::vector<Live> live_;
+  std::vector<Track> done_;
+  int next_id_ = 1;
+};
+
+}  // namespace disc
