@@ -3,6 +3,8 @@
 
 #include <CLI/CLI.hpp>
 #include <exception>
+#include <fstream>
+#include <vector>
 #include <iostream>
 #include <string>
 
@@ -19,6 +21,42 @@ inline std::string JoinArgs(int argc, char** argv) {
     s += a.find_first_of(" \t'\"") == std::string::npos ? a : "'" + a + "'";
   }
   return s;
+}
+
+// --config FILE.toml for a subcommand: keys equal the long option names (without "--"). Values
+// fill only options not given on the command line; an unknown key is an error. CLI11 2.1 does
+// not process config files of subcommands itself, hence this.
+inline void ApplyConfigFile(CLI::App* sub, const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "cannot open config file");
+  std::vector<CLI::ConfigItem> items;
+  try {
+    items = CLI::ConfigTOML().from_config(in);
+  } catch (const CLI::Error& e) {
+    throw InputError(path, 0, std::string("not a valid TOML config: ") + e.what());
+  }
+  for (const CLI::ConfigItem& item : items) {
+    if (item.name == "++" || item.name == "--") continue;  // section markers
+    if (!item.parents.empty()) {
+      throw InputError(path, 0, "sections are not supported: key '" + item.fullname() + "'");
+    }
+    CLI::Option* opt = sub->get_option_no_throw("--" + item.name);
+    if (opt == nullptr || item.name == "config") {
+      throw InputError(path, 0, "unknown key '" + item.name + "' (keys are the long options of " +
+                                    sub->get_name() + ", e.g. preset, spin-hz)");
+    }
+    if (opt->count() > 0) continue;  // the command line wins
+    try {
+      if (opt->get_expected_min() == 0) {  // flag
+        opt->add_result(item.inputs.empty() ? std::string("true") : item.inputs.front());
+      } else {
+        for (const std::string& v : item.inputs) opt->add_result(v);
+      }
+      opt->run_callback();
+    } catch (const CLI::Error& e) {
+      throw InputError(path, 0, "key '" + item.name + "': " + e.what());
+    }
+  }
 }
 
 // Runs `body` with the project's one top-level catch: exit 0 success, 1 failure, 2 usage.

@@ -13,13 +13,14 @@ namespace {
 struct ModelCli {
   std::map<std::string, double> values;
   std::map<std::string, CLI::Option*> options;
+  std::string config_file;
 };
 
 // Options shared by fly and sweep. Parameters given explicitly (or in --config) override the
 // preset and the --coefficients file.
 void AddSetupOptions(CLI::App* sub, disc::SimSetup* s, ModelCli* m) {
-  sub->set_config("--config", "", "TOML file with the same keys as the long options");
-  sub->allow_config_extras(false);
+  sub->add_option("--config", m->config_file,
+                  "TOML file with the same keys as the long options (command line wins)");
   sub->add_option("--preset", s->preset, "Parameter preset: coaster, ruellia, ruellia-notebook")
       ->capture_default_str();
   sub->add_option("--model", s->model, "Formulation: vector, thesis, thesis-atan2")
@@ -56,7 +57,8 @@ void AddSetupOptions(CLI::App* sub, disc::SimSetup* s, ModelCli* m) {
   sub->add_option("--max-steps", s->max_steps, "Step budget of a flight")->capture_default_str();
 }
 
-void CollectOverrides(const ModelCli& m, disc::SimSetup* s) {
+void CollectOverrides(CLI::App* sub, const ModelCli& m, disc::SimSetup* s) {
+  if (!m.config_file.empty()) disc::ApplyConfigFile(sub, m.config_file);
   for (const auto& [name, opt] : m.options) {
     if (opt->count() > 0) s->overrides[name] = m.values.at(name);
   }
@@ -83,6 +85,9 @@ int main(int argc, char** argv) {
   fly_cmd->add_option("--dt", fly.dt_s, "Trajectory sample interval (s)")->capture_default_str();
 
   disc::SweepOptions sweep;
+  // Sweeps default to rtol 1e-7: ranges agree with CVODE at rtol 1e-12 to ~1e-6 m (bench_model),
+  // far inside the 1 mm the issue asks, at twice the speed of 1e-8.
+  sweep.setup.rtol = 1e-7;
   ModelCli sweep_cli;
   CLI::App* sweep_cmd = app.add_subcommand(
       "sweep",
@@ -113,12 +118,12 @@ int main(int argc, char** argv) {
   const std::string command = disc::JoinArgs(argc, argv);
   return disc::GuardedMain("discsim", app, argc, argv, [&]() -> int {
     if (fly_cmd->parsed()) {
-      CollectOverrides(fly_cli, &fly.setup);
+      CollectOverrides(fly_cmd, fly_cli, &fly.setup);
       fly.command_line = command;
       return disc::RunFly(fly, std::cout, std::cerr);
     }
     if (sweep_cmd->parsed()) {
-      CollectOverrides(sweep_cli, &sweep.setup);
+      CollectOverrides(sweep_cmd, sweep_cli, &sweep.setup);
       sweep.command_line = command;
       sweep.progress = !quiet;
       return disc::RunSweep(sweep, std::cout, std::cerr);

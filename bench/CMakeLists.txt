@@ -1,6 +1,6 @@
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_model.cc)
   add_executable(bench_model bench_model.cc)
-  target_link_libraries(bench_model PRIVATE disc_model Threads::Threads)
+  target_link_libraries(bench_model PRIVATE disc_sim_app disc_model Threads::Threads)
 endif()
 if(DISC_WITH_TRACKING)
   include(${CMAKE_CURRENT_SOURCE_DIR}/tracking.cmake OPTIONAL)

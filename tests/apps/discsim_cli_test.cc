@@ -1,0 +1,165 @@
+// discsim as its users run it: exit codes, messages, files left behind, resume and merge.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/common/track_csv.h"
+#include "test_util.h"
+
+namespace disc {
+namespace {
+
+const std::string kExe = DISCSIM_EXE;
+
+TEST(DiscsimCli, FlyJsonHasTheDocumentedKeys) {
+  const auto dir = testing::TempDir();
+  const auto r = testing::Run(kExe + " fly --json --preset coaster --model thesis-atan2 --phi-deg 270", dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"landed", "flight_time_s", "range_m", "downrange_m", "lateral_m"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_TRUE(j["landed"].get<bool>());
+  EXPECT_NEAR(j["range_m"].get<double>(), 10.6911, 1e-4);  // Table 4.2, phi0 = 270°
+}
+
+TEST(DiscsimCli, ConfigFileUsesTheOptionNames) {
+  const auto dir = testing::TempDir();
+  std::ofstream(dir / "run.toml") << "preset = \"coaster\"\nmodel = \"thesis-atan2\"\nphi-deg = 100\n";
+  auto r = testing::Run(kExe + " fly --json --config " + (dir / "run.toml").string(), dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NEAR(nlohmann::json::parse(r.out)["range_m"].get<double>(), 13.8068, 1e-4);
+  std::ofstream(dir / "bad.toml") << "preset = \"coaster\"\nspin = 3\n";
+  r = testing::Run(kExe + " fly --config " + (dir / "bad.toml").string(), dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("unknown key 'spin'"), std::string::npos) << r.err;
+}
+
+struct BadCase {
+  const char* args;
+  int exit_code;
+  const char* message;
+};
+
+TEST(DiscsimCli, BadInputGivesAClearErrorAndLeavesNoFile) {
+  const BadCase cases[] = {
+      {"fly --mass -1", 2, "DiscParams.mass_kg = -1: must be a finite number > 0"},
+      {"fly --mass 0", 2, "mass_kg = 0"},
+      {"fly --radius 0", 2, "radius_m = 0"},
+      {"fly --thickness -0.001", 2, "thickness_m = -0.001"},
+      {"fly --spin-hz 0", 2, "spin_hz = 0"},
+      {"fly --model thesis --spin-hz 0", 2, "spin_hz = 0"},
+      {"fly --e 0", 2, "Coefficients.e = 0"},
+      {"fly --speed nan", 2, "--speed"},
+      {"fly --speed 12x", 2, "--speed"},
+      {"fly --preset frisbee", 2, "unknown preset 'frisbee'"},
+      {"fly --model newton", 2, "unknown model 'newton'"},
+      {"fly --integrator euler", 2, "unknown integrator 'euler'"},
+      {"fly --rtol 0", 2, "rtol"},
+      {"fly --coefficients missing.json", 1, "missing.json: cannot open"},
+      {"fly --model thesis --beta-deg 90", 1, "vertical velocity"},
+      {"fly --bogus 1", 2, "--bogus"},
+      {"sweep --phi 90:270", 2, "--phi-deg '90:270': a range needs exactly start:stop:step"},
+      {"sweep --phi 90:270:0", 2, "step must be > 0"},
+      {"sweep --beta 10,x", 2, "'x' is not a finite number"},
+      {"sweep --spin 0:100:50", 2, "spin_hz = 0"},
+      {"sweep --shard 3/2", 2, "--shard '3/2'"},
+      {"merge nothere.csv", 2, "nothere.csv"},
+      {"", 2, "subcommand"},
+  };
+  for (const BadCase& c : cases) {
+    const auto dir = testing::TempDir();
+    const std::string args = c.args;
+    const bool writes = args.rfind("fly", 0) == 0 || args.rfind("merge", 0) == 0;
+    const std::string out = (dir / "out.csv").string();
+    const std::string cmd = kExe + " " + args +
+                            (args.rfind("fly", 0) == 0 ? " --trajectory " + out : "") +
+                            (args.rfind("sweep", 0) == 0 || (writes && args.rfind("merge", 0) == 0)
+                                 ? " -o " + out
+                                 : "");
+    const auto r = testing::Run("cd " + dir.string() + " && " + cmd, dir);
+    EXPECT_EQ(r.exit_code, c.exit_code) << cmd << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << cmd << "\nstderr: " << r.err;
+    EXPECT_EQ(testing::CountFiles(dir), 0) << cmd << ": left a file behind";
+  }
+}
+
+TEST(DiscsimCli, FailedRunKeepsThePreviousOutput) {
+  const auto dir = testing::TempDir();
+  const std::string out = (dir / "traj.csv").string();
+  ASSERT_EQ(testing::Run(kExe + " fly --trajectory " + out, dir).exit_code, 0);
+  const std::string before = testing::Slurp(out);
+  EXPECT_EQ(testing::Run(kExe + " fly --model thesis --beta-deg 90 --trajectory " + out, dir).exit_code, 1);
+  EXPECT_EQ(testing::Slurp(out), before);
+}
+
+std::string Rows(const std::string& path) {
+  // The data rows only (metadata holds the command line, which differs between runs).
+  const TrackTable t = ReadTrackCsv(path);
+  std::string s;
+  for (const auto& r : t.rows) {
+    for (double v : r) s += FormatDouble(v) + ",";
+    s += "\n";
+  }
+  return s;
+}
+
+const char* kGrid = " sweep -q --preset ruellia --phi 90:270:5 --beta 0:60:4 --spin 500,1500 ";
+
+TEST(DiscsimCli, KilledSweepResumesToTheSameResult) {
+  const auto dir = testing::TempDir();
+  const std::string full = (dir / "full.csv").string(), part = (dir / "part.csv").string();
+  // 16,833 flights: about 2 s on one core, so a kill after 0.5 s lands mid-sweep.
+  const std::string kLongGrid = " sweep -q --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 ";
+  auto r = testing::Run(kExe + kLongGrid + "-o " + full, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // Kill a second run hard part way; what it finished stays in part.csv.partial.
+  r = testing::Run("timeout -s KILL 0.5 " + kExe + kLongGrid + "-j 1 -o " + part, dir);
+  ASSERT_TRUE(std::filesystem::exists(part + ".partial"));
+  EXPECT_FALSE(std::filesystem::exists(part));
+  // Without --resume the partial file is not overwritten.
+  r = testing::Run(kExe + kLongGrid + "-o " + part, dir);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  // A resumed run must describe the same sweep.
+  r = testing::Run(kExe + kLongGrid + "--cd 0.5 --resume -o " + part, dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("'c_d' differs"), std::string::npos) << r.err;
+  r = testing::Run(kExe + kLongGrid + "--resume -o " + part, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("resuming"), std::string::npos) << r.err;
+  EXPECT_EQ(Rows(part), Rows(full));
+  EXPECT_FALSE(std::filesystem::exists(part + ".partial"));
+}
+
+TEST(DiscsimCli, ShardsMergeToTheFullSweep) {
+  const auto dir = testing::TempDir();
+  const std::string full = (dir / "full.csv").string();
+  ASSERT_EQ(testing::Run(kExe + kGrid + "-o " + full, dir).exit_code, 0);
+  std::string shards;
+  for (int k = 1; k <= 3; ++k) {
+    const std::string s = (dir / ("s" + std::to_string(k) + ".csv")).string();
+    ASSERT_EQ(testing::Run(kExe + kGrid + "--shard " + std::to_string(k) + "/3 -o " + s, dir).exit_code, 0);
+    shards += " " + s;
+  }
+  const std::string merged = (dir / "merged.csv").string();
+  auto r = testing::Run(kExe + " merge" + shards + " -o " + merged, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Rows(merged), Rows(full));
+  auto table_part = [](const std::string& text) { return text.substr(text.find("beta0_deg,")); };
+  EXPECT_EQ(table_part(testing::Slurp(dir / "merged_best_phi.csv")),
+            table_part(testing::Slurp(dir / "full_best_phi.csv")));
+  // A missing shard and a doubled shard are refused, and nothing is written.
+  std::filesystem::remove(merged);
+  r = testing::Run(kExe + " merge " + (dir / "s1.csv").string() + " " + (dir / "s2.csv").string() +
+                       " -o " + merged, dir);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("flights missing"), std::string::npos) << r.err;
+  r = testing::Run(kExe + " merge" + shards + " " + (dir / "s2.csv").string() + " -o " + merged, dir);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("given twice"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(merged));
+}
+
+}  // namespace
+}  // namespace disc

@@ -1,0 +1,74 @@
+#include "apps/common/track_csv.h"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "model/error.h"
+#include "test_util.h"
+
+namespace disc {
+namespace {
+
+TEST(TrackCsv, RoundTripKeepsMetadataAndFullPrecision) {
+  TrackTable t;
+  t.metadata = {{"tool", "test"}, {"fps", "2000"}};
+  t.columns = {"t_s", "x_m", "y_m"};
+  t.rows = {{0, 0.1, 1.0 / 3.0}, {0.0005, 0.2000000000000001, -1e-300}};
+  const auto dir = testing::TempDir();
+  const std::string p = (dir / "t.csv").string();
+  WriteTrackCsv(p, t);
+  const TrackTable u = ReadTrackCsv(p);
+  EXPECT_EQ(u.Meta("fps"), "2000");
+  EXPECT_EQ(u.columns, t.columns);
+  ASSERT_EQ(u.rows.size(), 2u);
+  EXPECT_EQ(u.rows[0][2], 1.0 / 3.0);
+  EXPECT_EQ(u.rows[1][1], 0.2000000000000001);
+  EXPECT_EQ(u.rows[1][2], -1e-300);
+  EXPECT_EQ(u.row_lines[1], 5);
+  ValidateTrack(u);
+}
+
+void ExpectError(const std::string& text, const std::string& needle) {
+  std::istringstream in(text);
+  try {
+    const TrackTable t = ReadTrackCsv(in, "f.csv");
+    ValidateTrack(t, 2);
+    ADD_FAILURE() << "no error; expected " << needle;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrackCsv, BadInputNamesFileAndLine) {
+  ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,nan,2\n", "f.csv:3: column x_m: expected a finite number, got \"nan\"");
+  ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,1.5x,2\n", "f.csv:3: column x_m");
+  ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,1\n", "f.csv:3: expected 3 fields, got 2");
+  ExpectError("t_s,x_m,y_m\n0,1,2\n0,1,2\n", "f.csv:3: t_s must increase strictly");
+  ExpectError("t_s,x_m\n0,1\n1,2\n", "missing column y_m");
+  ExpectError("t_s,x_m,y_m\n0,1,2\n", "too few points: 1");
+  ExpectError("", "no header row");
+  ExpectError("t_s,x_m,x_m\n", "duplicate column x_m");
+  ExpectError("t_s,x_m,y_m\n0,1,inf\n1,2,3\n", "f.csv:2: column y_m");
+}
+
+TEST(TrackCsv, ReadsTheRealSeedTrack) {
+  const TrackTable t = ReadTrackCsv("/work/shared/data/ruellia_seed_track_2000fps.csv");
+  ValidateTrack(t, 10);
+  EXPECT_EQ(t.rows.size(), 119u);  // 121 lines: one metadata line, the header
+  EXPECT_EQ(t.columns.size(), 3u);
+}
+
+TEST(TrackCsv, LocaleIndependentNumbers) {
+  double v;
+  EXPECT_TRUE(ParseFiniteDouble("1.5e-3", &v));
+  EXPECT_EQ(v, 1.5e-3);
+  EXPECT_TRUE(ParseFiniteDouble("+2", &v));
+  EXPECT_FALSE(ParseFiniteDouble("1,5", &v));
+  EXPECT_FALSE(ParseFiniteDouble("", &v));
+  EXPECT_FALSE(ParseFiniteDouble("nan", &v));
+  EXPECT_FALSE(ParseFiniteDouble("1e400", &v));
+}
+
+}  // namespace
+}  // namespace disc
