@@ -1,0 +1,528 @@
+#include "apps/discfit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <iomanip>
+#include <map>
+#include <ostream>
+#include <set>
+#include <sstream>
+
+#include "apps/common/atomic_file.h"
+#include "apps/common/coefficients_json.h"
+#include "apps/common/track_csv.h"
+#include "model/error.h"
+
+namespace disc {
+namespace {
+
+using nlohmann::json;
+
+std::vector<std::string> Split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else if (c != ' ') {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+struct ColumnMap {
+  std::string t = "t_s", x = "x_m", y = "y_m", z = "z_m";
+  bool z_explicit = false;
+};
+
+ColumnMap ParseColumns(const std::string& spec) {
+  ColumnMap m;
+  if (spec.empty()) return m;
+  std::set<std::string> seen;
+  for (const std::string& item : Split(spec, ',')) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size()) {
+      throw InvalidArgument("--columns '" + spec + "': item '" + item +
+                            "' must be NAME=COLUMN with NAME one of t, x, y, z");
+    }
+    const std::string key = item.substr(0, eq), col = item.substr(eq + 1);
+    if (!seen.insert(key).second) {
+      throw InvalidArgument("--columns '" + spec + "': '" + key + "' given twice");
+    }
+    if (key == "t") {
+      m.t = col;
+    } else if (key == "x") {
+      m.x = col;
+    } else if (key == "y") {
+      m.y = col;
+    } else if (key == "z") {
+      m.z = col;
+      m.z_explicit = true;
+    } else {
+      throw InvalidArgument("--columns '" + spec + "': unknown name '" + key +
+                            "' (expected t, x, y or z)");
+    }
+  }
+  return m;
+}
+
+void ParseUnits(const std::string& spec, double* length, double* time) {
+  *length = 1.0;
+  *time = 1.0;
+  if (spec.empty()) return;
+  bool have_length = false, have_time = false;
+  for (std::string item : Split(spec, ',')) {
+    const auto eq = item.find('=');
+    if (eq != std::string::npos) item = item.substr(eq + 1);  // accept length=cm,time=ms
+    const std::map<std::string, double> lengths = {{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}};
+    const std::map<std::string, double> times = {{"s", 1.0}, {"ms", 0.001}};
+    if (lengths.count(item) && !have_length) {
+      *length = lengths.at(item);
+      have_length = true;
+    } else if (times.count(item) && !have_time) {
+      *time = times.at(item);
+      have_time = true;
+    } else {
+      throw InvalidArgument("--units '" + spec + "': '" + item +
+                            "' is not a length unit (m, cm, mm) or time unit (s, ms), or repeats one");
+    }
+  }
+}
+
+std::string Fmt(double v, int prec = 6) {
+  std::ostringstream s;
+  s << std::setprecision(prec) << v;
+  return s.str();
+}
+
+std::string Stem(const std::string& path) {
+  std::string base = path.substr(path.find_last_of('/') + 1);
+  const auto dot = base.find_last_of('.');
+  if (dot != std::string::npos && dot > 0) base = base.substr(0, dot);
+  return base;
+}
+
+double MedianDt(const Track& t) {
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < t.t_s.size(); ++i) dt.push_back(t.t_s[i] - t.t_s[i - 1]);
+  std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+  return dt[dt.size() / 2];
+}
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json MatrixJson(const Eigen::MatrixXd& m) {
+  json a = json::array();
+  for (int i = 0; i < m.rows(); ++i) {
+    json row = json::array();
+    for (int j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    a.push_back(row);
+  }
+  return a;
+}
+
+json BallisticJson(const BallisticEstimate& b) {
+  json j = {{"valid", b.valid},
+            {"k_D_per_m", b.k_d_per_m},
+            {"k_M_per_m", b.k_m_per_m},
+            {"C_D", b.c_d},
+            {"C_M", b.c_m},
+            {"windows", b.windows}};
+  if (b.k_d_spread_per_m > 0 || b.k_m_spread_per_m > 0) {
+    j["k_D_half_iqr_per_m"] = b.k_d_spread_per_m;
+    j["k_M_half_iqr_per_m"] = b.k_m_spread_per_m;
+  }
+  if (b.speed_m_s > 0) j["mean_speed_m_s"] = b.speed_m_s;
+  if (b.noise_m > 0) j["noise_estimate_m"] = b.noise_m;
+  if (!b.note.empty()) j["note"] = b.note;
+  return j;
+}
+
+CoefficientEntry Entry(const CoefficientEstimate& c) {
+  CoefficientEntry e;
+  e.value = c.value;
+  e.std_error = c.identifiable ? c.std_error : -1;
+  e.fitted = c.fitted;
+  e.identifiable = c.identifiable;
+  e.note = c.note;
+  return e;
+}
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace
+
+Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default) {
+  const ColumnMap cm = ParseColumns(o.columns);
+  double lscale = 1, tscale = 1;
+  ParseUnits(o.units, &lscale, &tscale);
+  const TrackTable table = ReadTrackCsv(path);
+  for (const std::string* c : {&cm.t, &cm.x, &cm.y}) {
+    if (!table.HasColumn(*c)) {
+      throw InputError(path, 0, "missing column " + *c + " (columns are: " + [&] {
+        std::string s;
+        for (const auto& n : table.columns) s += (s.empty() ? "" : ",") + n;
+        return s;
+      }() + "; map them with --columns t=...,x=...,y=...)");
+    }
+  }
+  bool has_z = false;
+  if (o.dims == "3") {
+    if (!table.HasColumn(cm.z)) throw InputError(path, 0, "--dims 3: missing column " + cm.z);
+    has_z = true;
+  } else if (o.dims == "auto") {
+    if (cm.z_explicit && !table.HasColumn(cm.z)) {
+      throw InputError(path, 0, "missing column " + cm.z + " (mapped with --columns z=...)");
+    }
+    has_z = table.HasColumn(cm.z);
+  } else if (o.dims != "2") {
+    throw InvalidArgument("--dims '" + o.dims + "': expected auto, 2 or 3");
+  }
+  const int it = table.Column(cm.t), ix = table.Column(cm.x), iy = table.Column(cm.y);
+  const int iz = has_z ? table.Column(cm.z) : -1;
+  Track t;
+  t.name = path;
+  t.has_z = has_z;
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    const auto& row = table.rows[r];
+    const double time = row[it] * tscale;
+    const long line = r < table.row_lines.size() ? table.row_lines[r] : 0;
+    if (!t.t_s.empty() && !(time > t.t_s.back())) {
+      throw InputError(path, line,
+                       "column " + cm.t + ": time " + Fmt(row[it], 10) +
+                           " is not after the previous row's: time must be strictly increasing");
+    }
+    t.t_s.push_back(time);
+    t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
+  }
+  if (t.t_s.size() < o.min_points) {
+    throw InputError(path, 0, std::to_string(t.t_s.size()) + " samples: need at least " +
+                                  std::to_string(o.min_points) + " (--min-points)");
+  }
+  const std::string spin = table.Meta("spin_hz");
+  if (!spin.empty()) {
+    double v = 0;
+    if (!ParseFiniteDouble(spin, &v) || !(v > 0)) {
+      throw InputError(path, 0, "metadata spin_hz: expected a number > 0, got \"" + spin + "\"");
+    }
+    t.spin_hz = v;
+    t.spin_source = "metadata spin_hz";
+  } else {
+    t.spin_hz = spin_hz_default;
+  }
+  return t;
+}
+
+int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
+  if (o.tracks.empty()) throw InvalidArgument("no track files given");
+  if (o.output.empty()) throw InvalidArgument("--output: a coefficient JSON path is required");
+
+  // Morphology, air and start values: the preset, then explicit options.
+  FlightSpec preset = Preset(o.preset);
+  FitOptions fo;
+  fo.formulation = ParseFormulation(o.model);
+  fo.disc = preset.model.disc;
+  fo.air = preset.model.air;
+  fo.start = preset.model.coef;
+  std::vector<std::string> morph_notes;
+  if (o.mass_kg != 0) fo.disc.mass_kg = o.mass_kg;
+  if (o.radius_m != 0) fo.disc.radius_m = o.radius_m;
+  if (o.thickness_m != 0) fo.disc.thickness_m = o.thickness_m;
+  if (o.spin_hz != 0) fo.disc.spin_hz = o.spin_hz;
+  if (o.rho_kg_m3 != 0) fo.air.rho_kg_m3 = o.rho_kg_m3;
+  if (o.c_d != 0) fo.start.c_d = o.c_d;
+  if (o.c_m_given) fo.start.c_m = o.c_m;
+  if (o.e != 0) fo.start.e = o.e;
+  const bool morph_from_preset = o.mass_kg == 0 || o.radius_m == 0 || o.thickness_m == 0;
+  fo.disc.Validate();  // an impossible morphology stops here, before anything is read or written
+  fo.air.Validate();
+  fo.fit_c_d = fo.fit_c_m = fo.fit_e = false;
+  if (o.fit != "none" && !o.fit.empty()) {
+    for (const std::string& c : Split(o.fit, ',')) {
+      if (c == "C_D" || c == "c_d" || c == "CD") {
+        fo.fit_c_d = true;
+      } else if (c == "C_M" || c == "c_m" || c == "CM") {
+        fo.fit_c_m = true;
+      } else if (c == "e") {
+        fo.fit_e = true;
+      } else {
+        throw InvalidArgument("--fit '" + o.fit + "': unknown coefficient '" + c +
+                              "' (expected C_D, C_M, e or none)");
+      }
+    }
+  }
+  fo.ballistic_start = o.ballistic_start;
+  fo.orientation = ParseOrientationMode(o.orientation);
+  fo.spin_sense = ParseSpinSense(o.spin_sense);
+  fo.alpha0_rad = o.alpha0_deg * kDegToRad;
+  fo.phi0_given = o.phi0_given;
+  fo.phi0_rad = o.phi0_deg * kDegToRad;
+  fo.fit_spin = o.fit_spin;
+  fo.loss = ParseLossKind(o.loss);
+  fo.loss_scale_m = o.loss_scale_m;
+  fo.rtol = o.rtol;
+  fo.max_iterations = o.max_iterations;
+  fo.num_threads = o.threads;
+  fo.min_points = o.min_points;
+  fo.max_relative_stderr = o.max_relative_stderr;
+  fo.Validate();
+
+  // Tracks.
+  std::vector<Track> tracks;
+  for (const std::string& path : o.tracks) {
+    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz);
+    if (t.spin_source.empty()) {
+      t.spin_source = o.spin_hz != 0 ? "option --spin-hz" : "preset " + o.preset;
+    }
+    tracks.push_back(std::move(t));
+  }
+  if (tracks.size() > 1 && !o.allow_mixed_fps) {
+    double lo = 1e300, hi = 0;
+    std::string lo_name, hi_name;
+    for (const Track& t : tracks) {
+      const double dt = MedianDt(t);
+      if (dt < lo) lo = dt, lo_name = t.name;
+      if (dt > hi) hi = dt, hi_name = t.name;
+    }
+    if (hi > lo * 1.01) {
+      throw InvalidArgument("tracks of different frame rates: " + lo_name + " at " +
+                            Fmt(1.0 / lo, 5) + " frames/s, " + hi_name + " at " +
+                            Fmt(1.0 / hi, 5) +
+                            " frames/s; fit them separately or pass --allow-mixed-fps");
+    }
+  }
+  // Residual file names, decided before the fit so that a clash fails early.
+  std::vector<std::string> res_paths;
+  if (!o.residuals_dir.empty()) {
+    std::set<std::string> used;
+    for (std::size_t i = 0; i < tracks.size(); ++i) {
+      std::string name = Stem(o.tracks[i]) + "_residuals.csv";
+      if (!used.insert(name).second) {
+        name = std::to_string(i + 1) + "_" + name;
+        used.insert(name);
+      }
+      res_paths.push_back(o.residuals_dir + "/" + name);
+    }
+  }
+
+  const FitResult r = FitTracks(tracks, fo);
+
+  // ---------------------------------------------------------------- summary on stdout
+  if (!o.quiet) {
+    out << "discfit " << DISC_VERSION << ": " << tracks.size() << " track(s), model "
+        << FormulationName(fo.formulation) << ", jacobian " << r.jacobian << ", loss "
+        << LossKindName(fo.loss) << "\n";
+    out << "morphology: mass " << Fmt(fo.disc.mass_kg) << " kg, radius " << Fmt(fo.disc.radius_m)
+        << " m, thickness " << Fmt(fo.disc.thickness_m) << " m"
+        << (morph_from_preset ? " (from preset " + o.preset +
+                                    "; the tracks do not record mass or size)"
+                              : " (from options)")
+        << "\n";
+    for (const Track& t : tracks) {
+      if (t.spin_source.rfind("metadata", 0) != 0 && !fo.fit_spin) {
+        out << "note: " << t.name << " has no spin_hz metadata: spin " << Fmt(t.spin_hz)
+            << " Hz assumed (" << t.spin_source << ")\n";
+      }
+    }
+    out << "\n"
+        << std::left << std::setw(6) << "coef" << std::right << std::setw(12) << "value"
+        << std::setw(12) << "stderr" << std::setw(26) << "95% interval" << std::setw(12)
+        << "ballistic" << std::setw(12) << "start" << "  status\n";
+    const CoefficientEstimate* cs[3] = {&r.c_d, &r.c_m, &r.e};
+    const double ball[3] = {r.ballistic.c_d, r.ballistic.c_m, NAN};
+    const double start[3] = {r.start.c_d, r.start.c_m, r.start.e};
+    for (int i = 0; i < 3; ++i) {
+      const CoefficientEstimate& c = *cs[i];
+      const bool se = c.identifiable && c.std_error >= 0;
+      out << std::left << std::setw(6) << c.name << std::right << std::setw(12) << Fmt(c.value, 5)
+          << std::setw(12) << (se ? Fmt(c.std_error, 3) : "-") << std::setw(26)
+          << (se ? "[" + Fmt(c.ci95_low, 5) + ", " + Fmt(c.ci95_high, 5) + "]" : "-")
+          << std::setw(12) << (std::isfinite(ball[i]) && r.ballistic.valid ? Fmt(ball[i], 4) : "-")
+          << std::setw(12) << Fmt(start[i], 4) << "  "
+          << (!c.fitted ? "fixed" : c.identifiable ? "fitted" : "NOT IDENTIFIABLE") << "\n";
+      if (c.fitted && !c.identifiable) out << "      " << c.note << "\n";
+    }
+    if (r.cov_names.size() > 1) {
+      out << "\ncorrelation:";
+      for (const auto& n : r.cov_names) out << std::setw(9) << n;
+      out << "\n";
+      for (int a = 0; a < r.correlation.rows(); ++a) {
+        out << std::setw(12) << r.cov_names[a];
+        for (int b = 0; b < r.correlation.cols(); ++b) out << std::setw(9) << Fmt(r.correlation(a, b), 3);
+        out << "\n";
+      }
+    }
+    out << "\nballistic route (thesis §3.1, A = 2 r d = " << Fmt(2 * fo.disc.radius_m * fo.disc.thickness_m)
+        << " m^2): k_D = " << Fmt(r.ballistic.k_d_per_m, 4) << " 1/m, k_M = "
+        << Fmt(r.ballistic.k_m_per_m, 4) << " 1/m -> C_D = " << Fmt(r.ballistic.c_d, 4)
+        << ", C_M = " << Fmt(r.ballistic.c_m, 4) << " (" << r.ballistic.note << ")\n";
+    out << "\n" << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
+        << std::setw(5) << "dim" << std::setw(12) << "rms_m" << std::setw(12) << "max_m"
+        << std::setw(9) << "V0_m_s" << std::setw(9) << "elev_deg" << std::setw(10) << "spin_hz"
+        << std::setw(10) << "alpha0" << std::setw(9) << "phi0" << "  sense\n";
+    for (const TrackFit& t : r.tracks) {
+      const double elev = std::atan2(t.v0.y(), std::hypot(t.v0.x(), t.v0.z())) / kDegToRad;
+      std::string name = t.name.size() > 39 ? "..." + t.name.substr(t.name.size() - 36) : t.name;
+      out << std::left << std::setw(40) << name << std::right << std::setw(7) << t.n_points
+          << std::setw(5) << t.dims << std::setw(12) << Fmt(t.rms_residual_m, 3) << std::setw(12)
+          << Fmt(t.max_residual_m, 3) << std::setw(9) << Fmt(t.v0.norm(), 4) << std::setw(9)
+          << Fmt(elev, 4) << std::setw(10) << Fmt(t.spin_hz, 5) << std::setw(10)
+          << Fmt(t.alpha0_rad / kDegToRad, 3) << std::setw(9) << Fmt(t.phi0_rad / kDegToRad, 4)
+          << "  " << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)")
+          << "\n";
+      if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
+    }
+    out << "\nresidual scale " << Fmt(r.residual_sigma_m, 3) << " m per coordinate, RMS "
+        << Fmt(r.rms_residual_m, 3) << " m over all tracks; " << r.num_residuals
+        << " residuals, " << r.num_parameters << " free parameters; " << r.iterations
+        << " iterations, " << Fmt(r.solve_time_s, 3) << " s\n";
+    for (const auto& n : r.notes) out << "note: " << n << "\n";
+    out << (r.converged ? "converged: yes" : "converged: NO") << " (" << r.termination << ")\n";
+  }
+  if (!r.converged) {
+    err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
+    if (!o.keep_unconverged) {
+      err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
+             "raise --max-iterations\n";
+      return 1;
+    }
+    err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
+  }
+
+  // ---------------------------------------------------------------- outputs
+  CoefficientFile cf;
+  cf.c_d = Entry(r.c_d);
+  cf.c_m = Entry(r.c_m);
+  cf.e = Entry(r.e);
+  cf.has_disc = true;
+  cf.disc = fo.disc;
+  if (!r.tracks.empty()) cf.disc.spin_hz = r.tracks.front().spin_hz;
+  cf.has_air = true;
+  cf.air = fo.air;
+  cf.model = FormulationName(fo.formulation);
+  cf.converged = r.converged;
+  json tracks_json = json::array();
+  for (std::size_t i = 0; i < r.tracks.size(); ++i) {
+    const TrackFit& t = r.tracks[i];
+    json tj = {{"file", t.name},
+               {"rms_residual_m", t.rms_residual_m},
+               {"max_residual_m", t.max_residual_m},
+               {"n_points", t.n_points},
+               {"dims", t.dims},
+               {"t0_s", t.t0_s},
+               {"r0_m", Vec(t.r0)},
+               {"v0_m_s", Vec(t.v0)},
+               {"speed0_m_s", t.v0.norm()},
+               {"n0", Vec(t.n0)},
+               {"alpha0_deg", t.alpha0_rad / kDegToRad},
+               {"phi0_deg", t.phi0_rad / kDegToRad},
+               {"orientation_fitted", t.orientation_fitted},
+               {"spin_hz", t.spin_hz},
+               {"spin_source", t.spin_source},
+               {"spin_sense", SpinSenseName(t.spin_sense)},
+               {"ballistic", BallisticJson(t.ballistic)}};
+    if (t.spin_stderr_hz >= 0) tj["spin_stderr_hz"] = t.spin_stderr_hz;
+    if (!t.spin_sense_note.empty()) tj["spin_sense_note"] = t.spin_sense_note;
+    if (!res_paths.empty()) tj["residuals_csv"] = res_paths[i];
+    tracks_json.push_back(tj);
+  }
+  json extra;
+  extra["tracks"] = tracks_json;
+  extra["covariance"] = {{"parameters", r.cov_names}, {"matrix", MatrixJson(r.covariance)}};
+  extra["correlation"] = {{"parameters", r.cov_names}, {"matrix", MatrixJson(r.correlation)}};
+  extra["ballistic"] = BallisticJson(r.ballistic);
+  extra["ballistic"]["area_m2"] = 2 * fo.disc.radius_m * fo.disc.thickness_m;
+  extra["ballistic"]["method"] =
+      "thesis §3.1: local quadratic fits, k = a/V^2 along/across v after removing gravity, "
+      "C = 2 m k / (rho A), A = 2 r d";
+  extra["start"] = {{"C_D", r.start.c_d},
+                    {"C_M", r.start.c_m},
+                    {"e", r.start.e},
+                    {"source", fo.ballistic_start ? "ballistic estimates for fitted C_D, C_M; "
+                                                    "preset/options otherwise"
+                                                  : "preset/options"}};
+  extra["fit"] = {{"converged", r.converged},
+                  {"termination", r.termination},
+                  {"iterations", r.iterations},
+                  {"initial_cost", r.initial_cost},
+                  {"final_cost", r.final_cost},
+                  {"num_residuals", r.num_residuals},
+                  {"num_parameters", r.num_parameters},
+                  {"residual_sigma_m", r.residual_sigma_m},
+                  {"rms_residual_m", r.rms_residual_m},
+                  {"jacobian", r.jacobian},
+                  {"solve_time_s", r.solve_time_s},
+                  {"notes", r.notes}};
+  extra["disc_source"] = morph_from_preset ? "preset " + o.preset + " (tracks carry no mass or size)"
+                                           : "options";
+  extra["options"] = {{"model", o.model},
+                      {"preset", o.preset},
+                      {"fit", o.fit},
+                      {"orientation", o.orientation},
+                      {"spin_sense", o.spin_sense},
+                      {"fit_spin", o.fit_spin},
+                      {"loss", o.loss},
+                      {"loss_scale_m", o.loss_scale_m},
+                      {"rtol", o.rtol},
+                      {"max_iterations", o.max_iterations},
+                      {"columns", o.columns},
+                      {"units", o.units},
+                      {"dims", o.dims},
+                      {"ballistic_start", o.ballistic_start},
+                      {"max_relative_stderr", o.max_relative_stderr}};
+  extra["provenance"] = {{"tool", "discfit"},
+                         {"version", DISC_VERSION},
+                         {"command", o.command_line},
+                         {"tracks", o.tracks},
+                         {"time_utc", UtcNow()}};
+  cf.extra = extra;
+
+  if (!res_paths.empty()) {
+    EnsureDirectory(o.residuals_dir);
+    for (std::size_t i = 0; i < r.tracks.size(); ++i) {
+      const TrackFit& t = r.tracks[i];
+      TrackTable tab;
+      tab.SetMeta("tool", std::string("discfit ") + DISC_VERSION);
+      tab.SetMeta("source", t.name);
+      tab.SetMeta("model", FormulationName(fo.formulation));
+      tab.SetMeta("C_D", FormatDouble(r.c_d.value));
+      tab.SetMeta("C_M", FormatDouble(r.c_m.value));
+      tab.SetMeta("e", FormatDouble(r.e.value));
+      tab.SetMeta("rms_residual_m", FormatDouble(t.rms_residual_m));
+      tab.SetMeta("converged", r.converged ? "true" : "false");
+      const int d = t.dims;
+      const char* axes[3] = {"x", "y", "z"};
+      tab.columns.push_back("t_s");
+      for (const char* kind : {"obs", "pred", "res"}) {
+        for (int k = 0; k < d; ++k) tab.columns.push_back(std::string(axes[k]) + "_" + kind + "_m");
+      }
+      tab.columns.push_back("res_m");
+      for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+        std::vector<double> row = {t.t_s[k]};
+        for (int a = 0; a < d; ++a) row.push_back(t.observed[k][a]);
+        for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a]);
+        for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a] - t.observed[k][a]);
+        row.push_back((t.predicted[k] - t.observed[k]).norm());
+        tab.rows.push_back(row);
+      }
+      WriteTrackCsv(res_paths[i], tab);
+    }
+  }
+  WriteCoefficientFile(o.output, cf);
+  if (!o.quiet) out << "wrote " << o.output << "\n";
+  return 0;  // converged, or unconverged and kept on request
+}
+
+}  // namespace disc

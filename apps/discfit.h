@@ -1,0 +1,58 @@
+// discfit: fits C_D, C_M and e to tracked flights by shooting the disc model (issue 3).
+// discfit_main.cc parses the command line into DiscfitOptions and calls RunDiscfit.
+#pragma once
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "fitting/fit.h"
+
+namespace disc {
+
+struct DiscfitOptions {
+  std::vector<std::string> tracks;  // track CSV paths
+  std::string output;               // coefficient JSON (required)
+  std::string residuals_dir;        // per-track residual CSVs; empty: none
+  // Input mapping: logical name -> source column, "t=time,x=x,y=y[,z=z]"; empty: t_s,x_m,y_m(,z_m).
+  std::string columns;
+  std::string units;  // "LENGTH[,TIME]", LENGTH in m|cm|mm, TIME in s|ms; empty: m,s
+  std::string dims = "auto";  // auto (3-D when a z column is present) | 2 | 3
+  std::string model = "vector";
+  std::string preset = "ruellia";
+  double mass_kg = 0, radius_m = 0, thickness_m = 0, spin_hz = 0;  // 0: from the preset
+  double rho_kg_m3 = 0;  // 0: from the preset
+  std::string fit = "C_D,C_M,e";  // coefficients to fit; the rest fixed
+  double c_d = 0, c_m = 0, e = 0;  // start/fixed values; 0: the preset's (c_m: use c_m_given)
+  bool c_m_given = false;
+  bool ballistic_start = true;
+  std::string orientation = "auto";  // auto|fit|fixed
+  std::string spin_sense = "backspin";
+  double alpha0_deg = 0;
+  bool phi0_given = false;
+  double phi0_deg = 270;
+  bool fit_spin = false;
+  std::string loss = "none";
+  double loss_scale_m = 1e-3;
+  double rtol = 1e-8;
+  int max_iterations = 200;
+  int threads = 1;
+  std::size_t min_points = 10;
+  double max_relative_stderr = 1.0;
+  bool allow_mixed_fps = false;
+  bool keep_unconverged = false;
+  bool quiet = false;  // no summary table
+  std::string command_line;  // for provenance
+};
+
+// Reads the tracks, fits, writes the residual CSVs and the coefficient JSON (atomically, only
+// after a successful fit) and prints the summary to `out`. Returns 0 on success, 1 when the fit
+// did not converge (then nothing is written unless keep_unconverged). Throws disc::Error
+// (InvalidArgument, InputError with path:line, FitError) on bad input; nothing is written then.
+int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err);
+
+// Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
+// `spin_hz_default` is used when the file has no `# spin_hz:` metadata line.
+Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options, double spin_hz_default);
+
+}  // namespace disc

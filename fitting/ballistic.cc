@@ -1,0 +1,184 @@
+#include "fitting/ballistic.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+
+#include "model/error.h"
+
+namespace disc {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + m, v.end());
+  double med = v[m];
+  if (v.size() % 2 == 0) {
+    med = 0.5 * (med + *std::max_element(v.begin(), v.begin() + m));
+  }
+  return med;
+}
+
+double HalfIqr(std::vector<double> v) {
+  if (v.size() < 2) return 0;
+  std::sort(v.begin(), v.end());
+  const auto q = [&](double p) {
+    const double x = p * (v.size() - 1);
+    const std::size_t i = static_cast<std::size_t>(x);
+    const double f = x - i;
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+  };
+  return 0.5 * (q(0.75) - q(0.25));
+}
+
+}  // namespace
+
+double PolyFit::Value(double t) const { return Derivative(t, 0); }
+
+double PolyFit::Derivative(double t, int order) const {
+  const double s = t - t_ref;
+  double sum = 0;
+  for (int k = static_cast<int>(c.size()) - 1; k >= order; --k) {
+    double f = 1;
+    for (int j = 0; j < order; ++j) f *= (k - j);
+    sum = sum * s + f * c[k];
+  }
+  return sum;
+}
+
+PolyFit FitPolynomial(const std::vector<double>& t, const std::vector<double>& y, int degree,
+                      double t_ref) {
+  const std::size_t n = t.size();
+  if (n != y.size() || n < static_cast<std::size_t>(degree) + 2) {
+    throw InvalidArgument("FitPolynomial: " + std::to_string(n) + " points: need at least " +
+                          std::to_string(degree + 2) + " for degree " + std::to_string(degree));
+  }
+  double span = 0;
+  for (double ti : t) span = std::max(span, std::abs(ti - t_ref));
+  if (!(span > 0)) span = 1;
+  std::vector<char> use(n, 1);
+  PolyFit fit;
+  fit.t_ref = t_ref;
+  for (int round = 0; round < 4; ++round) {
+    std::size_t m = 0;
+    for (char u : use) m += u;
+    if (m < static_cast<std::size_t>(degree) + 2) break;
+    Eigen::MatrixXd a(m, degree + 1);
+    Eigen::VectorXd b(m);
+    for (std::size_t i = 0, row = 0; i < n; ++i) {
+      if (!use[i]) continue;
+      const double s = (t[i] - t_ref) / span;  // scaled for conditioning
+      double p = 1;
+      for (int k = 0; k <= degree; ++k, p *= s) a(row, k) = p;
+      b[row++] = y[i];
+    }
+    const Eigen::VectorXd cs = a.colPivHouseholderQr().solve(b);
+    fit.c.resize(degree + 1);
+    for (int k = 0; k <= degree; ++k) fit.c[k] = cs[k] / std::pow(span, k);
+    std::vector<double> res(n), abs_in;
+    for (std::size_t i = 0; i < n; ++i) {
+      res[i] = y[i] - fit.Value(t[i]);
+      if (use[i]) abs_in.push_back(std::abs(res[i]));
+    }
+    fit.sigma = 1.4826 * Median(abs_in);
+    if (round == 3) break;
+    bool changed = false;
+    const double limit = std::max(4.0 * fit.sigma, 1e-12);
+    for (std::size_t i = 0; i < n; ++i) {
+      const char u = std::abs(res[i]) <= limit;
+      if (u != use[i]) changed = true;
+      use[i] = u;
+    }
+    if (!changed) break;
+  }
+  fit.outliers = 0;
+  for (char u : use) fit.outliers += !u;
+  return fit;
+}
+
+BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
+                                    const std::vector<Eigen::Vector3d>& r_m, bool has_z,
+                                    const DiscParams& disc, const AirParams& air,
+                                    double spin_axis_sign) {
+  BallisticEstimate b;
+  const std::size_t n = t_s.size();
+  if (n < 6 || r_m.size() != n) {
+    b.note = "too few points for polynomial fits";
+    return b;
+  }
+  const int dims = has_z ? 3 : 2;
+  const double t0 = t_s.front();
+  auto coord = [&](std::size_t i0, std::size_t i1, int d) {
+    std::vector<double> tt(t_s.begin() + i0, t_s.begin() + i1), yy;
+    for (std::size_t i = i0; i < i1; ++i) yy.push_back(r_m[i][d]);
+    return std::make_pair(tt, yy);
+  };
+
+  // Initial state: a cubic (quadratic for short tracks) over the first 50 ms, at t0.
+  std::size_t m0 = 0;
+  while (m0 < n && t_s[m0] - t0 <= 0.05) ++m0;
+  m0 = std::max(m0, std::min<std::size_t>(n, 12));
+  const int deg0 = m0 >= 12 ? 3 : 2;
+  double noise2 = 0;
+  for (int d = 0; d < dims; ++d) {
+    const auto [tt, yy] = coord(0, m0, d);
+    const PolyFit p = FitPolynomial(tt, yy, deg0, t0);
+    b.r0[d] = p.Value(t0);
+    b.v0[d] = p.Derivative(t0, 1);
+    noise2 += p.sigma * p.sigma;
+  }
+  b.noise_m = std::sqrt(noise2 / dims);
+
+  // Windows of local quadratic fits: velocity and acceleration at each window's centre.
+  const std::size_t w = std::clamp<std::size_t>(n / 2, 9, 61);
+  const std::size_t stride = std::max<std::size_t>(1, w / 4);
+  std::vector<double> kd, km, speeds;
+  const Eigen::Vector3d g(0, -air.g_m_s2, 0);
+  for (std::size_t i0 = 0; i0 + w <= n; i0 += stride) {
+    const double tc = 0.5 * (t_s[i0] + t_s[i0 + w - 1]);
+    Eigen::Vector3d v = Eigen::Vector3d::Zero(), a = Eigen::Vector3d::Zero();
+    for (int d = 0; d < dims; ++d) {
+      const auto [tt, yy] = coord(i0, i0 + w, d);
+      const PolyFit p = FitPolynomial(tt, yy, 2, tc);
+      v[d] = p.Derivative(tc, 1);
+      a[d] = p.Derivative(tc, 2);
+    }
+    const double speed = v.norm();
+    if (!(speed > 0)) continue;
+    const Eigen::Vector3d u = v / speed;
+    const Eigen::Vector3d aero = a - g;  // thesis §3.1: subtract gravity
+    const double a_par = -aero.dot(u);    // deceleration along the velocity
+    const Eigen::Vector3d perp = aero + a_par * u;
+    // Direction of the Magnus force of the given sense at alpha 0 (n × v, MODEL.md §14.2).
+    const Eigen::Vector3d axis = spin_axis_sign * NormalFromAngles(v, 0.0, 270.0 * kDegToRad);
+    const Eigen::Vector3d m_dir = axis.cross(u);
+    double a_perp = perp.norm();
+    if (perp.dot(m_dir) < 0) a_perp = -a_perp;
+    kd.push_back(a_par / (speed * speed));
+    km.push_back(a_perp / (speed * speed));
+    speeds.push_back(speed);
+  }
+  if (kd.empty()) {
+    b.note = "no window for local polynomial fits";
+    return b;
+  }
+  b.windows = static_cast<int>(kd.size());
+  b.k_d_per_m = Median(kd);
+  b.k_m_per_m = Median(km);
+  b.k_d_spread_per_m = HalfIqr(kd);
+  b.k_m_spread_per_m = HalfIqr(km);
+  double s = 0;
+  for (double v : speeds) s += v;
+  b.speed_m_s = s / speeds.size();
+  // Thesis eqs. 3.1-3.4: |F| = m k V², C = |F| / (½ ρ V² A), with A = 2 r d (edge-on area).
+  const double area = 2.0 * disc.radius_m * disc.thickness_m;
+  b.c_d = 2.0 * disc.mass_kg * b.k_d_per_m / (air.rho_kg_m3 * area);
+  b.c_m = 2.0 * disc.mass_kg * b.k_m_per_m / (air.rho_kg_m3 * area);
+  b.valid = std::isfinite(b.c_d) && std::isfinite(b.c_m);
+  if (!b.valid) b.note = "non-finite ballistic estimate";
+  return b;
+}
+
+}  // namespace disc

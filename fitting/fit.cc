@@ -1,0 +1,888 @@
+#include "fitting/fit.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+#include "model/dynamics.h"
+#include "model/error.h"
+#include "model/rk.h"
+
+namespace disc {
+
+// ------------------------------------------------------------------------------ names, checks
+
+SpinSense ParseSpinSense(const std::string& name) {
+  if (name == "backspin") return SpinSense::kBackspin;
+  if (name == "topspin") return SpinSense::kTopspin;
+  if (name == "both") return SpinSense::kBoth;
+  throw InvalidArgument("spin sense '" + name + "': expected backspin, topspin or both");
+}
+std::string SpinSenseName(SpinSense s) {
+  switch (s) {
+    case SpinSense::kBackspin: return "backspin";
+    case SpinSense::kTopspin: return "topspin";
+    case SpinSense::kBoth: return "both";
+  }
+  return "?";
+}
+OrientationMode ParseOrientationMode(const std::string& name) {
+  if (name == "auto") return OrientationMode::kAuto;
+  if (name == "fit") return OrientationMode::kFit;
+  if (name == "fixed") return OrientationMode::kFixed;
+  throw InvalidArgument("orientation '" + name + "': expected auto, fit or fixed");
+}
+std::string OrientationModeName(OrientationMode m) {
+  switch (m) {
+    case OrientationMode::kAuto: return "auto";
+    case OrientationMode::kFit: return "fit";
+    case OrientationMode::kFixed: return "fixed";
+  }
+  return "?";
+}
+LossKind ParseLossKind(const std::string& name) {
+  if (name == "none") return LossKind::kNone;
+  if (name == "huber") return LossKind::kHuber;
+  if (name == "cauchy") return LossKind::kCauchy;
+  throw InvalidArgument("loss '" + name + "': expected none, huber or cauchy");
+}
+std::string LossKindName(LossKind k) {
+  switch (k) {
+    case LossKind::kNone: return "none";
+    case LossKind::kHuber: return "huber";
+    case LossKind::kCauchy: return "cauchy";
+  }
+  return "?";
+}
+
+namespace {
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+}  // namespace
+
+void Track::Validate(std::size_t min_points) const {
+  const std::string who = "track " + (name.empty() ? std::string("(unnamed)") : name);
+  if (t_s.size() != r_m.size()) {
+    throw InvalidArgument(who + ": " + std::to_string(t_s.size()) + " times but " +
+                          std::to_string(r_m.size()) + " positions");
+  }
+  if (t_s.size() < min_points) {
+    throw InvalidArgument(who + ": " + std::to_string(t_s.size()) +
+                          " points: must be >= " + std::to_string(min_points));
+  }
+  for (std::size_t i = 0; i < t_s.size(); ++i) {
+    if (!std::isfinite(t_s[i]) || !r_m[i].allFinite()) {
+      throw InvalidArgument(who + ": sample " + std::to_string(i) + " is not finite");
+    }
+    if (i > 0 && !(t_s[i] > t_s[i - 1])) {
+      throw InvalidArgument(who + ": t_s[" + std::to_string(i) + "] = " + Num(t_s[i]) +
+                            ": time must be strictly increasing");
+    }
+  }
+  if (!(spin_hz >= 0) || !std::isfinite(spin_hz)) {
+    throw InvalidArgument(who + ": spin_hz = " + Num(spin_hz) + ": must be >= 0 (0 = default)");
+  }
+}
+
+void FitOptions::Validate() const {
+  disc.Validate();
+  air.Validate();
+  auto need = [](bool ok, const std::string& field, double v, const std::string& rule) {
+    if (!ok) throw InvalidArgument("FitOptions." + field + " = " + Num(v) + ": " + rule);
+  };
+  need(std::isfinite(start.c_d) && start.c_d > 0, "start.c_d", start.c_d, "must be > 0");
+  need(std::isfinite(start.c_m), "start.c_m", start.c_m, "must be finite");
+  need(start.e > 0 && start.e <= 1, "start.e", start.e, "must be in (0, 1]");
+  need(std::isfinite(alpha0_rad) && std::abs(alpha0_rad) < kPi / 2, "alpha0_rad", alpha0_rad,
+       "must be in (-pi/2, pi/2)");
+  need(std::isfinite(phi0_rad), "phi0_rad", phi0_rad, "must be finite");
+  need(loss_scale_m > 0 && std::isfinite(loss_scale_m), "loss_scale_m", loss_scale_m,
+       "must be > 0");
+  need(rtol > 0 && rtol < 1, "rtol", rtol, "must be in (0, 1)");
+  need(atol > 0 && std::isfinite(atol), "atol", atol, "must be > 0");
+  need(max_iterations >= 1, "max_iterations", max_iterations, "must be >= 1");
+  need(num_threads >= 1, "num_threads", num_threads, "must be >= 1");
+  need(min_points >= 3, "min_points", static_cast<double>(min_points), "must be >= 3");
+  need(max_relative_stderr > 0, "max_relative_stderr", max_relative_stderr, "must be > 0");
+  need(rank_tolerance > 0 && rank_tolerance < 1, "rank_tolerance", rank_tolerance,
+       "must be in (0, 1)");
+}
+
+// ------------------------------------------------------------------------------ the shooting model
+
+namespace {
+
+// MODEL.md §14.1 NormalFromAngles in the scalar type T (so that v0 and the angles carry
+// derivatives): e1 = v/|v|, e3 = unit(y × e1), e2 = e3 × e1, n = sin a e1 + cos a (cos p e2 + sin p e3).
+template <typename T>
+Vec3T<T> NormalFromAnglesT(const Vec3T<T>& v, const T& alpha, const T& phi) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const Vec3T<T> e1 = v / sqrt(v.squaredNorm());
+  Vec3T<T> c(e1[2], T(0.0), -e1[0]);  // y × e1
+  const double h = std::hypot(ScalarOf(e1[0]), ScalarOf(e1[2]));
+  if (!(h > 1e-12)) c = Vec3T<T>(T(0.0), T(0.0), T(-1.0));  // vertical: heading +x (MODEL §14.1)
+  const Vec3T<T> e3 = c / sqrt(c.squaredNorm());
+  const Vec3T<T> e2 = e3.cross(e1);
+  return sin(alpha) * e1 + cos(alpha) * (cos(phi) * e2 + sin(phi) * e3);
+}
+
+// Integrates one track and calls emit(i, position) at each observation time t[i] (t[0] is the
+// start). Throws IntegrationError (and InvalidArgument for a zero start velocity).
+template <typename T, typename Emit>
+void Shoot(Formulation form, const ModelConstants<T>& k, const Vec3T<T>& r0, const Vec3T<T>& v0,
+           const T& alpha0, const T& phi0, const std::vector<double>& t, const RkOptions& rk,
+           Emit&& emit) {
+  const std::size_t n = t.size();
+  std::size_t next = 0;
+  const double t0 = t.front();
+  while (next < n && t[next] <= t0) emit(next++, r0);
+  if (next == n) return;
+  if (!(ScalarOf(v0.squaredNorm()) > 0)) throw IntegrationError("initial velocity is zero");
+  auto run = [&](auto rhs, auto s0, int pos) {
+    constexpr int N = decltype(rhs)::kSize;
+    auto obs = [&](const DenseSegment<T, N>& seg) {
+      const double tend = seg.t0 + seg.h;
+      const double slack = 1e-12 * std::max(1.0, std::abs(tend));
+      while (next < n && t[next] <= tend + slack) {
+        const Eigen::Matrix<T, N, 1> y = seg.Eval(std::min(t[next], tend));
+        emit(next++, Vec3T<T>(y.template segment<3>(pos)));
+      }
+      return next < n;
+    };
+    IntegrateDopri5<T, N>(rhs, t0, s0, t.back(), rk, obs);
+  };
+  if (form == Formulation::kVector) {
+    Eigen::Matrix<T, 9, 1> s;
+    s << r0, v0, NormalFromAnglesT<T>(v0, alpha0, phi0);
+    run(VectorRhs<T>{k}, s, 0);
+  } else {
+    Eigen::Matrix<T, 8, 1> s;
+    s << alpha0, phi0, r0, v0;  // MODEL.md §2 state layout
+    run(ThesisRhs<T>{k, form == Formulation::kThesisAtan2}, s, 2);
+  }
+  if (next < n) throw IntegrationError("integration stopped before the last observation");
+}
+
+struct ShootingResidual {
+  const Track* track;
+  int dims;
+  Formulation form;
+  double mass, radius, thickness, rho, g;
+  RkOptions rk;
+
+  // Parameter blocks: C_D, C_M, e (1 each), initial state [x y z vx vy vz] (6),
+  // orientation [alpha0 phi0] (2), spin in Hz (1).
+  template <typename T>
+  bool operator()(const T* c_d, const T* c_m, const T* e, const T* x0, const T* orient,
+                  const T* spin, T* residuals) const {
+    const ModelConstants<T> k{T(mass), T(radius), T(thickness), T(2.0 * kPi) * spin[0],
+                              c_d[0], c_m[0], e[0], T(rho), T(g)};
+    const Vec3T<T> r0(x0[0], x0[1], x0[2]), v0(x0[3], x0[4], x0[5]);
+    try {
+      Shoot<T>(form, k, r0, v0, orient[0], orient[1], track->t_s, rk,
+               [&](std::size_t i, const Vec3T<T>& p) {
+                 for (int d = 0; d < dims; ++d) {
+                   residuals[dims * i + d] = p[d] - T(track->r_m[i][d]);
+                 }
+               });
+    } catch (const Error&) {
+      return false;  // Ceres treats the point as infeasible and shrinks the step
+    }
+    for (std::size_t i = 0; i < dims * track->t_s.size(); ++i) {
+      if (!std::isfinite(ScalarOf(residuals[i]))) return false;
+    }
+    return true;
+  }
+};
+
+using AutoDiffShooting = ceres::AutoDiffCostFunction<ShootingResidual, ceres::DYNAMIC, 1, 1, 1,
+                                                     6, 2, 1>;
+using NumericShooting = ceres::NumericDiffCostFunction<ShootingResidual, ceres::CENTRAL,
+                                                       ceres::DYNAMIC, 1, 1, 1, 6, 2, 1>;
+
+RkOptions MakeRk(const FitOptions& o) {
+  RkOptions rk;
+  rk.rtol = o.rtol;
+  rk.atol = o.atol;
+  rk.max_steps = 100000;
+  return rk;
+}
+
+// Parameter storage; addresses stay fixed for the Ceres problem.
+struct Params {
+  double c_d = 0, c_m = 0, e = 0;
+  std::vector<std::array<double, 6>> x0;
+  std::vector<std::array<double, 2>> orient;
+  std::vector<double> spin;
+  double* coef(int i) { return i == 0 ? &c_d : i == 1 ? &c_m : &e; }
+};
+
+struct TrackSetup {
+  bool orientation_fitted = false;
+  SpinSense sense = SpinSense::kBackspin;
+};
+
+struct Column {
+  int block_kind;  // 0..2 coefficient, 3 state, 4 orientation, 5 spin
+  int track;       // -1 for coefficients
+  std::string name;
+};
+
+const char* kCoefNames[3] = {"C_D", "C_M", "e"};
+
+class FitProblem {
+ public:
+  FitProblem(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
+             const std::vector<TrackSetup>& setup, const std::array<bool, 3>& coef_free)
+      : tracks_(tracks), o_(o), p_(p), setup_(setup), coef_free_(coef_free) {
+    ceres::Problem::Options po;
+    po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem_ = std::make_unique<ceres::Problem>(po);
+    for (std::size_t i = 0; i < tracks.size(); ++i) AddTrack(i);
+    for (int c = 0; c < 3; ++c) {
+      if (!coef_free_[c]) problem_->SetParameterBlockConstant(p_->coef(c));
+    }
+    if (coef_free_[0]) problem_->SetParameterLowerBound(&p_->c_d, 0, 1e-9);  // C_D > 0
+    if (coef_free_[2]) {
+      problem_->SetParameterLowerBound(&p_->e, 0, 1e-3);  // 0 < e <= 1
+      problem_->SetParameterUpperBound(&p_->e, 0, 1.0);
+    }
+    BuildColumns();
+  }
+
+  ceres::Solver::Summary Solve() {
+    ceres::Solver::Options so;
+    so.minimizer_type = ceres::TRUST_REGION;
+    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    so.linear_solver_type = tracks_.size() <= 3 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
+    so.max_num_iterations = o_.max_iterations;
+    so.function_tolerance = 1e-10;
+    so.parameter_tolerance = 1e-10;
+    so.gradient_tolerance = 1e-14;
+    so.num_threads = o_.num_threads;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, problem_.get(), &summary);
+    return summary;
+  }
+
+  // Dense Jacobian (robustified, tangent space) of the free parameters, in `columns()` order.
+  bool Jacobian(Eigen::MatrixXd* j, double* cost) {
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = free_blocks_;
+    eo.num_threads = o_.num_threads;
+    ceres::CRSMatrix crs;
+    if (!problem_->Evaluate(eo, cost, nullptr, nullptr, &crs)) return false;
+    j->setZero(crs.num_rows, crs.num_cols);
+    for (int r = 0; r < crs.num_rows; ++r) {
+      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) (*j)(r, crs.cols[k]) = crs.values[k];
+    }
+    return crs.num_cols == static_cast<int>(columns_.size());
+  }
+
+  double Cost() {
+    double cost = 0;
+    ceres::Problem::EvaluateOptions eo;
+    eo.num_threads = o_.num_threads;
+    problem_->Evaluate(eo, &cost, nullptr, nullptr, nullptr);
+    return cost;
+  }
+
+  // Covariance of the free coefficients (unscaled, i.e. (J^T J)^-1 blocks) and spin variances.
+  // Returns false when Ceres reports the problem rank deficient.
+  bool CeresCovariance(Eigen::MatrixXd* cov, std::vector<double>* spin_var) {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.num_threads = o_.num_threads;
+    ceres::Covariance covariance(co);
+    std::vector<const double*> blocks;
+    for (int c = 0; c < 3; ++c) {
+      if (coef_free_[c]) blocks.push_back(p_->coef(c));
+    }
+    if (o_.fit_spin) {
+      for (double& s : p_->spin) blocks.push_back(&s);
+    }
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (std::size_t a = 0; a < blocks.size(); ++a) {
+      for (std::size_t b = a; b < blocks.size(); ++b) pairs.emplace_back(blocks[a], blocks[b]);
+    }
+    if (pairs.empty()) return true;
+    if (!covariance.Compute(pairs, problem_.get())) return false;
+    int nc = 0;
+    for (int c = 0; c < 3; ++c) nc += coef_free_[c];
+    cov->setZero(nc, nc);
+    for (int a = 0; a < nc; ++a) {
+      for (int b = 0; b < nc; ++b) {
+        double v = 0;
+        covariance.GetCovarianceBlock(blocks[a], blocks[b], &v);
+        (*cov)(a, b) = v;
+      }
+    }
+    spin_var->assign(p_->spin.size(), -1);
+    if (o_.fit_spin) {
+      for (std::size_t i = 0; i < p_->spin.size(); ++i) {
+        double v = 0;
+        covariance.GetCovarianceBlock(&p_->spin[i], &p_->spin[i], &v);
+        (*spin_var)[i] = v;
+      }
+    }
+    return true;
+  }
+
+  const std::vector<Column>& columns() const { return columns_; }
+  std::size_t num_residuals() const {
+    std::size_t m = 0;
+    for (const Track& t : tracks_) m += (t.has_z ? 3 : 2) * t.t_s.size();
+    return m;
+  }
+
+ private:
+  void AddTrack(std::size_t i) {
+    const Track& t = tracks_[i];
+    const int dims = t.has_z ? 3 : 2;
+    auto* f = new ShootingResidual{&t,
+                                   dims,
+                                   o_.formulation,
+                                   o_.disc.mass_kg,
+                                   o_.disc.radius_m,
+                                   o_.disc.thickness_m,
+                                   o_.air.rho_kg_m3,
+                                   o_.air.g_m_s2,
+                                   MakeRk(o_)};
+    const int m = dims * static_cast<int>(t.t_s.size());
+    ceres::CostFunction* cf = nullptr;
+    if (o_.numeric_jacobian) {
+      cf = new NumericShooting(f, ceres::TAKE_OWNERSHIP, m);
+    } else {
+      cf = new AutoDiffShooting(f, m);
+    }
+    ceres::LossFunction* loss = nullptr;
+    if (o_.loss == LossKind::kHuber) loss = new ceres::HuberLoss(o_.loss_scale_m);
+    if (o_.loss == LossKind::kCauchy) loss = new ceres::CauchyLoss(o_.loss_scale_m);
+    problem_->AddResidualBlock(cf, loss, &p_->c_d, &p_->c_m, &p_->e, p_->x0[i].data(),
+                               p_->orient[i].data(), &p_->spin[i]);
+    if (!t.has_z) {
+      // 2-D: the flight stays in the camera plane (z0 = vz0 = 0, planar orientation).
+      problem_->SetManifold(p_->x0[i].data(), new ceres::SubsetManifold(6, {2, 5}));
+    }
+    if (!setup_[i].orientation_fitted) problem_->SetParameterBlockConstant(p_->orient[i].data());
+    if (!o_.fit_spin) {
+      problem_->SetParameterBlockConstant(&p_->spin[i]);
+    } else {
+      problem_->SetParameterLowerBound(&p_->spin[i], 0, 1.0);
+    }
+  }
+
+  void BuildColumns() {
+    for (int c = 0; c < 3; ++c) {
+      if (coef_free_[c]) {
+        free_blocks_.push_back(p_->coef(c));
+        columns_.push_back({c, -1, kCoefNames[c]});
+      }
+    }
+    for (std::size_t i = 0; i < tracks_.size(); ++i) {
+      const std::string tn = "track " + std::to_string(i + 1) + " ";
+      free_blocks_.push_back(p_->x0[i].data());
+      const char* sn[6] = {"x0", "y0", "z0", "vx0", "vy0", "vz0"};
+      for (int k = 0; k < 6; ++k) {
+        if (!tracks_[i].has_z && (k == 2 || k == 5)) continue;
+        columns_.push_back({3, static_cast<int>(i), tn + sn[k]});
+      }
+      if (setup_[i].orientation_fitted) {
+        free_blocks_.push_back(p_->orient[i].data());
+        columns_.push_back({4, static_cast<int>(i), tn + "alpha0"});
+        columns_.push_back({4, static_cast<int>(i), tn + "phi0"});
+      }
+      if (o_.fit_spin) {
+        free_blocks_.push_back(&p_->spin[i]);
+        columns_.push_back({5, static_cast<int>(i), tn + "spin"});
+      }
+    }
+  }
+
+  const std::vector<Track>& tracks_;
+  const FitOptions& o_;
+  Params* p_;
+  std::vector<TrackSetup> setup_;
+  std::array<bool, 3> coef_free_;
+  std::unique_ptr<ceres::Problem> problem_;
+  std::vector<double*> free_blocks_;
+  std::vector<Column> columns_;
+};
+
+double SenseSign(SpinSense s) { return s == SpinSense::kTopspin ? -1.0 : 1.0; }
+
+double StartPhi(const FitOptions& o, SpinSense s) {
+  if (o.phi0_given) return o.phi0_rad;
+  return (s == SpinSense::kTopspin ? 90.0 : 270.0) * kDegToRad;  // MODEL.md §2
+}
+
+void InitTrackParams(const Track& t, const BallisticEstimate& b, const FitOptions& o,
+                     const TrackSetup& setup, std::array<double, 6>* x0,
+                     std::array<double, 2>* orient, double* spin) {
+  for (int d = 0; d < 3; ++d) {
+    (*x0)[d] = b.r0[d];
+    (*x0)[3 + d] = b.v0[d];
+  }
+  if (!t.has_z) (*x0)[2] = (*x0)[5] = 0.0;
+  double alpha = o.alpha0_rad;
+  // Fitting from exactly 0 would start on the kink of |sin alpha| in the drag area (MODEL.md
+  // §14.2); start at the notebooks' 0.1° instead (MODEL.md §7).
+  if (setup.orientation_fitted && alpha == 0.0) alpha = 0.1 * kDegToRad;
+  (*orient)[0] = alpha;
+  (*orient)[1] = StartPhi(o, setup.sense);
+  *spin = t.spin_hz > 0 ? t.spin_hz : o.disc.spin_hz;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> PredictTrack(const FitOptions& options, const Coefficients& coef,
+                                          double spin_hz, const Eigen::Vector3d& r0,
+                                          const Eigen::Vector3d& v0, double alpha0_rad,
+                                          double phi0_rad, const std::vector<double>& t_s) {
+  if (t_s.empty()) return {};
+  ModelParams mp;
+  mp.disc = options.disc;
+  mp.disc.spin_hz = spin_hz;
+  mp.coef = coef;
+  mp.air = options.air;
+  const ModelConstants<double> k = MakeConstants<double>(mp);
+  std::vector<Eigen::Vector3d> out(t_s.size(), Eigen::Vector3d::Zero());
+  Shoot<double>(options.formulation, k, r0, v0, alpha0_rad, phi0_rad, t_s, MakeRk(options),
+                [&](std::size_t i, const Vec3T<double>& p) { out[i] = p; });
+  return out;
+}
+
+// ------------------------------------------------------------------------------ the fit
+
+namespace {
+
+struct Outcome {
+  ceres::Solver::Summary summary;
+  double seconds = 0;
+};
+
+Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
+                 const std::vector<TrackSetup>& setup, const std::array<bool, 3>& free,
+                 std::unique_ptr<FitProblem>* keep) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto fp = std::make_unique<FitProblem>(tracks, o, p, setup, free);
+  Outcome out;
+  out.summary = fp->Solve();
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (keep) *keep = std::move(fp);
+  return out;
+}
+
+bool Converged(const ceres::Solver::Summary& s) {
+  return s.termination_type == ceres::CONVERGENCE && std::isfinite(s.final_cost);
+}
+
+}  // namespace
+
+FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
+  o.Validate();
+  if (tracks_in.empty()) throw InvalidArgument("FitTracks: no tracks given");
+  for (const Track& t : tracks_in) t.Validate(o.min_points);
+  const std::vector<Track>& tracks = tracks_in;
+  const std::size_t nt = tracks.size();
+  FitResult res;
+  res.jacobian = o.numeric_jacobian ? "central differences" : "autodiff";
+  res.start = o.start;
+
+  // Per-track setup and ballistic estimates.
+  std::vector<TrackSetup> setup(nt);
+  std::vector<BallisticEstimate> ball(nt);
+  for (std::size_t i = 0; i < nt; ++i) {
+    setup[i].orientation_fitted = o.orientation == OrientationMode::kFit ||
+                                  (o.orientation == OrientationMode::kAuto && tracks[i].has_z);
+    setup[i].sense = o.spin_sense == SpinSense::kTopspin ? SpinSense::kTopspin
+                                                         : SpinSense::kBackspin;
+    ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air,
+                                SenseSign(setup[i].sense));
+    if (!(ball[i].v0.norm() > 0)) {
+      throw FitError("track " + tracks[i].name +
+                     ": no start velocity from the polynomial fit (is the track moving?)");
+    }
+  }
+  // Pooled ballistic estimate: medians over the tracks.
+  {
+    std::vector<double> kd, km;
+    for (const auto& b : ball) {
+      if (b.valid) {
+        kd.push_back(b.k_d_per_m);
+        km.push_back(b.k_m_per_m);
+      }
+    }
+    auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+    };
+    if (!kd.empty()) {
+      res.ballistic.valid = true;
+      res.ballistic.k_d_per_m = median(kd);
+      res.ballistic.k_m_per_m = median(km);
+      const double area = 2.0 * o.disc.radius_m * o.disc.thickness_m;
+      res.ballistic.c_d = 2.0 * o.disc.mass_kg * res.ballistic.k_d_per_m / (o.air.rho_kg_m3 * area);
+      res.ballistic.c_m = 2.0 * o.disc.mass_kg * res.ballistic.k_m_per_m / (o.air.rho_kg_m3 * area);
+      res.ballistic.windows = static_cast<int>(kd.size());
+      res.ballistic.note = "median over " + std::to_string(kd.size()) + " track(s)";
+    } else {
+      res.ballistic.note = "no track gave a ballistic estimate";
+    }
+  }
+  if (o.ballistic_start) {
+    if (o.fit_c_d) {
+      if (res.ballistic.valid && res.ballistic.c_d > 0) {
+        res.start.c_d = res.ballistic.c_d;
+      } else {
+        res.notes.push_back("ballistic C_D estimate unusable (" + Num(res.ballistic.c_d) +
+                            "); C_D started at " + Num(o.start.c_d));
+      }
+    }
+    if (o.fit_c_m) {
+      if (res.ballistic.valid) {
+        res.start.c_m = res.ballistic.c_m;
+      }
+    }
+  }
+
+  std::array<bool, 3> free = {o.fit_c_d, o.fit_c_m, o.fit_e};
+  std::array<std::string, 3> fix_reason;
+
+  Params p;
+  p.x0.resize(nt);
+  p.orient.resize(nt);
+  p.spin.resize(nt);
+  auto reset_coefs = [&]() {
+    p.c_d = res.start.c_d;
+    p.c_m = res.start.c_m;
+    p.e = res.start.e;
+  };
+  reset_coefs();
+  for (std::size_t i = 0; i < nt; ++i) {
+    InitTrackParams(tracks[i], ball[i], o, setup[i], &p.x0[i], &p.orient[i], &p.spin[i]);
+  }
+
+  std::vector<std::string> sense_notes(nt);
+  if (o.spin_sense == SpinSense::kBoth) {
+    // Try both spin senses track by track (each alone, coefficients free as configured) and
+    // keep the better one; MODEL.md §14.7.
+    for (std::size_t i = 0; i < nt; ++i) {
+      std::vector<Track> one = {tracks[i]};
+      double cost[2] = {0, 0};
+      bool ok[2] = {false, false};
+      Params best[2];
+      for (int s = 0; s < 2; ++s) {
+        std::vector<TrackSetup> su = {setup[i]};
+        su[0].sense = s == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
+        Params q;
+        q.c_d = res.start.c_d;
+        q.c_m = s == 0 ? res.start.c_m : -res.start.c_m;  // the ballistic k_M sign flips too
+        q.e = res.start.e;
+        q.x0.resize(1);
+        q.orient.resize(1);
+        q.spin.resize(1);
+        InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
+        const Outcome out = RunSolve(one, o, &q, su, free, nullptr);
+        ok[s] = std::isfinite(out.summary.final_cost) &&
+                out.summary.termination_type != ceres::FAILURE;
+        cost[s] = out.summary.final_cost;
+        best[s] = q;
+      }
+      int pick = 0;
+      if (ok[0] && ok[1]) {
+        const double rel = std::abs(cost[0] - cost[1]) / std::max(cost[0], cost[1]);
+        if (rel < 1e-6) {
+          // Degenerate (planar flight at alpha 0: -n with -C_M is the same flight): keep C_M >= 0.
+          pick = best[0].c_m >= 0 ? 0 : 1;
+          sense_notes[i] = "both senses fit equally well (cost " + Num(cost[0]) +
+                           "): the data cannot tell; chose the sense with C_M >= 0";
+        } else {
+          pick = cost[0] <= cost[1] ? 0 : 1;
+          sense_notes[i] = "tried both: cost backspin " + Num(cost[0]) + ", topspin " +
+                           Num(cost[1]);
+        }
+      } else if (ok[1]) {
+        pick = 1;
+        sense_notes[i] = "backspin fit failed; topspin used";
+      } else {
+        sense_notes[i] = ok[0] ? "topspin fit failed; backspin used" : "both senses failed";
+      }
+      setup[i].sense = pick == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
+      p.x0[i] = best[pick].x0[0];
+      p.orient[i] = best[pick].orient[0];
+      p.spin[i] = best[pick].spin[0];
+      if (setup[i].sense == SpinSense::kTopspin) {
+        ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air,
+                                    -1.0);
+      }
+    }
+    if (nt == 1 && setup[0].sense == SpinSense::kTopspin) res.start.c_m = -res.start.c_m;
+    reset_coefs();
+  }
+
+  // Solve; then drop coefficients the data cannot determine (rank deficiency or huge relative
+  // standard error), hold them at their start value and solve again.
+  std::unique_ptr<FitProblem> fp;
+  Outcome out;
+  Eigen::MatrixXd cov;
+  std::vector<double> spin_var;
+  std::vector<int> cov_coefs;
+  double sigma2 = 0;
+  const Params initial = p;
+  bool first_solve = true;
+  for (int round = 0; round < 4; ++round) {
+    out = RunSolve(tracks, o, &p, setup, free, &fp);
+    res.solve_time_s += out.seconds;
+    if (first_solve) {
+      res.initial_cost = out.summary.initial_cost;
+      first_solve = false;
+    }
+    if (out.summary.termination_type == ceres::FAILURE || !std::isfinite(out.summary.final_cost)) {
+      throw FitError("the solver failed: " + out.summary.message +
+                     " (every start integration failed? check the track and the morphology)");
+    }
+    const std::size_t m = fp->num_residuals();
+    const std::size_t np = fp->columns().size();
+    const double cost = out.summary.final_cost;
+    sigma2 = m > np ? 2.0 * cost / static_cast<double>(m - np) : 0.0;
+    Eigen::MatrixXd j;
+    double jc = 0;
+    bool changed = false;
+    if (fp->Jacobian(&j, &jc)) {
+      const auto& cols = fp->columns();
+      const double sigma = std::sqrt(std::max(sigma2, 1e-24));
+      Eigen::VectorXd norms = j.colwise().norm();
+      // (1) No measurable effect: changing the coefficient by 100 % of its value moves the
+      // predictions by far less than the residual scale.
+      for (std::size_t c = 0; c < cols.size(); ++c) {
+        const int k = cols[c].block_kind;
+        if (k > 2) continue;
+        const double scale = std::max(std::abs(*p.coef(k)), 1e-3);
+        if (norms[c] * scale < 1e-6 * sigma) {
+          free[k] = false;
+          changed = true;
+          fix_reason[k] =
+              std::string("no effect on the predicted positions: changing it by 100 % moves them "
+                          "by < 1e-6 of the residual scale") +
+              (k == 2 ? " (the angle of attack stays ~0, so the induced-drag term pi^2 sin^2(alpha)/e "
+                        "vanishes)"
+                      : "");
+        }
+      }
+      if (!changed) {
+        // (2) Rank deficiency of the column-scaled Jacobian.
+        Eigen::VectorXd inv = norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
+        const Eigen::MatrixXd js = j * inv.asDiagonal();
+        const Eigen::MatrixXd nrm = js.transpose() * js;
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(nrm);
+        const Eigen::VectorXd lam = es.eigenvalues();
+        const double lmax = std::max(lam.maxCoeff(), 1e-300);
+        for (int q = 0; q < lam.size(); ++q) {
+          const double ratio = std::sqrt(std::max(lam[q], 0.0) / lmax);
+          if (ratio >= o.rank_tolerance) continue;
+          const Eigen::VectorXd vec = es.eigenvectors().col(q);
+          // Name the parameters this null direction involves.
+          std::vector<std::pair<double, int>> parts;
+          for (int c = 0; c < vec.size(); ++c) parts.push_back({std::abs(vec[c]), c});
+          std::sort(parts.rbegin(), parts.rend());
+          for (const auto& [w, c] : parts) {
+            const int k = cols[c].block_kind;
+            if (w < 0.2 || k > 2 || !free[k]) continue;
+            std::string with;
+            for (const auto& [w2, c2] : parts) {
+              if (c2 != c && w2 >= 0.2) with += (with.empty() ? "" : ", ") + cols[c2].name;
+            }
+            free[k] = false;
+            changed = true;
+            fix_reason[k] = "rank deficiency: the data cannot separate it" +
+                            (with.empty() ? std::string() : " from " + with) +
+                            " (singular-value ratio " + Num(ratio) + ")";
+          }
+        }
+      }
+    }
+    if (!changed) {
+      // (3) Covariance of the free coefficients, then the relative-stderr test.
+      cov_coefs.clear();
+      for (int c = 0; c < 3; ++c) {
+        if (free[c]) cov_coefs.push_back(c);
+      }
+      cov.resize(0, 0);
+      bool have_cov = fp->CeresCovariance(&cov, &spin_var);
+      if (!have_cov && !cov_coefs.empty()) {
+        // The full problem is rank deficient in some per-track direction that does not involve
+        // the coefficients (e.g. phi0 at alpha0 = 0): use the pseudo-inverse of J^T J.
+        Eigen::MatrixXd jj;
+        double jc2 = 0;
+        if (fp->Jacobian(&jj, &jc2)) {
+          const Eigen::VectorXd norms = jj.colwise().norm();
+          const Eigen::VectorXd inv =
+              norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
+          const Eigen::MatrixXd js = jj * inv.asDiagonal();
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(js.transpose() * js);
+          const Eigen::VectorXd lam = es.eigenvalues();
+          const double lmax = lam.maxCoeff();
+          Eigen::VectorXd li = lam.unaryExpr([&](double l) {
+            return l > o.rank_tolerance * o.rank_tolerance * lmax ? 1.0 / l : 0.0;
+          });
+          const Eigen::MatrixXd pinv = inv.asDiagonal() * es.eigenvectors() * li.asDiagonal() *
+                                       es.eigenvectors().transpose() * inv.asDiagonal();
+          cov.setZero(cov_coefs.size(), cov_coefs.size());
+          std::vector<int> idx;
+          for (std::size_t c = 0; c < fp->columns().size(); ++c) {
+            if (fp->columns()[c].block_kind <= 2) idx.push_back(static_cast<int>(c));
+          }
+          for (std::size_t a = 0; a < idx.size(); ++a) {
+            for (std::size_t b = 0; b < idx.size(); ++b) cov(a, b) = pinv(idx[a], idx[b]);
+          }
+          have_cov = true;
+          res.notes.push_back(
+              "covariance from the pseudo-inverse of J^T J: some per-track parameter is not "
+              "determined by the data (Ceres reported a rank-deficient problem)");
+        }
+      }
+      if (!have_cov) {
+        for (int c : cov_coefs) {
+          free[c] = false;
+          changed = true;
+          fix_reason[c] = "covariance could not be computed (rank-deficient Jacobian)";
+        }
+      } else {
+        cov *= sigma2;
+        for (std::size_t a = 0; a < cov_coefs.size(); ++a) {
+          const int c = cov_coefs[a];
+          const double se = std::sqrt(std::max(cov(a, a), 0.0));
+          const double val = *p.coef(c);
+          if (!(se <= o.max_relative_stderr * std::abs(val))) {
+            free[c] = false;
+            changed = true;
+            fix_reason[c] = "relative standard error too large: " + Num(val) + " +- " + Num(se) +
+                            " (" + Num(100.0 * se / std::max(std::abs(val), 1e-300)) +
+                            " % > " + Num(100.0 * o.max_relative_stderr) +
+                            " %): the tracks barely constrain it (too short, or angle of attack "
+                            "near 0)";
+          }
+        }
+      }
+    }
+    if (!changed) break;
+    // Restart from the initial values with the dropped coefficients held at their start values.
+    p = initial;
+  }
+
+  // Assemble the result.
+  const ceres::Solver::Summary& s = out.summary;
+  res.converged = Converged(s);
+  res.termination = s.message;
+  res.iterations = static_cast<int>(s.iterations.size());
+  res.final_cost = s.final_cost;
+  res.num_residuals = fp->num_residuals();
+  res.num_parameters = fp->columns().size();
+  res.residual_sigma_m = std::sqrt(sigma2);
+  CoefficientEstimate* ce[3] = {&res.c_d, &res.c_m, &res.e};
+  const double start_vals[3] = {res.start.c_d, res.start.c_m, res.start.e};
+  const bool asked[3] = {o.fit_c_d, o.fit_c_m, o.fit_e};
+  for (int c = 0; c < 3; ++c) {
+    CoefficientEstimate& e = *ce[c];
+    e.name = kCoefNames[c];
+    e.value = *p.coef(c);
+    e.fitted = asked[c];
+    if (!asked[c]) {
+      e.note = "fixed at the given value";
+    } else if (!free[c]) {
+      e.identifiable = false;
+      e.value = start_vals[c];
+      e.note = "not identifiable: " + fix_reason[c] + "; held at its start value " +
+               Num(start_vals[c]);
+    }
+  }
+  res.cov_names.clear();
+  for (std::size_t a = 0; a < cov_coefs.size(); ++a) res.cov_names.push_back(kCoefNames[cov_coefs[a]]);
+  res.covariance = cov;
+  res.correlation = cov;
+  for (int a = 0; a < cov.rows(); ++a) {
+    CoefficientEstimate& e = *ce[cov_coefs[a]];
+    e.std_error = std::sqrt(std::max(cov(a, a), 0.0));
+    e.ci95_low = e.value - 1.959963984540054 * e.std_error;
+    e.ci95_high = e.value + 1.959963984540054 * e.std_error;
+    for (int b = 0; b < cov.cols(); ++b) {
+      const double d = std::sqrt(cov(a, a) * cov(b, b));
+      res.correlation(a, b) = d > 0 ? cov(a, b) / d : 0.0;
+    }
+  }
+  if (!res.converged) {
+    res.notes.push_back("NOT CONVERGED: " + s.message);
+  }
+
+  // Per-track results.
+  const Coefficients fitted{p.c_d, p.c_m, p.e};
+  double sum2 = 0;
+  std::size_t npts = 0;
+  for (std::size_t i = 0; i < nt; ++i) {
+    const Track& t = tracks[i];
+    TrackFit tf;
+    tf.name = t.name;
+    tf.dims = t.has_z ? 3 : 2;
+    tf.n_points = t.t_s.size();
+    tf.r0 = Eigen::Vector3d(p.x0[i][0], p.x0[i][1], p.x0[i][2]);
+    tf.v0 = Eigen::Vector3d(p.x0[i][3], p.x0[i][4], p.x0[i][5]);
+    tf.alpha0_rad = p.orient[i][0];
+    tf.phi0_rad = p.orient[i][1];
+    tf.n0 = NormalFromAnglesT<double>(tf.v0, tf.alpha0_rad, tf.phi0_rad);
+    tf.orientation_fitted = setup[i].orientation_fitted;
+    tf.spin_hz = p.spin[i];
+    tf.spin_source = o.fit_spin ? "fitted" : t.spin_source;
+    if (o.fit_spin && i < spin_var.size() && spin_var[i] >= 0) {
+      tf.spin_stderr_hz = std::sqrt(spin_var[i] * sigma2);
+    }
+    tf.spin_sense = setup[i].sense;
+    tf.spin_sense_note = sense_notes[i];
+    tf.t0_s = t.t_s.front();
+    tf.t_s = t.t_s;
+    tf.observed = t.r_m;
+    tf.ballistic = ball[i];
+    try {
+      tf.predicted = PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad,
+                                  tf.phi0_rad, t.t_s);
+    } catch (const Error& err) {
+      throw FitError("track " + t.name + ": prediction at the final parameters failed: " +
+                     err.what());
+    }
+    double s2 = 0;
+    for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+      if (!t.has_z) {
+        tf.observed[k].z() = 0;
+        tf.predicted[k].z() = 0;
+      }
+      const double r = (tf.predicted[k] - tf.observed[k]).norm();
+      s2 += r * r;
+      tf.max_residual_m = std::max(tf.max_residual_m, r);
+    }
+    tf.cost = 0.5 * s2;
+    tf.rms_residual_m = std::sqrt(s2 / t.t_s.size());
+    sum2 += s2;
+    npts += t.t_s.size();
+    res.tracks.push_back(std::move(tf));
+  }
+  res.rms_residual_m = std::sqrt(sum2 / std::max<std::size_t>(npts, 1));
+  return res;
+}
+
+}  // namespace disc

@@ -1,0 +1,153 @@
+// Shooting fit of the aerodynamic coefficients (C_D, C_M, e) to observed flights (issue 3).
+//
+// Each track is predicted by integrating the chosen formulation (model/dynamics.h, default the
+// vector form of MODEL.md §14) from its own initial state at its first observed time; the
+// residuals are predicted minus observed positions at the observed times, in metres: (x, y) for a
+// 2-D track (camera plane, y up), (x, y, z) for a 3-D track. C_D, C_M and e are shared by all
+// tracks; per track the initial position, velocity and orientation (and optionally the spin) are
+// fitted. The solver is Ceres Levenberg-Marquardt with exact Jacobians (automatic differentiation
+// through the templated Dormand-Prince integrator of model/rk.h), bounds C_D > 0 and 0 < e <= 1,
+// and an optional robust loss. Standard errors come from the covariance scaled by the residual
+// variance.
+//
+// Orientation: the spin axis n(0) is a point on the unit sphere, parametrised by the two angles
+// (alpha0, phi0) of the V-aligned axes at the fitted initial velocity (MODEL.md §14.1 and §14.7:
+// singular only when n is parallel to v0). phi0 near 270° is backspin, near 90° topspin; the spin
+// sense is the sign of n, which a video does not show.
+//
+// No Ceres type appears here: the solver can be swapped without touching callers.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "fitting/ballistic.h"
+#include "model/params.h"
+
+namespace disc {
+
+// One observed flight, SI units. Positions in a lab frame with y up (gravity along -y).
+struct Track {
+  std::string name;                  // for messages and output (usually the file path)
+  std::vector<double> t_s;           // strictly increasing
+  std::vector<Eigen::Vector3d> r_m;  // observed positions; z is used only when has_z
+  bool has_z = false;
+  double spin_hz = 0;       // > 0: this track's spin; 0: FitOptions.disc.spin_hz
+  std::string spin_source;  // where spin_hz came from ("metadata", "option", ...), for output
+  // Throws InvalidArgument naming the track, the field and the rule (sizes, finiteness,
+  // increasing time, at least `min_points` samples).
+  void Validate(std::size_t min_points) const;
+};
+
+enum class SpinSense { kBackspin, kTopspin, kBoth };
+SpinSense ParseSpinSense(const std::string& name);  // backspin|topspin|both; throws InvalidArgument
+std::string SpinSenseName(SpinSense s);
+
+enum class OrientationMode {
+  kAuto,   // fitted for 3-D tracks, fixed for 2-D tracks (out-of-plane effects are unobserved)
+  kFit,    // (alpha0, phi0) fitted per track
+  kFixed,  // held at (alpha0_rad, phi0 of the spin sense or phi0_rad)
+};
+OrientationMode ParseOrientationMode(const std::string& name);  // auto|fit|fixed
+std::string OrientationModeName(OrientationMode m);
+
+enum class LossKind { kNone, kHuber, kCauchy };
+LossKind ParseLossKind(const std::string& name);  // none|huber|cauchy
+std::string LossKindName(LossKind k);
+
+struct FitOptions {
+  Formulation formulation = Formulation::kVector;
+  DiscParams disc;  // morphology; spin_hz is the default spin of tracks without their own
+  AirParams air;
+  Coefficients start;  // start values of fitted coefficients, values of fixed ones
+  bool fit_c_d = true, fit_c_m = true, fit_e = true;
+  // Start fitted C_D and C_M from the ballistic estimates (§3.1 of the thesis) instead of `start`.
+  bool ballistic_start = true;
+  OrientationMode orientation = OrientationMode::kAuto;
+  SpinSense spin_sense = SpinSense::kBackspin;
+  double alpha0_rad = 0.0;  // fixed value, or start (0.1° used when fitting from exactly 0)
+  bool phi0_given = false;  // false: phi0 from the spin sense (270° backspin, 90° topspin)
+  double phi0_rad = 270.0 * kDegToRad;
+  bool fit_spin = false;  // fit each track's spin rate
+  LossKind loss = LossKind::kNone;
+  double loss_scale_m = 1e-3;  // residual size where the robust loss starts to act
+  double rtol = 1e-8, atol = 1e-10;  // integrator tolerances (model/rk.h)
+  int max_iterations = 200;
+  bool numeric_jacobian = false;  // central finite differences instead of autodiff (benchmark)
+  int num_threads = 1;
+  std::size_t min_points = 10;
+  // A fitted coefficient whose relative standard error exceeds this is reported not identifiable.
+  double max_relative_stderr = 1.0;
+  // Singular values of the column-scaled Jacobian below this fraction of the largest count as a
+  // rank deficiency.
+  double rank_tolerance = 1e-7;
+  void Validate() const;  // throws InvalidArgument naming field, value and rule
+};
+
+struct CoefficientEstimate {
+  std::string name;  // "C_D", "C_M", "e"
+  double value = 0;
+  double std_error = -1;  // < 0: not available (fixed or not identifiable)
+  double ci95_low = 0, ci95_high = 0;
+  bool fitted = false;
+  bool identifiable = true;
+  std::string note;  // reason when not identifiable, origin of a fixed value
+};
+
+struct TrackFit {
+  std::string name;
+  int dims = 2;
+  std::size_t n_points = 0;
+  Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d n0 = Eigen::Vector3d::UnitZ();  // spin axis at the first observation
+  double alpha0_rad = 0, phi0_rad = 0;
+  bool orientation_fitted = false;
+  double spin_hz = 0;
+  std::string spin_source;
+  double spin_stderr_hz = -1;
+  SpinSense spin_sense = SpinSense::kBackspin;  // the sense used (never kBoth)
+  std::string spin_sense_note;                  // how it was chosen when tried both ways
+  double t0_s = 0;
+  std::vector<double> t_s;
+  std::vector<Eigen::Vector3d> observed, predicted;  // z = 0 for 2-D tracks
+  double rms_residual_m = 0;  // RMS over points of the 2-D or 3-D position residual norm
+  double max_residual_m = 0;
+  double cost = 0;  // this track's share of the final cost
+  BallisticEstimate ballistic;
+};
+
+struct FitResult {
+  CoefficientEstimate c_d, c_m, e;
+  std::vector<TrackFit> tracks;
+  bool converged = false;
+  std::string termination;  // Ceres termination message
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0;  // Ceres cost: ½ Σ ρ(r²)
+  std::size_t num_residuals = 0, num_parameters = 0;  // p: free (tangent) parameters
+  double residual_sigma_m = 0;  // sqrt(2 cost / (m - p)): per-coordinate residual scale
+  double rms_residual_m = 0;    // over all tracks
+  // Covariance and correlation of the fitted, identifiable coefficients, in `cov_names` order,
+  // already scaled by residual_sigma_m².
+  std::vector<std::string> cov_names;
+  Eigen::MatrixXd covariance, correlation;
+  BallisticEstimate ballistic;  // pooled over tracks (median of the per-track values)
+  Coefficients start;           // the start values actually used
+  std::vector<std::string> notes;
+  double solve_time_s = 0;
+  std::string jacobian;  // "autodiff" or "central differences"
+};
+
+// Runs the fit. Throws InvalidArgument for bad options or tracks, FitError when the fit cannot
+// start (every start integration fails). A fit that ran but did not converge returns
+// converged = false.
+FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& options);
+
+// Predicted positions of one track at `t_s` (first time = start), for given coefficients and
+// initial state; used by tests and the residual output. Throws IntegrationError.
+std::vector<Eigen::Vector3d> PredictTrack(const FitOptions& options, const Coefficients& coef,
+                                          double spin_hz, const Eigen::Vector3d& r0,
+                                          const Eigen::Vector3d& v0, double alpha0_rad,
+                                          double phi0_rad, const std::vector<double>& t_s);
+
+}  // namespace disc

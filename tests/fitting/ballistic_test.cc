@@ -1,0 +1,3 @@
+#include "fitting/ballistic.h"
+
+#include <gtest/gtest.h>

@@ -1,0 +1,3 @@
+#include "apps/discfit.h"
+
+#include <gtest/gtest.h>
