@@ -1,0 +1,502 @@
+#include "apps/disctrack.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <limits>
+#include <ostream>
+#include <regex>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "apps/common/atomic_file.h"
+#include "apps/common/track_csv.h"
+#include "tracking/background.h"
+#include "tracking/calibration.h"
+#include "tracking/detector.h"
+#include "tracking/error.h"
+#include "tracking/frame_source.h"
+#include "tracking/kinematics.h"
+#include "tracking/linker.h"
+
+namespace disc {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+constexpr double kPi = 3.14159265358979323846;
+
+std::string Num(double v) { return FormatDouble(v); }
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+std::string Join(const std::vector<double>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? " " : "") + Num(v[i]);
+  return s;
+}
+
+// Decides bright or dark from the first frames that differ from the background beyond the
+// threshold: the sign holding more of the excess signal wins.
+Polarity DetectPolarity(FrameSource& src, const Background& bg, const cv::Rect& roi,
+                        double threshold, long first, long last) {
+  src.Rewind();
+  for (long i = 0; i < first; ++i) src.Skip();
+  cv::Mat frame, g;
+  double pos = 0, neg = 0;
+  const int step = 2;
+  for (long f = first; last < 0 || f <= last; ++f) {
+    if (!src.Read(&frame)) break;
+    ToGray32F(frame, roi, &g);
+    for (int y = 0; y < roi.height; y += step) {
+      const float* a = g.ptr<float>(y);
+      const float* b = bg.image.ptr<float>(roi.y + y) + roi.x;
+      for (int x = 0; x < roi.width; x += step) {
+        const double d = a[x] - b[x];
+        if (d > threshold) pos += d - threshold;
+        if (d < -threshold) neg += -d - threshold;
+      }
+    }
+    if (pos + neg > 50 * threshold) break;  // a few grid points of real signal decide it
+  }
+  src.Rewind();
+  return neg > pos ? Polarity::kDark : Polarity::kBright;
+}
+
+// Merges detections of the same blob found through overlapping windows.
+void AddUnique(const std::vector<Detection>& in, std::vector<Detection>* out) {
+  for (const Detection& d : in) {
+    bool dup = false;
+    for (const Detection& e : *out) {
+      if (std::hypot(d.x_px - e.x_px, d.y_px - e.y_px) < 1.0) {
+        dup = true;
+        break;
+      }
+    }
+    if (!dup) out->push_back(d);
+  }
+}
+
+double NiceLength(double approx) {
+  const double p = std::pow(10.0, std::floor(std::log10(approx)));
+  for (double m : {1.0, 2.0, 5.0, 10.0}) {
+    if (m * p >= approx * 0.7) return m * p;
+  }
+  return 10 * p;
+}
+
+std::vector<unsigned char> QaPicture(const Background& bg, const std::vector<Track>& tracks,
+                                     const std::vector<cv::Point2d>& stray, const Calibration& cal,
+                                     const cv::Rect& roi) {
+  double lo, hi;
+  cv::minMaxLoc(bg.image, &lo, &hi);
+  cv::Mat grey, img;
+  bg.image.convertTo(grey, CV_8U, hi > lo ? 255.0 / (hi - lo) * 0.6 : 1.0,
+                     hi > lo ? -lo * 255.0 / (hi - lo) * 0.6 + 40 : 0.0);
+  cv::cvtColor(grey, img, cv::COLOR_GRAY2BGR);
+  cv::rectangle(img, roi, {90, 90, 90}, 1);
+  for (const cv::Point2d& p : stray) cv::drawMarker(img, p, {140, 140, 140}, cv::MARKER_CROSS, 5, 1);
+  const cv::Scalar colors[] = {{0, 0, 255},   {0, 200, 0},   {255, 80, 0}, {0, 200, 255},
+                               {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {128, 0, 255}};
+  for (const Track& t : tracks) {
+    const cv::Scalar c = colors[(t.id - 1) % 8];
+    std::vector<cv::Point> line;
+    for (const TrackPoint& p : t.points) {
+      line.emplace_back(static_cast<int>(std::lround(p.det.x_px)), static_cast<int>(std::lround(p.det.y_px)));
+      cv::circle(img, line.back(), 1, c, -1);
+    }
+    cv::polylines(img, line, false, c, 1, cv::LINE_AA);
+    cv::putText(img, std::to_string(t.id), line.front() + cv::Point(4, -4), cv::FONT_HERSHEY_SIMPLEX,
+                0.45, c, 1, cv::LINE_AA);
+  }
+  // Scale bar, bottom left: a round length near a fifth of the width.
+  const double len_m = NiceLength(0.2 * img.cols * cal.scale_m_per_px);
+  const int len_px = static_cast<int>(std::lround(len_m / cal.scale_m_per_px));
+  const cv::Point a(10, img.rows - 12), b(10 + len_px, img.rows - 12);
+  cv::line(img, a, b, {255, 255, 255}, 2);
+  std::ostringstream label;
+  if (len_m < 1) {
+    label << len_m * 1000 << " mm";
+  } else {
+    label << len_m << " m";
+  }
+  cv::putText(img, label.str(), a + cv::Point(0, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, {255, 255, 255}, 1,
+              cv::LINE_AA);
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", img, png)) throw TrackingError("cannot encode the QA picture");
+  return png;
+}
+
+nlohmann::json NumOrNull(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+void DisctrackOptions::Validate() const {
+  auto bad = [](const std::string& opt, const std::string& value, const std::string& rule) {
+    throw TrackingOptionError(opt + " = " + value + ": " + rule);
+  };
+  if (input.empty()) bad("input", "(none)", "give a video file, an image folder or a pattern");
+  if (out_dir.empty()) bad("--out", "(empty)", "give an output folder");
+  if (!(std::isfinite(fps) && fps >= 0)) bad("--fps", Num(fps), "must be > 0 frames/s");
+  const bool has_scale = scale_m_per_px != 0;
+  const bool has_points = !calib_points_px.empty() || calib_distance_m != 0;
+  if (has_scale && has_points) {
+    bad("--scale", Num(scale_m_per_px), "give either --scale or --calib-points with --calib-distance, not both");
+  }
+  if (!has_scale && !has_points) {
+    bad("--scale", "(none)", "a calibration is required: --scale M_PER_PX or --calib-points X1 Y1 X2 Y2 with --calib-distance M");
+  }
+  if (has_scale && !(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
+    bad("--scale", Num(scale_m_per_px), "must be a finite number of metres per pixel > 0");
+  }
+  if (has_points) {
+    if (calib_points_px.size() != 4) bad("--calib-points", Join(calib_points_px), "needs four numbers X1 Y1 X2 Y2");
+    for (double v : calib_points_px) {
+      if (!std::isfinite(v)) bad("--calib-points", Join(calib_points_px), "must be finite");
+    }
+    ScaleFromPoints({calib_points_px[0], calib_points_px[1]}, {calib_points_px[2], calib_points_px[3]},
+                    calib_distance_m);
+  }
+  if (!origin_px.empty() && (origin_px.size() != 2 || !std::isfinite(origin_px[0]) || !std::isfinite(origin_px[1]))) {
+    bad("--origin", Join(origin_px), "needs two finite numbers X Y (pixels)");
+  }
+  if (!std::isfinite(rotation_deg)) bad("--rotation-deg", Num(rotation_deg), "must be finite");
+  if (first_frame < 0) bad("--first-frame", std::to_string(first_frame), "must be >= 0");
+  if (last_frame >= 0 && last_frame < first_frame) {
+    bad("--last-frame", std::to_string(last_frame), "must be >= --first-frame (" + std::to_string(first_frame) + ")");
+  }
+  if (!roi_px.empty() && (roi_px.size() != 4 || roi_px[2] < 8 || roi_px[3] < 8 || roi_px[0] < 0 || roi_px[1] < 0)) {
+    bad("--roi", roi_px.size() == 4 ? std::to_string(roi_px[0]) + " " + std::to_string(roi_px[1]) + " " +
+                                          std::to_string(roi_px[2]) + " " + std::to_string(roi_px[3])
+                                    : "(wrong count)",
+        "needs X Y W H with X, Y >= 0 and W, H >= 8");
+  }
+  if (polarity != "auto" && polarity != "bright" && polarity != "dark") {
+    bad("--polarity", polarity, "must be bright, dark or auto");
+  }
+  if (!(std::isfinite(threshold) && threshold >= 0)) bad("--threshold", Num(threshold), "must be >= 0 (0: automatic)");
+  if (!(std::isfinite(threshold_sigma) && threshold_sigma > 0)) bad("--threshold-sigma", Num(threshold_sigma), "must be > 0");
+  if (min_area_px < 1) bad("--min-area", std::to_string(min_area_px), "must be >= 1");
+  if (max_area_px < min_area_px) bad("--max-area", std::to_string(max_area_px), "must be >= --min-area");
+  if (background_frames < 3) bad("--background-frames", std::to_string(background_frames), "must be >= 3");
+  if (acquire_every < 1) bad("--acquire-every", std::to_string(acquire_every), "must be >= 1");
+  if (!(gate_px > 0)) bad("--gate", Num(gate_px), "must be > 0 pixels");
+  if (!(max_step_px > 0)) bad("--max-step", Num(max_step_px), "must be > 0 pixels");
+  if (max_gap < 0) bad("--max-gap", std::to_string(max_gap), "must be >= 0");
+  if (min_length < 5) bad("--min-length", std::to_string(min_length), "must be >= 5");
+  if (fit_window != 0 && fit_window < 5) bad("--fit-window", std::to_string(fit_window), "must be 0 or >= 5");
+  if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) bad("--g", Num(g_m_s2), "must be >= 0");
+  if (!(std::isfinite(rho_kg_m3) && rho_kg_m3 > 0)) bad("--rho", Num(rho_kg_m3), "must be > 0");
+  const int given = (mass_kg != 0) + (radius_m != 0) + (thickness_m != 0);
+  if (given != 0 && given != 3) {
+    bad("--mass/--radius/--thickness", Num(mass_kg) + "/" + Num(radius_m) + "/" + Num(thickness_m),
+        "give all three (C_D and C_M need mass and the edge-on area 2 r d) or none");
+  }
+  if (given == 3 && !(mass_kg > 0 && radius_m > 0 && thickness_m > 0 && std::isfinite(mass_kg) &&
+                      std::isfinite(radius_m) && std::isfinite(thickness_m))) {
+    bad("--mass/--radius/--thickness", Num(mass_kg) + "/" + Num(radius_m) + "/" + Num(thickness_m),
+        "must all be > 0");
+  }
+}
+
+DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::ostream& err) {
+  o.Validate();
+  DisctrackResult result;
+  std::unique_ptr<FrameSource> src = FrameSource::Open(o.input);
+  const FrameSourceInfo info = src->info();
+
+  // Frame rate and its origin.
+  double fps = o.fps;
+  std::string fps_source = "--fps";
+  if (fps == 0) {
+    if (info.container_fps <= 0) {
+      throw TrackingOptionError("--fps: " + o.input + " stores no frame rate (image sequence or "
+                                "bare stream); give the camera rate with --fps");
+    }
+    fps = info.container_fps;
+    fps_source = "container";
+    err << "disctrack: warning: no --fps given; using the container's " << Num(fps)
+        << " frames/s (high-speed containers often store a wrong rate)\n";
+  }
+
+  // Calibration (the origin may wait for the first detection).
+  Calibration cal;
+  std::string cal_text;
+  if (o.scale_m_per_px != 0) {
+    cal.scale_m_per_px = o.scale_m_per_px;
+    cal_text = "--scale " + Num(o.scale_m_per_px) + " m/px";
+  } else {
+    cal.scale_m_per_px = ScaleFromPoints({o.calib_points_px[0], o.calib_points_px[1]},
+                                         {o.calib_points_px[2], o.calib_points_px[3]}, o.calib_distance_m);
+    cal_text = "--calib-points " + Join(o.calib_points_px) + " --calib-distance " + Num(o.calib_distance_m) +
+               " m -> " + Num(cal.scale_m_per_px) + " m/px";
+  }
+  cal.rotation_rad = o.rotation_deg * kPi / 180.0;
+
+  const cv::Rect frame_rect(0, 0, info.size.width, info.size.height);
+  cv::Rect roi = frame_rect;
+  if (!o.roi_px.empty()) {
+    roi = cv::Rect(o.roi_px[0], o.roi_px[1], o.roi_px[2], o.roi_px[3]);
+    if ((roi & frame_rect) != roi) {
+      throw TrackingOptionError("--roi = " + std::to_string(roi.x) + " " + std::to_string(roi.y) + " " +
+                                std::to_string(roi.width) + " " + std::to_string(roi.height) +
+                                ": must lie inside the " + std::to_string(info.size.width) + "x" +
+                                std::to_string(info.size.height) + " frame");
+    }
+  }
+
+  // Background and threshold.
+  const auto t_bg0 = Clock::now();
+  BackgroundOptions bo;
+  bo.frames = o.background_frames;
+  bo.first_frame = o.first_frame;
+  bo.last_frame = o.last_frame;
+  const Background bg = EstimateBackground(*src, bo);
+  const double full_scale = info.depth == CV_16U ? 65535.0 : 255.0;
+  // A floor keeps a noise-free (synthetic) video from giving a zero threshold.
+  const double floor_thr = 2.0 * full_scale / 255.0;
+  const double threshold =
+      o.threshold > 0 ? o.threshold : std::max(floor_thr, o.threshold_sigma * bg.noise_sigma);
+  const std::string thr_source = o.threshold > 0 ? "--threshold" : Num(o.threshold_sigma) + " x noise sigma";
+  Polarity pol = o.polarity == "dark" ? Polarity::kDark : Polarity::kBright;
+  if (o.polarity == "auto") pol = DetectPolarity(*src, bg, roi, threshold, o.first_frame, o.last_frame);
+  result.background_s = Seconds(t_bg0, Clock::now());
+
+  DetectorOptions dop;
+  dop.polarity = pol;
+  dop.threshold = threshold;
+  dop.min_area_px = o.min_area_px;
+  dop.max_area_px = o.max_area_px;
+  const Detector detector(bg.image, dop, roi);
+  LinkerOptions lop;
+  lop.gate_px = o.gate_px;
+  lop.max_step_px = o.max_step_px;
+  lop.max_gap = o.max_gap;
+  lop.min_length = o.min_length;
+  Linker linker(lop, roi);
+
+  // One pass: search windows around predictions, full-frame acquisition for new seeds.
+  const auto t0 = Clock::now();
+  double t_detect = 0;
+  src->Rewind();
+  for (long i = 0; i < o.first_frame; ++i) {
+    if (!src->Skip()) break;
+  }
+  cv::Mat frame;
+  std::vector<cv::Point2d> all_dets;
+  long frames = 0;
+  for (long f = o.first_frame; o.last_frame < 0 || f <= o.last_frame; ++f) {
+    if (!src->Read(&frame)) break;
+    const auto td = Clock::now();
+    ++frames;
+    std::vector<Detection> dets;
+    const std::vector<cv::Rect> windows = linker.SearchWindows(f);
+    for (const cv::Rect& w : windows) AddUnique(detector.DetectGrowing(frame, w), &dets);
+    if ((f - o.first_frame) % o.acquire_every == 0) {
+      for (const cv::Rect& w : detector.Acquire(frame, windows)) AddUnique(detector.DetectGrowing(frame, w), &dets);
+    }
+    linker.Update(f, dets);
+    if (all_dets.size() < 200000) {
+      for (const Detection& d : dets) all_dets.emplace_back(d.x_px, d.y_px);
+    }
+    t_detect += Seconds(td, Clock::now());
+  }
+  result.tracking_s = Seconds(t0, Clock::now());
+  result.detect_link_s = t_detect;
+  result.frames = frames;
+  std::vector<Track> tracks = linker.Finish();
+  if (frames == 0) {
+    throw VideoError(o.input, "no frame in the range starting at --first-frame " + std::to_string(o.first_frame));
+  }
+  if (tracks.empty()) {
+    throw TrackingError(o.input + ": no seed found in frames " + std::to_string(o.first_frame) + ".." +
+                        std::to_string(o.first_frame + frames - 1) + " (threshold " + Num(threshold) +
+                        " grey levels, noise sigma " + Num(bg.noise_sigma) + ", polarity " +
+                        (pol == Polarity::kBright ? "bright" : "dark") + ", tracks need " +
+                        std::to_string(o.min_length) +
+                        " points); try --threshold, --polarity, --min-area or --min-length");
+  }
+
+  std::string origin_text;
+  if (!o.origin_px.empty()) {
+    cal.origin_px = {o.origin_px[0], o.origin_px[1]};
+    origin_text = "--origin " + Join(o.origin_px);
+  } else {
+    cal.origin_px = {tracks[0].points[0].det.x_px, tracks[0].points[0].det.y_px};
+    origin_text = "first detection (track 1, frame " + std::to_string(tracks[0].points[0].frame) + ")";
+  }
+  cal.Validate();
+
+  // Tables, coefficients and summary (all in memory; written only when everything is ready).
+  const bool want_c = o.mass_kg > 0 && o.radius_m > 0 && o.thickness_m > 0;
+  const double area_m2 = 2.0 * o.radius_m * o.thickness_m;  // edge-on area A = 2 r d
+  nlohmann::json js;
+  js["tool"] = "disctrack";
+  js["version"] = DISC_VERSION;
+  js["source"] = o.input;
+  js["frames"] = frames;
+  js["fps"] = fps;
+  js["fps_source"] = fps_source;
+  js["container_fps"] = NumOrNull(info.container_fps > 0 ? info.container_fps : NAN);
+  js["scale_m_per_px"] = cal.scale_m_per_px;
+  js["origin_px"] = {cal.origin_px.x, cal.origin_px.y};
+  js["rotation_deg"] = o.rotation_deg;
+  js["threshold"] = threshold;
+  js["noise_sigma"] = bg.noise_sigma;
+  js["polarity"] = pol == Polarity::kBright ? "bright" : "dark";
+  js["out_dir"] = o.out_dir;
+  js["k_definition"] = "k_D = -(a.v_hat)/|V|^2, k_M = (a.(z_hat x v_hat))/|V|^2, a with gravity removed (thesis 3.1)";
+  if (want_c) js["c_area"] = "edge-on area A = 2 r d = " + Num(area_m2) + " m^2; C = 2 m k / (rho A)";
+  js["tracks"] = nlohmann::json::array();
+
+  std::vector<std::pair<std::string, TrackTable>> tables;
+  std::ostringstream text;
+  text << "disctrack: " << o.input << ": " << frames << " frames at " << Num(fps) << " frames/s ("
+       << fps_source << "), " << Num(cal.scale_m_per_px) << " m/px, " << tracks.size() << " track(s)\n";
+  for (const Track& t : tracks) {
+    char name[64];
+    std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
+    TrackTable tt;
+    tt.columns = {"frame", "t_s", "x_m", "y_m", "x_px", "y_px", "area_px", "intensity",
+                  "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
+    std::vector<double> kt, kx, ky;
+    for (const TrackPoint& p : t.points) {
+      const cv::Point2d m = cal.ToMetres({p.det.x_px, p.det.y_px});
+      const double ts = static_cast<double>(p.frame) / fps;
+      tt.rows.push_back({static_cast<double>(p.frame), ts, m.x, m.y, p.det.x_px, p.det.y_px, p.det.area_px,
+                         p.det.intensity, p.det.semi_major_px, p.det.semi_minor_px, p.det.angle_deg,
+                         static_cast<double>(p.det.quality)});
+      if (p.det.quality == 0) {
+        kt.push_back(ts);
+        kx.push_back(m.x);
+        ky.push_back(m.y);
+      }
+    }
+    KinematicsOptions ko;
+    ko.window = o.fit_window;
+    ko.g_m_s2 = o.g_m_s2;
+    Kinematics k;
+    const bool have_k = kt.size() >= 5;
+    if (have_k) k = EstimateKinematics(kt, kx, ky, ko);
+    tt.metadata = {{"format", "discflight-track 1"},
+                   {"tool", "disctrack"},
+                   {"version", DISC_VERSION},
+                   {"command", o.command_line},
+                   {"source", o.input},
+                   {"track", std::to_string(t.id)},
+                   {"frame", "lab x-y plane of the image: y up; x_px, y_px OpenCV image coordinates "
+                             "(origin at the centre of the top-left pixel, y down)"},
+                   {"fps", Num(fps)},
+                   {"fps_source", fps_source},
+                   {"container_fps", Num(info.container_fps)},
+                   {"t_s", "frame / fps"},
+                   {"calibration", cal_text},
+                   {"scale_m_per_px", Num(cal.scale_m_per_px)},
+                   {"origin_px", Num(cal.origin_px.x) + " " + Num(cal.origin_px.y)},
+                   {"origin_source", origin_text},
+                   {"rotation_deg", Num(o.rotation_deg)},
+                   {"frame_range", std::to_string(o.first_frame) + " " + std::to_string(o.last_frame)},
+                   {"roi_px", std::to_string(roi.x) + " " + std::to_string(roi.y) + " " +
+                                  std::to_string(roi.width) + " " + std::to_string(roi.height)},
+                   {"polarity", pol == Polarity::kBright ? "bright" : "dark"},
+                   {"threshold", Num(threshold)},
+                   {"threshold_source", thr_source},
+                   {"noise_sigma", Num(bg.noise_sigma)},
+                   {"background", "median of " + std::to_string(bg.frames_used) + " frames"},
+                   {"min_area_px", std::to_string(o.min_area_px)},
+                   {"max_area_px", std::to_string(o.max_area_px)},
+                   {"gate_px", Num(o.gate_px)},
+                   {"max_gap", std::to_string(o.max_gap)},
+                   {"min_length", std::to_string(o.min_length)},
+                   {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}};
+    nlohmann::json jt;
+    jt["id"] = t.id;
+    jt["file"] = (fs::path(o.out_dir) / name).string();
+    jt["points"] = t.points.size();
+    jt["first_frame"] = t.points.front().frame;
+    jt["last_frame"] = t.points.back().frame;
+    text << "  track " << t.id << ": " << t.points.size() << " points, frames " << t.points.front().frame
+         << ".." << t.points.back().frame;
+    if (have_k) {
+      jt["launch_speed_m_s"] = k.launch_speed_m_s;
+      jt["launch_angle_deg"] = k.launch_angle_deg;
+      jt["fit_window_points"] = k.window;
+      jt["fit_windows"] = k.windows;
+      jt["k_d_per_m"] = NumOrNull(k.k_d_per_m.valid ? k.k_d_per_m.value : NAN);
+      jt["k_d_se_per_m"] = NumOrNull(k.k_d_per_m.se);
+      jt["k_m_per_m"] = NumOrNull(k.k_m_per_m.valid ? k.k_m_per_m.value : NAN);
+      jt["k_m_se_per_m"] = NumOrNull(k.k_m_per_m.se);
+      tt.SetMeta("launch_speed_m_s", Num(k.launch_speed_m_s));
+      tt.SetMeta("launch_angle_deg", Num(k.launch_angle_deg));
+      tt.SetMeta("k_d_per_m", Num(k.k_d_per_m.value) + " +- " + Num(k.k_d_per_m.se));
+      tt.SetMeta("k_m_per_m", Num(k.k_m_per_m.value) + " +- " + Num(k.k_m_per_m.se));
+      text << ", launch " << std::setprecision(4) << k.launch_speed_m_s << " m/s at " << k.launch_angle_deg
+           << " deg, k_D " << k.k_d_per_m.value << " +- " << k.k_d_per_m.se << " 1/m, k_M " << k.k_m_per_m.value
+           << " +- " << k.k_m_per_m.se << " 1/m";
+      if (want_c) {
+        const double f = 2.0 * o.mass_kg / (o.rho_kg_m3 * area_m2);
+        jt["c_d"] = NumOrNull(f * k.k_d_per_m.value);
+        jt["c_d_se"] = NumOrNull(f * k.k_d_per_m.se);
+        jt["c_m"] = NumOrNull(f * k.k_m_per_m.value);
+        jt["c_m_se"] = NumOrNull(f * k.k_m_per_m.se);
+        tt.SetMeta("c_d", Num(f * k.k_d_per_m.value) + " +- " + Num(f * k.k_d_per_m.se));
+        tt.SetMeta("c_m", Num(f * k.k_m_per_m.value) + " +- " + Num(f * k.k_m_per_m.se));
+        tt.SetMeta("c_area", "edge-on 2 r d = " + Num(area_m2) + " m^2");
+        text << ", C_D " << f * k.k_d_per_m.value << " +- " << f * k.k_d_per_m.se << ", C_M "
+             << f * k.k_m_per_m.value << " +- " << f * k.k_m_per_m.se << " (edge-on area 2 r d)";
+      }
+    } else {
+      text << ", too few clean points for the coefficients";
+    }
+    text << "\n";
+    js["tracks"].push_back(jt);
+    tables.emplace_back(name, std::move(tt));
+  }
+
+  std::vector<unsigned char> png;
+  if (o.qa) png = QaPicture(bg, tracks, all_dets, cal, roi);
+
+  // Write: every track file atomically, then remove stale tracks of an earlier run.
+  EnsureDirectory(o.out_dir);
+  for (const auto& [name, tt] : tables) {
+    const std::string path = (fs::path(o.out_dir) / name).string();
+    WriteTrackCsv(path, tt);
+    result.files.push_back(path);
+  }
+  if (o.qa) {
+    const std::string qa_path = (fs::path(o.out_dir) / "qa.png").string();
+    WriteFileAtomically(qa_path, std::string(png.begin(), png.end()));
+    result.files.push_back(qa_path);
+  }
+  const std::regex track_re("track_[0-9]{3,}\\.csv");
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(o.out_dir, ec)) {
+    const std::string fname = e.path().filename().string();
+    if (!std::regex_match(fname, track_re)) continue;
+    bool ours = false;
+    for (const auto& tbl : tables) ours = ours || tbl.first == fname;
+    if (!ours) fs::remove(e.path(), ec);
+  }
+
+  result.tracks = static_cast<int>(tracks.size());
+  result.fps = fps;
+  result.fps_source = fps_source;
+  result.summary_json = js.dump(2);
+  if (o.json) {
+    out << result.summary_json << "\n";
+  } else {
+    out << text.str();
+  }
+  return result;
+}
+
+}  // namespace disc
