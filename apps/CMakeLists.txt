@@ -3,13 +3,14 @@ add_library(disc_app_common
   common/atomic_file.cc
   common/track_csv.cc
   common/coefficients_json.cc
+  common/plot.cc
 )
 target_include_directories(disc_app_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_app_common PUBLIC disc_model nlohmann_json::nlohmann_json)
 
 # discsim: the forward simulator.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/discsim_main.cc)
-  add_library(disc_sim_app discsim.cc sweep.cc)
+  add_library(disc_sim_app discsim.cc sweep.cc sim_plots.cc)
   target_link_libraries(disc_sim_app PUBLIC disc_app_common disc_model Threads::Threads)
   add_executable(discsim discsim_main.cc)
   target_link_libraries(discsim PRIVATE disc_sim_app CLI11::CLI11)

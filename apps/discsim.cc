@@ -8,6 +8,7 @@
 
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
+#include "apps/sim_plots.h"
 #include "model/error.h"
 
 namespace disc {
@@ -137,10 +138,12 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
   if (!o.trajectory_csv.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
     throw InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
   }
+  if (!o.plot_prefix.empty()) o.plot.Validate();
   SampleRequest req;
   req.dt_s = o.dt_s;
   const bool want_traj = !o.trajectory_csv.empty();
-  const FlightResult r = Simulate(spec, io, want_traj ? &req : nullptr);
+  const bool sampled = want_traj || !o.plot_prefix.empty();
+  const FlightResult r = Simulate(spec, io, sampled ? &req : nullptr);
   const bool failed = !r.landed && r.status.rfind("no landing", 0) != 0;
   if (failed) {
     err << "discsim fly: error: integration failed: " << r.status << "\n";
@@ -161,8 +164,20 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     t.metadata.emplace_back("dt_s", Num(o.dt_s));
     WriteTrackCsv(o.trajectory_csv, t);
   }
+  std::vector<std::string> figures;
+  if (!o.plot_prefix.empty()) {
+    const auto& l = spec.launch;
+    std::ostringstream title;
+    auto r6 = [](double v) { return Num(std::round(v * 1e6) / 1e6); };
+    title << "model " << FormulationName(spec.formulation) << ", preset " << o.setup.preset
+          << ", phi0 " << r6(l.phi0_rad / kDegToRad) << " deg, beta0 "
+          << r6(l.beta_rad / kDegToRad) << " deg, spin " << r6(spec.model.disc.spin_hz)
+          << " Hz, V0 " << r6(l.speed_m_s) << " m/s, h " << r6(l.height_m) << " m";
+    figures = PlotFlight(r, spec.model.disc.mass_kg, title.str(), o.plot_prefix, o.plot, err);
+  }
   if (o.json) {
     nlohmann::json j;
+    if (!figures.empty()) j["figures"] = figures;
     j["landed"] = r.landed;
     j["status"] = r.status;
     j["flight_time_s"] = r.flight_time_s;
@@ -203,12 +218,25 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     out << "  landing alpha " << std::setprecision(2) << r.landing_alpha_rad / kDegToRad
         << " deg, phi " << r.landing_phi_rad / kDegToRad << " deg\n";
     out << "  cost          " << r.steps << " steps, " << r.rhs_evals << " RHS evaluations\n";
+    for (const std::string& f : figures) {
+      if (f.size() > 3 && f.substr(f.size() - 3) != ".gp" && f.substr(f.size() - 4) != ".dat") {
+        out << "  figure        " << f << "\n";
+      }
+    }
     if (want_traj) {
       out << "  trajectory    " << o.trajectory_csv << " (" << r.trajectory.size()
           << " samples)\n";
     }
   }
   if (!r.landed) err << "discsim fly: warning: " << r.status << "\n";
+  return 0;
+}
+
+int RunPlotSweep(const PlotSweepOptions& o, std::ostream& out, std::ostream& err) {
+  if (o.plot_prefix.empty()) throw InvalidArgument("--plot: a figure prefix is required");
+  for (const std::string& f : PlotSweep(o.sweep_csv, o.plot_prefix, o.plot, err)) {
+    out << "figure file " << f << "\n";
+  }
   return 0;
 }
 

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "apps/common/plot.h"
 #include "model/params.h"
 #include "model/simulate.h"
 
@@ -44,6 +45,8 @@ struct FlyOptions {
   bool json = false;
   std::string trajectory_csv;  // write the sampled trajectory here (track CSV format)
   double dt_s = 0.001;         // trajectory sample interval
+  std::string plot_prefix;     // figures PREFIX_side.png, ... (issue 4)
+  PlotOptions plot;
   std::string command_line;    // recorded in outputs
 };
 // Prints a summary (or JSON) on `out`. Returns the exit code: 0 landed or not landed within
@@ -60,6 +63,8 @@ struct SweepOptions {
   bool resume = false;
   std::string shard = "1/1";  // K/N: rows with index % N == K-1
   bool progress = true;
+  std::string plot_prefix;  // figures of the finished sweep
+  PlotOptions plot;
   std::string command_line;
 };
 int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err);
@@ -69,6 +74,14 @@ struct MergeOptions {
   std::string out = "sweep.csv";
 };
 int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream& err);
+
+// Figures of a finished or merged sweep file.
+struct PlotSweepOptions {
+  std::string sweep_csv;
+  std::string plot_prefix;
+  PlotOptions plot;
+};
+int RunPlotSweep(const PlotSweepOptions& o, std::ostream& out, std::ostream& err);
 
 // Parses a grid specification; `option` names the option in error messages.
 std::vector<double> ParseGrid(const std::string& spec, const std::string& option);

@@ -57,6 +57,13 @@ void AddSetupOptions(CLI::App* sub, disc::SimSetup* s, ModelCli* m) {
   sub->add_option("--max-steps", s->max_steps, "Step budget of a flight")->capture_default_str();
 }
 
+void AddPlotOptions(CLI::App* sub, std::string* prefix, disc::PlotOptions* p) {
+  sub->add_option("--plot", *prefix, "Draw figures PREFIX_*.png (+ .dat data and .gp script)");
+  sub->add_option("--plot-format", p->format, "png, svg or pdf")->capture_default_str();
+  sub->add_option("--plot-width", p->width_px, "Figure width (px)")->capture_default_str();
+  sub->add_option("--plot-height", p->height_px, "Figure height (px)")->capture_default_str();
+}
+
 void CollectOverrides(CLI::App* sub, const ModelCli& m, disc::SimSetup* s) {
   if (!m.config_file.empty()) disc::ApplyConfigFile(sub, m.config_file);
   for (const auto& [name, opt] : m.options) {
@@ -71,7 +78,8 @@ int main(int argc, char** argv) {
       "discsim: forward simulator of a spinning disc in flight (thesis model, MODEL.md).\n"
       "  discsim fly    one flight: summary, --json, --trajectory CSV\n"
       "  discsim sweep  a grid of launches on every core, resumable, shardable\n"
-      "  discsim merge  join sweep shards into one file"};
+      "  discsim merge  join sweep shards into one file\n"
+      "  discsim plot   figures of a sweep file"};
   app.set_version_flag("--version", DISC_VERSION);
   app.require_subcommand(1);
 
@@ -83,11 +91,13 @@ int main(int argc, char** argv) {
   fly_cmd->add_option("--trajectory", fly.trajectory_csv,
                       "Write the trajectory (track CSV: positions, velocities, n, angles, forces)");
   fly_cmd->add_option("--dt", fly.dt_s, "Trajectory sample interval (s)")->capture_default_str();
+  AddPlotOptions(fly_cmd, &fly.plot_prefix, &fly.plot);
 
   disc::SweepOptions sweep;
-  // Sweeps default to rtol 1e-7: ranges agree with CVODE at rtol 1e-12 to ~1e-6 m (bench_model),
-  // far inside the 1 mm the issue asks, at twice the speed of 1e-8.
-  sweep.setup.rtol = 1e-7;
+  // Sweeps default to rtol 1e-6: ranges agree with CVODE at rtol 1e-12 to ~5e-6 m over a sample
+  // of the Table 4.4 grid (bench_model), far inside the 1 mm the issue asks, at 2.5x the speed
+  // of 1e-8. `discsim fly` keeps 1e-8.
+  sweep.setup.rtol = 1e-6;
   ModelCli sweep_cli;
   CLI::App* sweep_cmd = app.add_subcommand(
       "sweep",
@@ -109,6 +119,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bool quiet = false;
   sweep_cmd->add_flag("-q,--quiet", quiet, "No progress bar");
+  AddPlotOptions(sweep_cmd, &sweep.plot_prefix, &sweep.plot);
+
+  disc::PlotSweepOptions plot;
+  CLI::App* plot_cmd =
+      app.add_subcommand("plot", "Figures of a finished or merged sweep file (maps, best phi0)");
+  plot_cmd->add_option("sweep", plot.sweep_csv, "Sweep CSV")->required()->check(CLI::ExistingFile);
+  AddPlotOptions(plot_cmd, &plot.plot_prefix, &plot.plot);
 
   disc::MergeOptions merge;
   CLI::App* merge_cmd = app.add_subcommand("merge", "Join the shards of a sweep into one file");
@@ -128,6 +145,7 @@ int main(int argc, char** argv) {
       sweep.progress = !quiet;
       return disc::RunSweep(sweep, std::cout, std::cerr);
     }
+    if (plot_cmd->parsed()) return disc::RunPlotSweep(plot, std::cout, std::cerr);
     return disc::RunMerge(merge, std::cout, std::cerr);
   });
 }

@@ -18,6 +18,7 @@
 #include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
 #include "apps/discsim.h"
+#include "apps/sim_plots.h"
 #include "model/error.h"
 
 namespace disc {
@@ -290,6 +291,7 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   ParseShard(o.shard, &shard_k, &shard_n);
   if (o.out.empty()) throw InvalidArgument("--out: an output file is required");
   if (o.threads < 0) throw InvalidArgument("--threads must be >= 0");
+  if (!o.plot_prefix.empty()) o.plot.Validate();
 
   Meta params = DescribeSetup(o.setup, base, io);
   // Swept quantities vary per row; keep their base values out of the header to avoid confusion.
@@ -426,6 +428,13 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   progress.Update(done_count, true);
   Finish(o.out, meta, std::move(rows), out);
   std::filesystem::remove(partial);
+  if (!o.plot_prefix.empty()) {
+    for (const std::string& f : PlotSweep(o.out, o.plot_prefix, o.plot, err)) {
+      if (f.size() > 4 && f.substr(f.size() - 3) != ".gp" && f.substr(f.size() - 4) != ".dat") {
+        out << "figure " << f << "\n";
+      }
+    }
+  }
   return 0;
 }
 

@@ -25,7 +25,7 @@ static double Seconds(Clock::time_point a) {
 
 int main(int argc, char** argv) {
   bool quick = false;
-  double rtol = 1e-8;
+  double rtol = 1e-6;  // the discsim sweep default
   int threads = static_cast<int>(std::thread::hardware_concurrency());
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;

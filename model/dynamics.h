@@ -106,7 +106,7 @@ struct ThesisRhs {
           "(|v x L|^2 = 0, MODEL.md §14.5); use --model vector");
     }
     const T kl = T(kPi * kPi / 2.0) * k.radius * k.radius * k.rho;
-    const T c = kl * sin(T(2.0) * alpha) * v2 / sqrt(v2 * Q);
+    const T c = kl * (T(2.0) * sa * ca) * v2 / sqrt(v2 * Q);  // sin 2α = 2 sin α cos α
     f.lift = c * (v * v.dot(l) - l * v2);
     // MODEL.md §5, drag with induced drag and frontal area.
     const T c_eff = k.c_d + T(kPi * kPi) * sa * sa / k.e;
@@ -128,7 +128,7 @@ struct ThesisRhs {
     const T v2 = vx * vx + vy * vy + vz * vz;
     const T V = sqrt(v2);
     const T H = sqrt(vx * vx + vz * vz);
-    const T s2a = sin(T(2.0) * s[0]);
+    const T s2a = T(2.0) * sin(s[0]) * cos(s[0]);  // sin 2α
     const T R = k.radius;
     const T L = T(0.5) * k.mass * R * R * k.omega;  // MODEL.md §3
     State d;

@@ -3,6 +3,7 @@ add_executable(apps_tests
   coefficients_json_test.cc
   discsim_test.cc
   discsim_cli_test.cc
+  plot_test.cc
 )
 target_link_libraries(apps_tests PRIVATE disc_sim_app disc_app_common GTest::gtest_main)
 target_compile_definitions(apps_tests PRIVATE DISCSIM_EXE="$<TARGET_FILE:discsim>")

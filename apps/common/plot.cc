@@ -1,0 +1,107 @@
+#include "apps/common/plot.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "apps/common/atomic_file.h"
+#include "model/error.h"
+
+namespace disc {
+
+void PlotOptions::Validate() const {
+  if (format != "png" && format != "svg" && format != "pdf") {
+    throw InvalidArgument("--plot-format '" + format + "': expected png, svg or pdf");
+  }
+  if (width_px < 200 || height_px < 150 || width_px > 10000 || height_px > 10000) {
+    throw InvalidArgument("--plot-size " + std::to_string(width_px) + "x" +
+                          std::to_string(height_px) + ": expected 200..10000 x 150..10000 pixels");
+  }
+}
+
+bool GnuplotAvailable() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+
+std::string GnuplotQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string GnuplotText(const std::string& s) {
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '\n') q += "\\n";
+    else if (c == '"' || c == '\\') q += std::string("\\") + c;
+    else q += c;
+  }
+  return q + "\"";
+}
+
+FigureWriter::FigureWriter(const std::string& prefix, const PlotOptions& opt) : opt_(opt) {
+  opt_.Validate();
+  const std::filesystem::path p(prefix);
+  dir_ = p.has_parent_path() ? p.parent_path().string() : ".";
+  base_ = p.filename().string();
+  if (base_.empty()) throw InvalidArgument("--plot '" + prefix + "': needs a file name prefix");
+  EnsureDirectory(dir_);
+  gnuplot_ = GnuplotAvailable();
+}
+
+std::string FigureWriter::MissingGnuplotNote() const {
+  if (gnuplot_) return "";
+  return "gnuplot is not installed: wrote the data and scripts only; install it with "
+         "`sudo apt-get install gnuplot-nox` and run `cd " + dir_ + " && gnuplot " + base_ +
+         "_*.gp`";
+}
+
+std::string FigureWriter::Write(const std::string& name, const std::string& data,
+                                const std::string& body) {
+  const std::string stem = base_ + "_" + name;
+  const std::string dat = stem + ".dat", gp = stem + ".gp", pic = stem + "." + opt_.format;
+  std::string script = body;
+  for (std::size_t pos; (pos = script.find("@DATA@")) != std::string::npos;) {
+    script.replace(pos, 6, GnuplotQuote(dat));
+  }
+  std::ostringstream head;
+  const std::string size = std::to_string(opt_.width_px) + "," + std::to_string(opt_.height_px);
+  if (opt_.format == "png") {
+    head << "set terminal pngcairo size " << size << " enhanced font 'Sans,12'\n";
+  } else if (opt_.format == "svg") {
+    head << "set terminal svg size " << size << " enhanced font 'Sans,12' background rgb 'white'\n";
+  } else {
+    // pdfcairo takes inches; 100 px per inch keeps the aspect ratio of the pixel size.
+    head << "set terminal pdfcairo size " << opt_.width_px / 100.0 << "in,"
+         << opt_.height_px / 100.0 << "in enhanced font 'Sans,10'\n";
+  }
+  head << "set output " << GnuplotQuote(pic) << "\nset encoding utf8\n";
+  const std::string dir = dir_;
+  WriteFileAtomically(dir + "/" + dat, data);
+  WriteFileAtomically(dir + "/" + gp, head.str() + script + "\nunset output\n");
+  files_.push_back(dir + "/" + dat);
+  files_.push_back(dir + "/" + gp);
+  if (!gnuplot_) return dir + "/" + gp;
+  // Render to a temporary name and rename, so a failed run never leaves a broken picture.
+  const std::string tmp_gp = gp + ".run";
+  std::string run = head.str();
+  const std::string tmp_pic = pic + ".tmp";
+  run.replace(run.find(GnuplotQuote(pic)), GnuplotQuote(pic).size(), GnuplotQuote(tmp_pic));
+  WriteFileAtomically(dir + "/" + tmp_gp, run + script + "\nunset output\n");
+  const std::string log = dir + "/" + stem + ".log";
+  const std::string cmd = "cd " + GnuplotQuote(dir) + " && gnuplot " + GnuplotQuote(tmp_gp) +
+                          " >/dev/null 2>" + GnuplotQuote(stem + ".log");
+  const int rc = std::system(cmd.c_str());
+  std::filesystem::remove(dir + "/" + tmp_gp);
+  if (rc != 0) {
+    std::filesystem::remove(dir + "/" + tmp_pic);
+    std::ostringstream msg;
+    msg << "gnuplot failed on " << gp << " (see " << log << ")";
+    throw InputError(dir + "/" + gp, 0, msg.str());
+  }
+  std::filesystem::remove(log);
+  std::filesystem::rename(dir + "/" + tmp_pic, dir + "/" + pic);
+  pictures_.push_back(dir + "/" + pic);
+  files_.push_back(dir + "/" + pic);
+  return dir + "/" + pic;
+}
+
+}  // namespace disc

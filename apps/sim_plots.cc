@@ -1,0 +1,236 @@
+#include "apps/sim_plots.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <ostream>
+#include <set>
+#include <sstream>
+
+#include "apps/common/track_csv.h"
+#include "model/error.h"
+
+namespace disc {
+namespace {
+
+std::string F(double v) { return std::isfinite(v) ? FormatDouble(v) : "NaN"; }
+
+
+std::string Common(const std::string& title) {
+  return "set title " + GnuplotText(title) +
+         " noenhanced\nset grid\nset key outside right top box opaque\n"
+         "set datafile missing 'NaN'\n";
+}
+
+}  // namespace
+
+std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg,
+                                    const std::string& title, const std::string& prefix,
+                                    const PlotOptions& opt, std::ostream& log) {
+  if (r.trajectory.size() < 2) throw InvalidArgument("--plot: the flight has no trajectory");
+  FigureWriter fw(prefix, opt);
+  std::ostringstream d;
+  d << "# t_s x_m y_m z_m | lift, drag, magnus, aerodynamic total accelerations (m/s^2) x y z"
+       " | alpha_deg phi_deg\n";
+  for (const Sample& s : r.trajectory) {
+    const auto a = (s.lift + s.drag + s.magnus) / mass_kg;
+    d << F(s.t_s) << ' ' << F(s.r.x()) << ' ' << F(s.r.y()) << ' ' << F(s.r.z());
+    for (const auto& f : {s.lift / mass_kg, s.drag / mass_kg, s.magnus / mass_kg}) {
+      d << ' ' << F(f.x()) << ' ' << F(f.y()) << ' ' << F(f.z());
+    }
+    d << ' ' << F(a.x()) << ' ' << F(a.y()) << ' ' << F(a.z()) << ' ' << F(s.alpha_rad * 180 / kPi)
+      << ' ' << F(s.phi_rad * 180 / kPi) << '\n';
+  }
+  const std::string data = d.str();
+  const std::string land = r.landed ? "landed after " + FormatDouble(std::round(r.flight_time_s * 1e4) / 1e4) +
+                                          " s, range " + FormatDouble(std::round(r.range_m * 1e4) / 1e4) + " m"
+                                    : "did not land: " + r.status;
+  fw.Write("side", data,
+           Common("Side view\n" + title + "\n" + land) +
+               "set xlabel 'downrange x (m)'\nset ylabel 'height y (m)'\n"
+               "plot @DATA@ using 2:3 with lines lw 2 lc rgb '#1f77b4' title 'trajectory', "
+               "0 with lines lc rgb 'gray40' dt 2 title 'ground'\n");
+  fw.Write("top", data,
+           Common("Top view\n" + title + "\n" + land) +
+               "set xlabel 'downrange x (m)'\nset ylabel 'lateral z (m)'\n"
+               "plot @DATA@ using 2:4 with lines lw 2 lc rgb '#d62728' title 'trajectory'\n");
+  fw.Write("3d", data,
+           Common("3-D trajectory\n" + title + "\n" + land) +
+               "set xlabel 'x (m)'\nset ylabel 'z (m)'\nset zlabel 'y (m)' rotate parallel\n"
+               "set ticslevel 0\nset view 60,30\n"
+               "splot @DATA@ using 2:4:3 with lines lw 2 lc rgb '#2ca02c' title 'trajectory', "
+               "@DATA@ using 2:4:(0) with lines lc rgb 'gray60' title 'ground track'\n");
+  std::string acc = "set multiplot layout 2,2 title " +
+                    GnuplotText("Aerodynamic accelerations by force, lab components\n" + title) +
+                    " noenhanced\nset grid\nset xlabel 't (s)'\nset ylabel 'a (m/s^2)'\n"
+                    "set key below horizontal\nset datafile missing 'NaN'\n";
+  const char* names[] = {"lift", "drag", "Magnus", "aerodynamic total"};
+  for (int k = 0; k < 4; ++k) {
+    const int c = 5 + 3 * k;
+    acc += "set title '" + std::string(names[k]) + "'\nplot @DATA@ using 1:" + std::to_string(c) +
+           " w l lw 2 title 'x', '' using 1:" + std::to_string(c + 1) +
+           " w l lw 2 title 'y', '' using 1:" + std::to_string(c + 2) + " w l lw 2 title 'z'\n";
+  }
+  acc += "unset multiplot\n";
+  fw.Write("accel", data, acc);
+  fw.Write("angles", data,
+           "set multiplot layout 2,1 title " + GnuplotText("Orientation of the spin axis\n" + title) +
+               " noenhanced\nset grid\nset xlabel 't (s)'\nset key off\n"
+               "set ylabel 'alpha (deg)'\nplot @DATA@ using 1:17 w l lw 2 lc rgb '#9467bd'\n"
+               "set ylabel 'phi (deg)'\nplot @DATA@ using 1:18 w l lw 2 lc rgb '#8c564b'\n"
+               "unset multiplot\n");
+  if (!fw.gnuplot()) log << "discsim: warning: " << fw.MissingGnuplotNote() << "\n";
+  return fw.all_files();
+}
+
+namespace {
+
+struct SweepData {
+  std::vector<double> heights, phis, spins, betas, speeds;
+  // (height, phi, spin, beta, speed) -> range (NaN when not landed)
+  std::map<std::tuple<double, double, double, double, double>, double> range;
+  std::string model, preset;
+};
+
+SweepData LoadSweep(const std::string& path) {
+  const TrackTable t = ReadTrackCsv(path);
+  if (t.Meta("format") != "discflight-sweep 1") {
+    throw InputError(path, 0, "not a discsim sweep file (no '# format: discflight-sweep 1')");
+  }
+  SweepData s;
+  s.model = t.Meta("model");
+  s.preset = t.Meta("preset");
+  std::set<double> h, p, w, b, v;
+  const int ih = t.Column("height_m"), ip = t.Column("phi0_deg"), iw = t.Column("spin_hz"),
+            ib = t.Column("beta0_deg"), iv = t.Column("speed_m_s"), il = t.Column("landed"),
+            ir = t.Column("range_m");
+  if (std::min({ih, ip, iw, ib, iv, il, ir}) < 0) throw InputError(path, 0, "missing sweep columns");
+  for (const auto& row : t.rows) {
+    h.insert(row[ih]);
+    p.insert(row[ip]);
+    w.insert(row[iw]);
+    b.insert(row[ib]);
+    v.insert(row[iv]);
+    s.range[{row[ih], row[ip], row[iw], row[ib], row[iv]}] = row[il] == 1 ? row[ir] : std::nan("");
+  }
+  s.heights.assign(h.begin(), h.end());
+  s.phis.assign(p.begin(), p.end());
+  s.spins.assign(w.begin(), w.end());
+  s.betas.assign(b.begin(), b.end());
+  s.speeds.assign(v.begin(), v.end());
+  if (s.range.empty()) throw InputError(path, 0, "the sweep has no rows");
+  return s;
+}
+
+double Nearest(const std::vector<double>& v, double x) {
+  return *std::min_element(v.begin(), v.end(),
+                           [x](double a, double b) { return std::abs(a - x) < std::abs(b - x); });
+}
+
+double Get(const SweepData& s, double h, double p, double w, double b, double v) {
+  const auto it = s.range.find({h, p, w, b, v});
+  return it == s.range.end() ? std::nan("") : it->second;
+}
+
+}  // namespace
+
+std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::string& prefix,
+                                   const PlotOptions& opt, std::ostream& log) {
+  const SweepData s = LoadSweep(sweep_csv);
+  FigureWriter fw(prefix, opt);
+  const double speed = s.speeds.front();
+  const double h_map = Nearest(s.heights, 1.0);  // Figs 4.31-4.33 use h = 1 m
+  const std::string who = "model " + s.model + ", preset " + s.preset;
+  // Spins for the maps: those nearest 500, 1000, 1500 Hz (Figs 4.31-4.33).
+  std::set<double> map_spins;
+  for (double target : {500.0, 1000.0, 1500.0}) map_spins.insert(Nearest(s.spins, target));
+  if (s.phis.size() >= 2 && s.betas.size() >= 2) {
+    for (double w : map_spins) {
+      std::ostringstream d;
+      d << "# phi0_deg beta0_deg range_m  (spin " << F(w) << " Hz, height " << F(h_map)
+        << " m, speed " << F(speed) << " m/s)\n";
+      for (double p : s.phis) {
+        for (double b : s.betas) d << F(p) << ' ' << F(b) << ' ' << F(Get(s, h_map, p, w, b, speed)) << '\n';
+        d << '\n';
+      }
+      const std::string name = "range_map_spin" + FormatDouble(w) + "_h" + FormatDouble(h_map);
+      fw.Write(name, d.str(),
+               Common("Range over launch orientation and angle: spin " + F(w) + " Hz, h = " +
+                      F(h_map) + " m (" + who + ")") +
+                   "set xlabel 'phi_0 (deg)'\nset ylabel 'beta_0 (deg)'\n"
+                   "set cblabel 'range (m)'\nset view map\nset pm3d map interpolate 0,0\n"
+                   "set autoscale fix\n"
+                   "set contour base\nset cntrparam levels 10\nset cntrlabel onecolor\n"
+                   "set palette rgb 33,13,10\nset key off\n"
+                   "splot @DATA@ using 1:2:3 with pm3d notitle, @DATA@ using 1:2:3 with lines "
+                   "lc rgb 'black' nosurface notitle\n");
+    }
+  } else {
+    log << "discsim: note: range maps need at least two phi0 and two beta0 values; skipped\n";
+  }
+  // Best phi0 over (beta0, spin), Fig. 4.34 (h = 0.75 m there).
+  const double h_best = Nearest(s.heights, 0.75);
+  if (s.phis.size() >= 2) {
+    std::ostringstream d;
+    d << "# beta0_deg spin_hz best_phi0_deg max_range_m  (height " << F(h_best)
+      << " m; first strict maximum scanning phi0 upwards, MODEL.md §8)\n";
+    for (double b : s.betas) {
+      for (double w : s.spins) {
+        double best = 0, best_phi = std::nan("");
+        for (double p : s.phis) {
+          const double r = Get(s, h_best, p, w, b, speed);
+          if (r > best) {
+            best = r;
+            best_phi = p;
+          }
+        }
+        d << F(b) << ' ' << F(w) << ' ' << F(best_phi) << ' ' << F(best) << '\n';
+      }
+      d << '\n';
+    }
+    std::string body = Common("Range-maximising phi0, h = " + F(h_best) + " m (" + who + ")");
+    if (s.betas.size() >= 2 && s.spins.size() >= 2) {
+      body += "set xlabel 'beta_0 (deg)'\nset ylabel 'spin (Hz)'\nset cblabel 'best phi_0 (deg)'\n"
+              "set view map\nset pm3d map\nset autoscale fix\nset contour base\n"
+              "set cntrparam levels 8\nset cntrlabel onecolor\n"
+              "set palette rgb 30,31,32\nset key off\n"
+              "splot @DATA@ using 1:2:3 with pm3d notitle, @DATA@ using 1:2:3 with lines "
+              "lc rgb 'black' nosurface notitle\n";
+    } else {
+      body += "set xlabel 'beta_0 (deg)'\nset ylabel 'best phi_0 (deg)'\n"
+              "plot @DATA@ using 1:3 with linespoints lw 2 title 'best phi_0'\n";
+    }
+    fw.Write("best_phi", d.str(), body);
+  }
+  // Range against phi0 at beta0 nearest 40 degrees (Figs 4.26, 4.29), one line per spin.
+  if (s.phis.size() >= 2) {
+    const double b = Nearest(s.betas, 40.0);
+    std::vector<double> spins = s.spins;
+    if (spins.size() > 8) {
+      std::vector<double> pick;
+      for (int i = 0; i < 8; ++i) pick.push_back(spins[i * (spins.size() - 1) / 7]);
+      spins = pick;
+    }
+    std::ostringstream d;
+    d << "# phi0_deg then range_m for spin_hz =";
+    for (double w : spins) d << ' ' << F(w);
+    d << "  (beta0 " << F(b) << " deg, height " << F(h_map) << " m)\n";
+    for (double p : s.phis) {
+      d << F(p);
+      for (double w : spins) d << ' ' << F(Get(s, h_map, p, w, b, speed));
+      d << '\n';
+    }
+    std::string body = Common("Range against phi0: beta0 = " + F(b) + " deg, h = " + F(h_map) +
+                              " m (" + who + ")") +
+                       "set xlabel 'phi_0 (deg)'\nset ylabel 'range (m)'\nplot ";
+    for (std::size_t i = 0; i < spins.size(); ++i) {
+      body += std::string(i ? ", " : "") + "@DATA@ using 1:" + std::to_string(i + 2) +
+              " with linespoints lw 2 pt 7 ps 0.5 title '" + F(spins[i]) + " Hz'";
+    }
+    fw.Write("range_vs_phi", d.str(), body + "\n");
+  }
+  if (!fw.gnuplot()) log << "discsim: warning: " << fw.MissingGnuplotNote() << "\n";
+  return fw.all_files();
+}
+
+}  // namespace disc
