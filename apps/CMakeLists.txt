@@ -23,3 +23,9 @@ endif()
 if(DISC_WITH_FITTING)
   include(${CMAKE_CURRENT_SOURCE_DIR}/fitting.cmake OPTIONAL)
 endif()
+
+# discsim gets its render subcommand from the tracking module's app library.
+if(TARGET discsim AND TARGET disc_render_app)
+  target_link_libraries(discsim PRIVATE disc_render_app)
+  target_compile_definitions(discsim PRIVATE DISC_HAVE_RENDER=1)
+endif()

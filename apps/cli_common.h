@@ -63,12 +63,12 @@ inline void ApplyConfigFile(CLI::App* sub, const std::string& path) {
 template <typename Body>
 int GuardedMain(const char* tool, CLI::App& app, int argc, char** argv, Body body) {
   try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);  // prints help/version (rc 0) or the usage error
-    return rc == 0 ? 0 : 2;
-  }
-  try {
+    try {
+      app.parse(argc, argv);  // subcommand callbacks (e.g. discsim render) run in here
+    } catch (const CLI::ParseError& e) {
+      const int rc = app.exit(e);  // prints help/version (rc 0) or the usage error
+      return rc == 0 ? 0 : 2;
+    }
     return body();
   } catch (const InvalidArgument& e) {
     std::cerr << tool << ": error: " << e.what() << "\n";

@@ -7,6 +7,9 @@
 
 #include "apps/cli_common.h"
 #include "apps/discsim.h"
+#ifdef DISC_HAVE_RENDER
+#include "apps/render_cli.h"
+#endif
 
 namespace {
 
@@ -79,7 +82,8 @@ int main(int argc, char** argv) {
       "  discsim fly    one flight: summary, --json, --trajectory CSV\n"
       "  discsim sweep  a grid of launches on every core, resumable, shardable\n"
       "  discsim merge  join sweep shards into one file\n"
-      "  discsim plot   figures of a sweep file"};
+      "  discsim plot   figures of a sweep file\n"
+      "  discsim render a simulated flight as a high-speed camera films it"};
   app.set_version_flag("--version", DISC_VERSION);
   app.require_subcommand(1);
 
@@ -132,6 +136,10 @@ int main(int argc, char** argv) {
   merge_cmd->add_option("shards", merge.inputs, "Shard files")->required()->check(CLI::ExistingFile);
   merge_cmd->add_option("-o,--out", merge.out, "Output CSV")->capture_default_str();
 
+#ifdef DISC_HAVE_RENDER
+  CLI::App* render_cmd = disc::AddRenderCommand(app);
+#endif
+
   const std::string command = disc::JoinArgs(argc, argv);
   return disc::GuardedMain("discsim", app, argc, argv, [&]() -> int {
     if (fly_cmd->parsed()) {
@@ -146,6 +154,9 @@ int main(int argc, char** argv) {
       return disc::RunSweep(sweep, std::cout, std::cerr);
     }
     if (plot_cmd->parsed()) return disc::RunPlotSweep(plot, std::cout, std::cerr);
+#ifdef DISC_HAVE_RENDER
+    if (render_cmd->parsed()) return 0;  // its callback did the work during parsing
+#endif
     return disc::RunMerge(merge, std::cout, std::cerr);
   });
 }
