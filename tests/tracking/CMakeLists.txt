@@ -1,0 +1,12 @@
+add_executable(tracking_tests
+  calibration_test.cc
+  kinematics_test.cc
+  render_test.cc
+  disctrack_test.cc
+  bad_input_test.cc
+)
+target_link_libraries(tracking_tests PRIVATE
+  disc_track_app disc_render_app disc_tracking disc_model GTest::gtest_main)
+target_compile_definitions(tracking_tests PRIVATE DISCTRACK_EXE="$<TARGET_FILE:disctrack>")
+add_dependencies(tracking_tests disctrack)
+gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30)

@@ -1,0 +1,332 @@
+// disctrack on rendered videos with known truth (issue 5, "a test bed that tells the truth").
+#include "apps/disctrack.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include "apps/common/track_csv.h"
+#include "apps/render.h"
+#include "model/params.h"
+#include "model/simulate.h"
+#include "test_util.h"
+#include "tracking/kinematics.h"
+
+namespace disc {
+namespace {
+
+using testing::CentroidRms;
+using testing::ReadTruth;
+using testing::TempDir;
+using testing::WriteTrajectory;
+
+std::vector<TrackTable> ReadTracks(const std::string& dir) {
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind("track_", 0) == 0) files.push_back(e.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<TrackTable> out;
+  for (const auto& f : files) {
+    out.push_back(ReadTrackCsv(f));
+    ValidateTrack(out.back(), 5);
+  }
+  return out;
+}
+
+// The moderate-noise test flight: a tilted 3 px disc on a parabola, 2 px per frame, 0.4 px blur.
+RenderOptions ModerateFlight(const TempDir& dir, const std::string& output) {
+  // From before frame 0 to after the last frame, so every exposure is complete.
+  WriteTrajectory(dir / "traj.csv", -0.002, 0.062, 0.0005,
+                  [](double t, double* x, double* y) { *x = 0.004 + 0.8 * t; *y = 0.008 + 0.3 * t - 4.9 * t * t; },
+                  {0.3, 0.2, std::sqrt(1 - 0.13)});
+  RenderOptions o;
+  o.trajectories = {dir / "traj.csv"};
+  o.output = output;
+  o.width = 320, o.height = 160;
+  o.scale_m_per_px = 2e-4;
+  o.origin_px = {10, 140};
+  o.fps = 2000;
+  o.frames = 121;
+  o.exposure_s = 2e-4;
+  o.radius_m = 6e-4;
+  o.thickness_m = 2e-4;
+  o.background = 0.15;
+  o.gradient = {2e-4, -1e-4};
+  o.disc_level = 0.8;
+  o.noise_sigma = 0.01;  // 2.55 grey levels; contrast 166 levels
+  return o;
+}
+
+DisctrackOptions TrackOptions(const std::string& input, const std::string& out) {
+  DisctrackOptions t;
+  t.input = input;
+  t.out_dir = out;
+  t.fps = 2000;
+  t.scale_m_per_px = 2e-4;
+  t.origin_px = {10, 140};
+  return t;
+}
+
+TEST(Disctrack, CentroidRmsAtModerateNoise) {
+  TempDir dir;
+  RunRender(ModerateFlight(dir, dir / "flight.mkv"));
+  std::ostringstream out, err;
+  const DisctrackResult r = RunDisctrack(TrackOptions(dir / "flight.mkv", dir / "tracks"), out, err);
+  ASSERT_EQ(r.tracks, 1) << out.str() << err.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  ASSERT_EQ(tracks.size(), 1u);
+  const auto truth = ReadTruth(dir / "flight.truth.csv", 1);
+  int n = 0;
+  const double rms = CentroidRms(tracks[0], truth, &n, -1);
+  std::cout << "centroid RMS " << rms << " px over " << n << " frames\n";
+  EXPECT_GE(n, 110);
+  EXPECT_LE(rms, 0.05);
+  // Metres agree with the truth through the calibration.
+  const auto& row = tracks[0].rows[20];
+  const auto& tr = truth.at(std::lround(row[0]));
+  EXPECT_NEAR(row[tracks[0].Column("x_m")], tr.x_m, 2e-4 * 0.2);
+  EXPECT_NEAR(row[tracks[0].Column("y_m")], tr.y_m, 2e-4 * 0.2);
+  // The fitted ellipse shows the tilt: minor/major about |n_z| (plus thickness and blur).
+  EXPECT_NEAR(row[tracks[0].Column("semi_major_px")], 3.0, 0.5);
+  EXPECT_TRUE(std::filesystem::exists(dir / "tracks/qa.png"));
+  EXPECT_EQ(tracks[0].Meta("fps_source"), "--fps");
+}
+
+}  // namespace
+}  // namespace disc
+
+namespace disc {
+namespace {
+
+// A simulated seed (vector model) rendered at 4000 frames/s; k_D from the tracked video agrees
+// with k_D computed the same way from the true positions at the frame times.
+TEST(Disctrack, DragCoefficientOfARenderedFlight) {
+  TempDir dir;
+  FlightSpec spec = Preset("ruellia");
+  spec.model.disc.radius_m = 2e-3;     // 4 px at 0.5 mm/px
+  spec.model.disc.thickness_m = 5e-4;
+  spec.model.disc.mass_kg = 4e-7;      // k_D about 0.9 /m: drag comparable to gravity
+  spec.launch.speed_m_s = 3.0;
+  spec.launch.beta_rad = 25 * kDegToRad;
+  spec.launch.height_m = 0;
+  const double fps = 4000, t_end = 0.06;
+  SampleRequest req;
+  for (int i = 0; i <= 480; ++i) req.times_s.push_back(i / 8000.0);  // twice the frame rate
+  req.include_landing = false;
+  const FlightResult fr = Simulate(spec, IntegratorOptions{}, &req, true);
+  ASSERT_GE(fr.trajectory.back().t_s, t_end - 1e-12);
+  TrackTable traj;
+  traj.columns = {"t_s", "x_m", "y_m", "vx_m_s", "vy_m_s", "nx", "ny", "nz"};
+  double k_model = 0;
+  for (const Sample& s : fr.trajectory) {
+    traj.rows.push_back({s.t_s, s.r.x(), s.r.y(), s.v.x(), s.v.y(), s.n.x(), s.n.y(), s.n.z()});
+    k_model += -s.drag.dot(s.v.normalized()) / (spec.model.disc.mass_kg * s.v.squaredNorm());
+  }
+  k_model /= static_cast<double>(fr.trajectory.size());
+  traj.metadata = {{"radius_m", "0.002"}, {"thickness_m", "0.0005"}};
+  WriteTrackCsv(dir / "seed.csv", traj);
+
+  RenderOptions o;
+  o.trajectories = {dir / "seed.csv"};
+  o.output = dir / "seed.mkv";
+  o.width = 384, o.height = 192;
+  o.scale_m_per_px = 5e-4;
+  o.origin_px = {16, 176};
+  o.fps = fps;
+  o.frames = 240;
+  o.exposure_s = 1e-4;
+  o.noise_sigma = 0.01;
+  RunRender(o);
+
+  DisctrackOptions t = TrackOptions(dir / "seed.mkv", dir / "tracks");
+  t.fps = fps;
+  t.scale_m_per_px = 5e-4;
+  t.origin_px = {16, 176};
+  t.fit_window = 60;  // four independent windows of 15 ms
+  t.mass_kg = spec.model.disc.mass_kg;
+  t.radius_m = 2e-3;
+  t.thickness_m = 5e-4;
+  std::ostringstream out, err;
+  t.json = true;
+  const DisctrackResult r = RunDisctrack(t, out, err);
+  ASSERT_EQ(r.tracks, 1) << out.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  const auto truth = ReadTruth(dir / "seed.truth.csv", 1);
+  std::vector<double> tt, tx, ty, mt, mx, my;
+  for (const auto& row : tracks[0].rows) {
+    if (row[tracks[0].Column("quality")] != 0) continue;
+    const auto& tr = truth.at(std::lround(row[0]));
+    tt.push_back(tr.t_s), tx.push_back(tr.x_m), ty.push_back(tr.y_m);
+    mt.push_back(row[1]), mx.push_back(row[2]), my.push_back(row[3]);
+  }
+  KinematicsOptions ko;
+  ko.window = 60;
+  const Kinematics k_truth = EstimateKinematics(tt, tx, ty, ko);
+  const Kinematics k_track = EstimateKinematics(mt, mx, my, ko);
+  std::cout << "k_D tracked " << k_track.k_d_per_m.value << " +- " << k_track.k_d_per_m.se << ", from truth "
+            << k_truth.k_d_per_m.value << ", model force " << k_model << " (1/m); error "
+            << 100 * (k_track.k_d_per_m.value / k_truth.k_d_per_m.value - 1) << " %\n";
+  EXPECT_GE(tt.size(), 230u);
+  EXPECT_NEAR(k_track.k_d_per_m.value / k_truth.k_d_per_m.value, 1.0, 0.02);
+  EXPECT_NEAR(k_truth.k_d_per_m.value / k_model, 1.0, 0.02);
+  EXPECT_NEAR(k_track.launch_speed_m_s, 3.0, 0.03);
+  // The JSON summary reports the same numbers and C_D with the edge-on area.
+  const std::string js = out.str();
+  EXPECT_NE(js.find("\"k_d_per_m\""), std::string::npos);
+  EXPECT_NE(js.find("\"c_d\""), std::string::npos);
+  EXPECT_NE(js.find("2 r d"), std::string::npos);
+}
+
+TEST(Disctrack, TwoSeedsWhosePathsCross) {
+  TempDir dir;
+  WriteTrajectory(dir / "a.csv", 0, 0.05, 0.0005,
+                  [](double t, double* x, double* y) { *x = 0.006 + 1.0 * t; *y = 0.006 + 0.4 * t; });
+  WriteTrajectory(dir / "b.csv", 0, 0.05, 0.0005,
+                  [](double t, double* x, double* y) { *x = 0.006 + 1.0 * t; *y = 0.026 - 0.4 * t; });
+  RenderOptions o;
+  o.trajectories = {dir / "a.csv", dir / "b.csv"};
+  o.output = dir / "cross.mkv";
+  o.width = 320, o.height = 160;
+  o.scale_m_per_px = 2e-4;
+  o.origin_px = {10, 150};
+  o.fps = 2000;
+  o.radius_m = 6e-4;
+  o.noise_sigma = 0.01;
+  RunRender(o);
+  DisctrackOptions t = TrackOptions(dir / "cross.mkv", dir / "tracks");
+  t.origin_px = {10, 150};
+  std::ostringstream out, err;
+  const DisctrackResult r = RunDisctrack(t, out, err);
+  ASSERT_EQ(r.tracks, 2) << out.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  for (int seed = 1; seed <= 2; ++seed) {
+    const auto truth = ReadTruth(dir / "cross.truth.csv", seed);
+    // Track numbering follows the first point; find the track that starts on this seed.
+    const TrackTable* mine = nullptr;
+    for (const auto& tr : tracks) {
+      const auto& t0 = truth.at(std::lround(tr.rows[0][0]));
+      if (std::hypot(tr.rows[0][4] - t0.cx, tr.rows[0][5] - t0.cy) < 1) mine = &tr;
+    }
+    ASSERT_NE(mine, nullptr) << "seed " << seed;
+    // Identity kept through the crossing: every point lies on this seed, and the track spans it.
+    double worst = 0;
+    for (const auto& row : mine->rows) {
+      const auto& tr = truth.at(std::lround(row[0]));
+      worst = std::max(worst, std::hypot(row[4] - tr.cx, row[5] - tr.cy));
+    }
+    EXPECT_LT(worst, 1.0) << "seed " << seed;
+    EXPECT_LE(mine->rows.front()[0], 1);
+    EXPECT_GE(mine->rows.back()[0], 99);
+    EXPECT_GE(mine->rows.size(), 85u);
+    int n = 0;
+    EXPECT_LE(CentroidRms(*mine, truth, &n, 2), 0.2);
+  }
+}
+
+TEST(Disctrack, MissedFramesAreBridged) {
+  TempDir dir;
+  RenderOptions o = ModerateFlight(dir, dir / "gaps.mkv");
+  o.drop_frames = {30, 31, 32, 33, 60};
+  RunRender(o);
+  std::ostringstream out, err;
+  const DisctrackResult r = RunDisctrack(TrackOptions(dir / "gaps.mkv", dir / "tracks"), out, err);
+  ASSERT_EQ(r.tracks, 1) << out.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  std::set<long> frames;
+  for (const auto& row : tracks[0].rows) frames.insert(std::lround(row[0]));
+  for (long f : {30L, 31L, 32L, 33L, 60L}) EXPECT_EQ(frames.count(f), 0u) << f;
+  for (long f : {0L, 29L, 34L, 59L, 61L, 120L}) EXPECT_EQ(frames.count(f), 1u) << f;
+  int n = 0;
+  EXPECT_LE(CentroidRms(tracks[0], ReadTruth(dir / "gaps.truth.csv", 1), &n, -1), 0.05);
+}
+
+TEST(Disctrack, SixteenBitPngSequence) {
+  TempDir dir;
+  RenderOptions o = ModerateFlight(dir, dir / "seq/f_%05d.png");
+  o.bit_depth = 16;
+  o.frames = 60;
+  RunRender(o);
+  ASSERT_TRUE(std::filesystem::exists(dir / "seq/f_00059.png"));
+  std::ostringstream out, err;
+  DisctrackOptions t = TrackOptions(dir / "seq", dir / "tracks");  // the folder form
+  const DisctrackResult r = RunDisctrack(t, out, err);
+  ASSERT_EQ(r.tracks, 1) << out.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  double thr = 0;
+  ASSERT_TRUE(ParseFiniteDouble(tracks[0].Meta("threshold"), &thr));
+  EXPECT_GT(thr, 255);  // the 16-bit scale was kept, not reduced to 8 bit
+  int n = 0;
+  EXPECT_LE(CentroidRms(tracks[0], ReadTruth(dir / "seq/truth.csv", 1), &n, -1), 0.05);
+  EXPECT_GE(n, 58);
+  // The printf-pattern form reads the same frames.
+  t.input = dir / "seq/f_%05d.png";
+  t.out_dir = dir / "tracks2";
+  EXPECT_EQ(RunDisctrack(t, out, err).frames, 60);
+}
+
+TEST(Disctrack, WrongContainerRateAndFpsOverride) {
+  TempDir dir;
+  RenderOptions o = ModerateFlight(dir, dir / "wrong.mkv");
+  o.container_fps = 25;  // as a camera that stores a playback rate
+  RunRender(o);
+  std::ostringstream out, err;
+  DisctrackOptions t = TrackOptions(dir / "wrong.mkv", dir / "tracks");
+  t.json = true;
+  RunDisctrack(t, out, err);
+  auto tracks = ReadTracks(dir / "tracks");
+  EXPECT_EQ(tracks[0].Meta("fps"), "2000");
+  EXPECT_EQ(tracks[0].Meta("fps_source"), "--fps");
+  EXPECT_EQ(tracks[0].Meta("container_fps"), "25");
+  EXPECT_NEAR(tracks[0].rows[10][1], tracks[0].rows[10][0] / 2000.0, 1e-15);
+  EXPECT_EQ(err.str(), "");
+  EXPECT_NE(out.str().find("\"fps_source\": \"--fps\""), std::string::npos);
+  // Launch speed hypot(0.8, 0.3) m/s with the right rate.
+  EXPECT_NEAR(std::stod(out.str().substr(out.str().find("\"launch_speed_m_s\"") + 20)), std::hypot(0.8, 0.3), 0.01);
+  // Without --fps the container's rate is used, recorded and warned about.
+  t.fps = 0;
+  t.out_dir = dir / "tracks_container";
+  std::ostringstream out2, err2;
+  const DisctrackResult r = RunDisctrack(t, out2, err2);
+  EXPECT_EQ(r.fps, 25);
+  EXPECT_EQ(r.fps_source, "container");
+  EXPECT_NE(err2.str().find("warning"), std::string::npos);
+  EXPECT_NE(err2.str().find("--fps"), std::string::npos);
+  tracks = ReadTracks(dir / "tracks_container");
+  EXPECT_EQ(tracks[0].Meta("fps_source"), "container");
+}
+
+TEST(Disctrack, DarkSeedOnTexturedBackgroundWithRoiAndCalibrationPoints) {
+  TempDir dir;
+  RenderOptions o = ModerateFlight(dir, dir / "dark.mkv");
+  o.background = 0.7;
+  o.disc_level = 0.2;
+  o.texture = 0.05;
+  RunRender(o);
+  DisctrackOptions t = TrackOptions(dir / "dark.mkv", dir / "tracks");
+  t.scale_m_per_px = 0;
+  t.calib_points_px = {10, 10, 310, 10};
+  t.calib_distance_m = 0.06;  // 300 px = 60 mm: 2e-4 m/px
+  t.roi_px = {0, 0, 200, 160};
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDisctrack(t, out, err).tracks, 1) << out.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  EXPECT_EQ(tracks[0].Meta("polarity"), "dark");
+  double scale = 0;
+  ASSERT_TRUE(ParseFiniteDouble(tracks[0].Meta("scale_m_per_px"), &scale));
+  EXPECT_NEAR(scale, 2e-4, 1e-15);
+  // The ROI ends the track where the seed leaves it (x = 200 px); its last points are flagged.
+  EXPECT_LT(tracks[0].rows.back()[4], 200);
+  EXPECT_GT(tracks[0].rows.back()[4], 190);
+  int n = 0;
+  // Looser than the uniform case: the disc hides the texture, so the background-subtracted
+  // weights vary across the blob by the texture's amplitude (5 % of full scale).
+  EXPECT_LE(CentroidRms(tracks[0], ReadTruth(dir / "dark.truth.csv", 1), &n, 1), 0.1);
+}
+
+}  // namespace
+}  // namespace disc
