@@ -38,7 +38,7 @@ struct DiscfitOptions {
   int max_iterations = 200;
   int threads = 1;
   std::size_t min_points = 10;
-  double max_relative_stderr = 1.0;
+  double max_relative_stderr = 0.5;  // i.e. the 95 % interval must not reach zero
   bool allow_mixed_fps = false;
   bool keep_unconverged = false;
   bool quiet = false;  // no summary table

@@ -178,6 +178,7 @@ void Shoot(Formulation form, const ModelConstants<T>& k, const Vec3T<T>& r0, con
 
 struct ShootingResidual {
   const Track* track;
+  const std::vector<double>* sqrt_w;  // per-point weights of the robust loss (IRLS), or null
   int dims;
   Formulation form;
   double mass, radius, thickness, rho, g;
@@ -194,8 +195,9 @@ struct ShootingResidual {
     try {
       Shoot<T>(form, k, r0, v0, orient[0], orient[1], track->t_s, rk,
                [&](std::size_t i, const Vec3T<T>& p) {
+                 const double w = sqrt_w ? (*sqrt_w)[i] : 1.0;
                  for (int d = 0; d < dims; ++d) {
-                   residuals[dims * i + d] = p[d] - T(track->r_m[i][d]);
+                   residuals[dims * i + d] = T(w) * (p[d] - T(track->r_m[i][d]));
                  }
                });
     } catch (const Error&) {
@@ -246,11 +248,11 @@ const char* kCoefNames[3] = {"C_D", "C_M", "e"};
 class FitProblem {
  public:
   FitProblem(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
-             const std::vector<TrackSetup>& setup, const std::array<bool, 3>& coef_free)
-      : tracks_(tracks), o_(o), p_(p), setup_(setup), coef_free_(coef_free) {
+             const std::vector<TrackSetup>& setup, const std::array<bool, 3>& coef_free,
+             const std::vector<std::vector<double>>* sqrt_w)
+      : tracks_(tracks), o_(o), p_(p), setup_(setup), coef_free_(coef_free), sqrt_w_(sqrt_w) {
     ceres::Problem::Options po;
     po.manifold_ownership = ceres::TAKE_OWNERSHIP;
-    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     problem_ = std::make_unique<ceres::Problem>(po);
     for (std::size_t i = 0; i < tracks.size(); ++i) AddTrack(i);
     for (int c = 0; c < 3; ++c) {
@@ -356,6 +358,7 @@ class FitProblem {
     const Track& t = tracks_[i];
     const int dims = t.has_z ? 3 : 2;
     auto* f = new ShootingResidual{&t,
+                                   sqrt_w_ ? &(*sqrt_w_)[i] : nullptr,
                                    dims,
                                    o_.formulation,
                                    o_.disc.mass_kg,
@@ -371,10 +374,9 @@ class FitProblem {
     } else {
       cf = new AutoDiffShooting(f, m);
     }
-    ceres::LossFunction* loss = nullptr;
-    if (o_.loss == LossKind::kHuber) loss = new ceres::HuberLoss(o_.loss_scale_m);
-    if (o_.loss == LossKind::kCauchy) loss = new ceres::CauchyLoss(o_.loss_scale_m);
-    problem_->AddResidualBlock(cf, loss, &p_->c_d, &p_->c_m, &p_->e, p_->x0[i].data(),
+    // No Ceres loss here: a loss on this block would act on the whole track's squared norm, not
+    // on single points; the robust loss is applied per point by reweighting (FitTracks).
+    problem_->AddResidualBlock(cf, nullptr, &p_->c_d, &p_->c_m, &p_->e, p_->x0[i].data(),
                                p_->orient[i].data(), &p_->spin[i]);
     if (!t.has_z) {
       // 2-D: the flight stays in the camera plane (z0 = vz0 = 0, planar orientation).
@@ -420,6 +422,7 @@ class FitProblem {
   Params* p_;
   std::vector<TrackSetup> setup_;
   std::array<bool, 3> coef_free_;
+  const std::vector<std::vector<double>>* sqrt_w_;
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<double*> free_blocks_;
   std::vector<Column> columns_;
@@ -477,13 +480,63 @@ struct Outcome {
   double seconds = 0;
 };
 
+// Robust-loss weight of one point with residual norm r (Huber or Cauchy, scale k): the IRLS
+// weight rho'(r^2), so that the weighted least-squares fixed point is the M-estimate.
+double LossWeight(LossKind kind, double r, double k) {
+  switch (kind) {
+    case LossKind::kHuber: return r <= k ? 1.0 : k / r;
+    case LossKind::kCauchy: return 1.0 / (1.0 + (r / k) * (r / k));
+    case LossKind::kNone: break;
+  }
+  return 1.0;
+}
+
+// Solves; with a robust loss, by iteratively reweighted least squares over the points (each
+// point's weight from its 2-D or 3-D residual norm), until the weights settle.
 Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
                  const std::vector<TrackSetup>& setup, const std::array<bool, 3>& free,
-                 std::unique_ptr<FitProblem>* keep) {
+                 std::unique_ptr<FitProblem>* keep,
+                 std::vector<std::vector<double>>* sqrt_w = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
-  auto fp = std::make_unique<FitProblem>(tracks, o, p, setup, free);
   Outcome out;
-  out.summary = fp->Solve();
+  std::unique_ptr<FitProblem> fp;
+  std::vector<std::vector<double>> local;
+  if (!sqrt_w) sqrt_w = &local;
+  sqrt_w->resize(tracks.size());
+  for (std::size_t i = 0; i < tracks.size(); ++i) (*sqrt_w)[i].assign(tracks[i].t_s.size(), 1.0);
+  const int rounds = o.loss == LossKind::kNone ? 1 : 30;
+  for (int round = 0; round < rounds; ++round) {
+    fp = std::make_unique<FitProblem>(tracks, o, p, setup, free, sqrt_w);
+    out.summary = fp->Solve();
+    if (o.loss == LossKind::kNone || out.summary.termination_type == ceres::FAILURE) break;
+    double change = 0;
+    const Coefficients coef{p->c_d, p->c_m, p->e};
+    for (std::size_t i = 0; i < tracks.size(); ++i) {
+      const Track& t = tracks[i];
+      std::vector<Eigen::Vector3d> pred;
+      try {
+        pred = PredictTrack(o, coef, p->spin[i], Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
+                            Eigen::Vector3d(p->x0[i][3], p->x0[i][4], p->x0[i][5]), p->orient[i][0],
+                            p->orient[i][1], t.t_s);
+      } catch (const Error&) {
+        change = 1;
+        break;
+      }
+      for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+        Eigen::Vector3d d = pred[k] - t.r_m[k];
+        if (!t.has_z) d.z() = 0;
+        const double w = std::sqrt(LossWeight(o.loss, d.norm(), o.loss_scale_m));
+        change = std::max(change, std::abs(w - (*sqrt_w)[i][k]));
+        (*sqrt_w)[i][k] = w;
+      }
+    }
+    if (change < 1e-4) {
+      // Weights settled: one more solve so that the problem holds the final weights.
+      fp = std::make_unique<FitProblem>(tracks, o, p, setup, free, sqrt_w);
+      out.summary = fp->Solve();
+      break;
+    }
+  }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (keep) *keep = std::move(fp);
   return out;
@@ -639,6 +692,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
 
   // Solve; then drop coefficients the data cannot determine (rank deficiency or huge relative
   // standard error), hold them at their start value and solve again.
+  std::vector<std::vector<double>> weights;  // sqrt of the robust-loss weights; outlives fp
   std::unique_ptr<FitProblem> fp;
   Outcome out;
   Eigen::MatrixXd cov;
@@ -648,7 +702,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   const Params initial = p;
   bool first_solve = true;
   for (int round = 0; round < 4; ++round) {
-    out = RunSolve(tracks, o, &p, setup, free, &fp);
+    out = RunSolve(tracks, o, &p, setup, free, &fp, &weights);
     res.solve_time_s += out.seconds;
     if (first_solve) {
       res.initial_cost = out.summary.initial_cost;
@@ -783,8 +837,13 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       }
     }
     if (!changed) break;
-    // Restart from the initial values with the dropped coefficients held at their start values.
+    // Restart from the initial values with the dropped coefficients held at their given values
+    // (preset or options: a ballistic start of a coefficient the data cannot fix means nothing).
     p = initial;
+    const double given[3] = {o.start.c_d, o.start.c_m, o.start.e};
+    for (int c = 0; c < 3; ++c) {
+      if (!free[c]) *p.coef(c) = given[c];
+    }
   }
 
   // Assemble the result.
@@ -797,7 +856,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   res.num_parameters = fp->columns().size();
   res.residual_sigma_m = std::sqrt(sigma2);
   CoefficientEstimate* ce[3] = {&res.c_d, &res.c_m, &res.e};
-  const double start_vals[3] = {res.start.c_d, res.start.c_m, res.start.e};
+  const double start_vals[3] = {o.start.c_d, o.start.c_m, o.start.e};
   const bool asked[3] = {o.fit_c_d, o.fit_c_m, o.fit_e};
   for (int c = 0; c < 3; ++c) {
     CoefficientEstimate& e = *ce[c];
@@ -809,8 +868,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     } else if (!free[c]) {
       e.identifiable = false;
       e.value = start_vals[c];
-      e.note = "not identifiable: " + fix_reason[c] + "; held at its start value " +
-               Num(start_vals[c]);
+      e.note = "not identifiable: " + fix_reason[c] + "; held at the given value " +
+               Num(start_vals[c]) + " (preset or option)";
     }
   }
   res.cov_names.clear();
@@ -865,18 +924,28 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       throw FitError("track " + t.name + ": prediction at the final parameters failed: " +
                      err.what());
     }
-    double s2 = 0;
+    double s2 = 0, s2_in = 0, wcost = 0;
+    std::size_t n_in = 0;
     for (std::size_t k = 0; k < t.t_s.size(); ++k) {
       if (!t.has_z) {
         tf.observed[k].z() = 0;
         tf.predicted[k].z() = 0;
       }
       const double r = (tf.predicted[k] - tf.observed[k]).norm();
+      const double w = weights[i][k] * weights[i][k];
+      tf.weight.push_back(w);
       s2 += r * r;
+      wcost += 0.5 * w * r * r;
+      if (w >= 0.5) {
+        s2_in += r * r;
+        ++n_in;
+      }
       tf.max_residual_m = std::max(tf.max_residual_m, r);
     }
-    tf.cost = 0.5 * s2;
+    tf.cost = wcost;
     tf.rms_residual_m = std::sqrt(s2 / t.t_s.size());
+    tf.n_downweighted = t.t_s.size() - n_in;
+    tf.rms_inlier_residual_m = n_in ? std::sqrt(s2_in / n_in) : 0.0;
     sum2 += s2;
     npts += t.t_s.size();
     res.tracks.push_back(std::move(tf));

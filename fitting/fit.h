@@ -70,6 +70,8 @@ struct FitOptions {
   bool phi0_given = false;  // false: phi0 from the spin sense (270° backspin, 90° topspin)
   double phi0_rad = 270.0 * kDegToRad;
   bool fit_spin = false;  // fit each track's spin rate
+  // Robust loss per observed point, on the norm of its position residual, applied by iteratively
+  // reweighted least squares (a Ceres loss would act on a whole track at once).
   LossKind loss = LossKind::kNone;
   double loss_scale_m = 1e-3;  // residual size where the robust loss starts to act
   double rtol = 1e-8, atol = 1e-10;  // integrator tolerances (model/rk.h)
@@ -78,7 +80,7 @@ struct FitOptions {
   int num_threads = 1;
   std::size_t min_points = 10;
   // A fitted coefficient whose relative standard error exceeds this is reported not identifiable.
-  double max_relative_stderr = 1.0;
+  double max_relative_stderr = 0.5;  // i.e. the 95 % interval must not reach zero
   // Singular values of the column-scaled Jacobian below this fraction of the largest count as a
   // rank deficiency.
   double rank_tolerance = 1e-7;
@@ -113,7 +115,12 @@ struct TrackFit {
   std::vector<Eigen::Vector3d> observed, predicted;  // z = 0 for 2-D tracks
   double rms_residual_m = 0;  // RMS over points of the 2-D or 3-D position residual norm
   double max_residual_m = 0;
-  double cost = 0;  // this track's share of the final cost
+  // Robust loss: weight of each point (1 without a loss), the number of points with weight < 0.5
+  // and the RMS over the others (equal to rms_residual_m without a loss).
+  std::vector<double> weight;
+  std::size_t n_downweighted = 0;
+  double rms_inlier_residual_m = 0;
+  double cost = 0;  // this track's share of the final cost (weighted)
   BallisticEstimate ballistic;
 };
 
