@@ -1,5 +1,6 @@
 // disctrack: track seeds in high-speed video (issue 5). Parses options and calls RunDisctrack.
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 #include <iostream>
 
 #include "apps/cli_common.h"
@@ -8,6 +9,9 @@
 #include "tracking/error.h"
 
 int main(int argc, char** argv) {
+  // FFmpeg prints its own parser complaints for corrupt files; our message names the file and
+  // the problem, so keep FFmpeg quiet unless the user asks (OPENCV_FFMPEG_LOGLEVEL set).
+  setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
   disc::DisctrackOptions o;
   CLI::App app{
       "disctrack: find every seed in a high-speed video, write one track CSV per seed (OUT/track_NNN.csv),\n"
