@@ -383,6 +383,13 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
           << "  " << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)")
           << "\n";
       if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
+      out << "      tracking-noise estimate " << Fmt(t.ballistic.noise_m, 3)
+          << " m per coordinate (robust local polynomial fit)";
+      if (fo.loss != LossKind::kNone) {
+        out << "; " << t.n_downweighted << " point(s) down-weighted below 0.5, RMS of the others "
+            << Fmt(t.rms_inlier_residual_m, 3) << " m";
+      }
+      out << "\n";
     }
     out << "\nresidual scale " << Fmt(r.residual_sigma_m, 3) << " m per coordinate, RMS "
         << Fmt(r.rms_residual_m, 3) << " m over all tracks; " << r.num_residuals
@@ -419,6 +426,9 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     json tj = {{"file", t.name},
                {"rms_residual_m", t.rms_residual_m},
                {"max_residual_m", t.max_residual_m},
+               {"rms_inlier_residual_m", t.rms_inlier_residual_m},
+               {"n_downweighted", t.n_downweighted},
+               {"noise_estimate_m", t.ballistic.noise_m},
                {"n_points", t.n_points},
                {"dims", t.dims},
                {"t0_s", t.t0_s},
@@ -509,12 +519,15 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
         for (int k = 0; k < d; ++k) tab.columns.push_back(std::string(axes[k]) + "_" + kind + "_m");
       }
       tab.columns.push_back("res_m");
+      const bool weighted = fo.loss != LossKind::kNone;
+      if (weighted) tab.columns.push_back("weight");
       for (std::size_t k = 0; k < t.t_s.size(); ++k) {
         std::vector<double> row = {t.t_s[k]};
         for (int a = 0; a < d; ++a) row.push_back(t.observed[k][a]);
         for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a]);
         for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a] - t.observed[k][a]);
         row.push_back((t.predicted[k] - t.observed[k]).norm());
+        if (weighted) row.push_back(t.weight[k]);
         tab.rows.push_back(row);
       }
       WriteTrackCsv(res_paths[i], tab);

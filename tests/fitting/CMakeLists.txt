@@ -5,7 +5,9 @@ add_executable(fitting_tests
 )
 target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_app_common
                       GTest::gtest_main)
+add_dependencies(fitting_tests discfit)
 target_compile_definitions(fitting_tests PRIVATE
   DISC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-  DISC_SAMPLE_TRACKS_DIR="${PROJECT_SOURCE_DIR}/sample_tracks")
+  DISC_SAMPLE_TRACKS_DIR="${PROJECT_SOURCE_DIR}/sample_tracks"
+  DISCFIT_EXE="$<TARGET_FILE:discfit>")
 gtest_discover_tests(fitting_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,3 +1,272 @@
+// discfit end to end: files in, coefficient JSON and residual CSVs out; the CLI's exit codes and
+// messages on bad input, with nothing written.
 #include "apps/discfit.h"
 
 #include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "apps/common/coefficients_json.h"
+#include "apps/common/track_csv.h"
+#include "fitting/synthetic.h"
+#include "model/error.h"
+
+namespace disc {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A clean temporary folder per test.
+class DiscfitTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::path(::testing::TempDir()) /
+           ("discfit_" + std::string(info->test_suite_name()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string P(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+Track SeedTrack(std::uint64_t seed, double fps = 2000, bool has_z = false) {
+  FlightSpec spec = Preset("ruellia");
+  spec.launch.speed_m_s = 12;
+  spec.launch.beta_rad = 42 * kDegToRad;
+  spec.launch.alpha0_rad = has_z ? 2 * kDegToRad : 0;
+  SyntheticTrackOptions so;
+  so.seed = seed;
+  so.fps = fps;
+  so.has_z = has_z;
+  return MakeSyntheticTrack(spec, so, "seed");
+}
+
+// Writes a track with the given column names and unit scales (value written = SI / scale).
+void WriteTrack(const std::string& path, const Track& t, bool spin_meta = true,
+                const std::vector<std::string>& names = {"t_s", "x_m", "y_m", "z_m"},
+                double tscale = 1, double lscale = 1) {
+  TrackTable tab;
+  tab.SetMeta("tool", "fitting_tests");
+  if (spin_meta) tab.SetMeta("spin_hz", "1040");
+  const int d = t.has_z ? 3 : 2;
+  for (int k = 0; k <= d; ++k) tab.columns.push_back(names[k]);
+  for (std::size_t i = 0; i < t.t_s.size(); ++i) {
+    std::vector<double> row = {t.t_s[i] / tscale};
+    for (int k = 0; k < d; ++k) row.push_back(t.r_m[i][k] / lscale);
+    tab.rows.push_back(row);
+  }
+  WriteTrackCsv(path, tab);
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+TEST_F(DiscfitTest, WritesCoefficientJsonAndResidualCsvs) {
+  WriteTrack(P("a.csv"), SeedTrack(1));
+  WriteTrack(P("b.csv"), SeedTrack(2, 2000, true));
+  DiscfitOptions o;
+  o.tracks = {P("a.csv"), P("b.csv")};
+  o.output = P("coef.json");
+  o.residuals_dir = P("res");
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDiscfit(o, out, err), 0) << out.str() << err.str();
+  EXPECT_NE(out.str().find("converged: yes"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("C_D"), std::string::npos);
+
+  const nlohmann::json j = ReadJson(P("coef.json"));
+  EXPECT_EQ(j["format"], "discflight-coefficients");
+  EXPECT_EQ(j["converged"], true);
+  EXPECT_EQ(j["model"], "vector");
+  const auto& cd = j["coefficients"]["C_D"];
+  EXPECT_NEAR(cd["value"].get<double>(), 0.301, 3 * cd["stderr"].get<double>());
+  EXPECT_TRUE(cd["fitted"].get<bool>());
+  EXPECT_TRUE(cd["identifiable"].get<bool>());
+  EXPECT_EQ(cd["ci95"].size(), 2u);
+  EXPECT_TRUE(j["coefficients"]["e"]["stderr"].is_null());  // one 2°-tilted track: not identifiable
+  EXPECT_FALSE(j["coefficients"]["e"]["identifiable"].get<bool>());
+  ASSERT_EQ(j["tracks"].size(), 2u);
+  for (const auto& t : j["tracks"]) {
+    EXPECT_TRUE(t["file"].is_string());
+    EXPECT_LT(t["rms_residual_m"].get<double>(), 6e-4);
+    EXPECT_EQ(t["spin_source"], "metadata spin_hz");
+    EXPECT_TRUE(fs::exists(t["residuals_csv"].get<std::string>()));
+  }
+  EXPECT_EQ(j["tracks"][1]["dims"], 3);
+  EXPECT_EQ(j["covariance"]["parameters"], nlohmann::json({"C_D", "C_M"}));
+  EXPECT_EQ(j["covariance"]["matrix"].size(), 2u);
+  EXPECT_NEAR(j["correlation"]["matrix"][0][0].get<double>(), 1.0, 1e-12);
+  EXPECT_TRUE(j.contains("ballistic"));
+  EXPECT_TRUE(j.contains("options"));
+  EXPECT_EQ(j["provenance"]["tool"], "discfit");
+  EXPECT_NEAR(j["disc"]["thickness_m"].get<double>(), 0.00046, 1e-12);
+
+  // The hand-off to discsim: the file reads back through the one reader of the format.
+  const CoefficientFile cf = ReadCoefficientFile(P("coef.json"));
+  EXPECT_NEAR(cf.c_d.value, cd["value"].get<double>(), 1e-15);
+
+  // Residual CSV: time, observed, predicted, residual.
+  const TrackTable r = ReadTrackCsv(P("res/a_residuals.csv"));
+  EXPECT_EQ(r.columns, (std::vector<std::string>{"t_s", "x_obs_m", "y_obs_m", "x_pred_m",
+                                                 "y_pred_m", "x_res_m", "y_res_m", "res_m"}));
+  EXPECT_EQ(r.rows.size(), 121u);
+  EXPECT_NEAR(r.rows[10][5], r.rows[10][3] - r.rows[10][1], 1e-15);
+  const TrackTable r3 = ReadTrackCsv(P("res/b_residuals.csv"));
+  EXPECT_TRUE(r3.HasColumn("z_res_m"));
+}
+
+TEST_F(DiscfitTest, ColumnMappingAndUnitsForTrackerExports) {
+  const Track t = SeedTrack(3);
+  WriteTrack(P("si.csv"), t);
+  WriteTrack(P("tracker.csv"), t, true, {"time", "x", "y"}, 1e-3, 1e-2);  // ms and cm
+  DiscfitOptions o;
+  o.tracks = {P("si.csv")};
+  o.output = P("si.json");
+  o.quiet = true;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDiscfit(o, out, err), 0);
+  o.tracks = {P("tracker.csv")};
+  o.output = P("tracker.json");
+  o.columns = "t=time,x=x,y=y";
+  o.units = "cm,ms";
+  ASSERT_EQ(RunDiscfit(o, out, err), 0);
+  const double a = ReadJson(P("si.json"))["coefficients"]["C_D"]["value"];
+  const double b = ReadJson(P("tracker.json"))["coefficients"]["C_D"]["value"];
+  EXPECT_NEAR(a, b, 1e-6 * a);
+}
+
+TEST_F(DiscfitTest, MissingSpinIsAssumedAndSaidSo) {
+  WriteTrack(P("nospin.csv"), SeedTrack(4), false);
+  DiscfitOptions o;
+  o.tracks = {P("nospin.csv")};
+  o.output = P("c.json");
+  o.spin_hz = 1000;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDiscfit(o, out, err), 0);
+  EXPECT_NE(out.str().find("no spin_hz metadata: spin 1000 Hz assumed (option --spin-hz)"),
+            std::string::npos)
+      << out.str();
+  EXPECT_NE(out.str().find("from preset ruellia"), std::string::npos);
+  EXPECT_EQ(ReadJson(P("c.json"))["tracks"][0]["spin_hz"], 1000.0);
+}
+
+TEST_F(DiscfitTest, UnconvergedFitExitsNonZeroAndWritesNothingUnlessKept) {
+  WriteTrack(P("a.csv"), SeedTrack(5));
+  DiscfitOptions o;
+  o.tracks = {P("a.csv")};
+  o.output = P("c.json");
+  o.residuals_dir = P("res");
+  o.max_iterations = 1;
+  o.ballistic_start = false;
+  o.c_d = 1.0;
+  std::ostringstream out, err;
+  EXPECT_EQ(RunDiscfit(o, out, err), 1);
+  EXPECT_NE(err.str().find("DID NOT CONVERGE"), std::string::npos) << err.str();
+  EXPECT_FALSE(fs::exists(P("c.json")));
+  EXPECT_FALSE(fs::exists(P("res")));
+  o.keep_unconverged = true;
+  EXPECT_EQ(RunDiscfit(o, out, err), 0);
+  EXPECT_EQ(ReadJson(P("c.json"))["converged"], false);
+}
+
+// ------------------------------------------------------------------ the CLI: bad-input table
+
+int RunCli(const std::string& args, const std::string& err_file) {
+  const std::string cmd = std::string(DISCFIT_EXE) + " " + args + " >/dev/null 2>" + err_file;
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST_F(DiscfitTest, CliSucceedsOnTheRealTrack) {
+  const std::string real = std::string(DISC_SHARED_DATA_DIR) + "/ruellia_seed_track_2000fps.csv";
+  const std::string cmd = std::string(DISCFIT_EXE) + " " + real + " -o " + P("real.json") +
+                          " --loss huber --loss-scale 0.0005 >" + P("out.txt") + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(P("out.txt"));
+  const std::string out = Slurp(P("out.txt"));
+  EXPECT_NE(out.find("no spin_hz metadata: spin 1040 Hz assumed (preset ruellia)"), std::string::npos) << out;
+  EXPECT_NE(out.find("the tracks do not record mass or size"), std::string::npos);
+  EXPECT_EQ(ReadJson(P("real.json"))["converged"], true);
+}
+
+TEST_F(DiscfitTest, CliBadInputTable) {
+  const Track good = SeedTrack(6);
+  WriteTrack(P("good.csv"), good);
+  WriteTrack(P("good1000.csv"), SeedTrack(7, 1000));
+  auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(P(name)) << text;
+  };
+  std::string few = "t_s,x_m,y_m\n";
+  for (int i = 0; i < 5; ++i) few += std::to_string(i * 5e-4) + "," + std::to_string(i * 0.004) + ",0\n";
+  write("few.csv", few);
+  write("nocol.csv", "t_s,x_m\n0,0\n0.0005,0.004\n");
+  write("text.csv", "t_s,x_m,y_m\n0,0,0\n0.0005,0.004,nan?\n");
+  write("nan.csv", "t_s,x_m,y_m\n0,0,0\n0.0005,0.004,nan\n");
+  std::string back = "t_s,x_m,y_m\n";
+  for (int i = 0; i < 20; ++i) {
+    back += std::to_string(i == 12 ? 0.004 : i * 5e-4) + "," + std::to_string(i * 0.004) + "," +
+            std::to_string(i * 0.003) + "\n";
+  }
+  write("backwards.csv", back);
+  struct Case {
+    std::string args;
+    int exit_code;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {P("nocol.csv"), 1, "missing column y_m"},
+      {P("text.csv"), 1, "text.csv:3"},
+      {P("nan.csv"), 1, "nan.csv:3"},
+      {P("few.csv"), 1, "5 samples: need at least 10"},
+      {P("backwards.csv"), 1, "backwards.csv:14: column t_s: time"},
+      {P("good.csv") + " " + P("good1000.csv"), 1, "different frame rates"},
+      {P("good.csv") + " --mass -1", 1, "mass_kg"},
+      {P("good.csv") + " --thickness 0.01 --radius -0.001", 1, "radius_m"},
+      {P("good.csv") + " --e 2", 1, "start.e"},
+      {P("good.csv") + " --columns t=time,x=x,y=y", 1, "missing column time"},
+      {P("good.csv") + " --columns q=time", 1, "unknown name 'q'"},
+      {P("good.csv") + " --units furlong", 1, "furlong"},
+      {P("good.csv") + " --fit C_D,Q", 1, "unknown coefficient 'Q'"},
+      {P("missing_file.csv"), 2, "missing_file.csv"},
+      {P("good.csv") + " --no-such-option", 2, "no-such-option"},
+      {P("good.csv") + " --model newton", 2, "newton"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const std::string out_json = P("out.json"), res_dir = P("res");
+    const int rc = RunCli(c.args + " -o " + out_json + " --residuals-dir " + res_dir, P("err.txt"));
+    const std::string msg = Slurp(P("err.txt"));
+    EXPECT_EQ(rc, c.exit_code) << msg;
+    EXPECT_NE(msg.find(c.message), std::string::npos) << msg;
+    if (c.exit_code == 1) {
+      EXPECT_EQ(msg.rfind("discfit: error: ", 0), 0u) << msg;
+    }
+    EXPECT_FALSE(fs::exists(out_json));
+    EXPECT_FALSE(fs::exists(res_dir));
+  }
+}
+
+TEST_F(DiscfitTest, FailedRunLeavesThePreviousOutputIntact) {
+  WriteTrack(P("good.csv"), SeedTrack(8));
+  ASSERT_EQ(RunCli(P("good.csv") + " -o " + P("c.json"), P("err.txt")), 0);
+  const std::string before = Slurp(P("c.json"));
+  std::ofstream(P("bad.csv")) << "t_s,x_m,y_m\n0,0,0\n0.0005,x,0\n";
+  EXPECT_EQ(RunCli(P("bad.csv") + " -o " + P("c.json"), P("err.txt")), 1);
+  EXPECT_EQ(Slurp(P("c.json")), before);
+}
+
+}  // namespace
+}  // namespace disc
