@@ -43,28 +43,38 @@ std::string Join(const std::vector<double>& v) {
   return s;
 }
 
-// Decides bright or dark from the first frames that differ from the background beyond the
-// threshold: the sign holding more of the excess signal wins.
+// Decides bright or dark from the excess signal beyond the threshold on a pixel grid: the sign
+// holding more of it wins. The background's sample frames are tried first (no extra decoding);
+// if they show no seed, frames are read from the start of the range until one shows.
 Polarity DetectPolarity(FrameSource& src, const Background& bg, const cv::Rect& roi,
                         double threshold, long first, long last) {
-  src.Rewind();
-  for (long i = 0; i < first; ++i) src.Skip();
-  cv::Mat frame, g;
   double pos = 0, neg = 0;
   const int step = 2;
-  for (long f = first; last < 0 || f <= last; ++f) {
-    if (!src.Read(&frame)) break;
-    ToGray32F(frame, roi, &g);
-    for (int y = 0; y < roi.height; y += step) {
-      const float* a = g.ptr<float>(y);
-      const float* b = bg.image.ptr<float>(roi.y + y) + roi.x;
-      for (int x = 0; x < roi.width; x += step) {
-        const double d = a[x] - b[x];
+  auto accumulate = [&](const cv::Mat& grey) {
+    for (int y = roi.y; y < roi.y + roi.height; y += step) {
+      const float* b = bg.image.ptr<float>(y);
+      for (int x = roi.x; x < roi.x + roi.width; x += step) {
+        const double v = grey.depth() == CV_16U ? grey.ptr<unsigned short>(y)[x] : grey.ptr<unsigned char>(y)[x];
+        const double d = v - b[x];
         if (d > threshold) pos += d - threshold;
         if (d < -threshold) neg += -d - threshold;
       }
     }
-    if (pos + neg > 50 * threshold) break;  // a few grid points of real signal decide it
+  };
+  for (const cv::Mat& s : bg.samples) accumulate(s);
+  if (pos + neg > 10 * threshold) return neg > pos ? Polarity::kDark : Polarity::kBright;
+  src.Rewind();
+  for (long i = 0; i < first; ++i) src.Skip();
+  cv::Mat frame, grey;
+  for (long f = first; last < 0 || f <= last; ++f) {
+    if (!src.Read(&frame)) break;
+    if (frame.channels() == 3) {
+      cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+    } else {
+      grey = frame;
+    }
+    accumulate(grey);
+    if (pos + neg > 10 * threshold) break;
   }
   src.Rewind();
   return neg > pos ? Polarity::kDark : Polarity::kBright;

@@ -162,16 +162,22 @@ Outline MakeOutline(double cx, double cy, const double n[3], const Seed& s, doub
   return o;
 }
 
-// Adds the coverage of `o` (weight w) to cov over the pixels it can touch.
-void AddCoverage(const Outline& o, int ss, double w, cv::Mat* cov) {
+// Pixels an outline can touch, clipped to `frame`.
+cv::Rect Reach(const Outline& o, const cv::Rect& frame) {
   const double e = o.Extent();
-  const int x0 = std::max(0, static_cast<int>(std::floor(o.cx - e)));
-  const int x1 = std::min(cov->cols - 1, static_cast<int>(std::ceil(o.cx + e)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(o.cy - e)));
-  const int y1 = std::min(cov->rows - 1, static_cast<int>(std::ceil(o.cy + e)));
+  const int x0 = static_cast<int>(std::floor(o.cx - e)), x1 = static_cast<int>(std::ceil(o.cx + e));
+  const int y0 = static_cast<int>(std::floor(o.cy - e)), y1 = static_cast<int>(std::ceil(o.cy + e));
+  return cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1) & frame;
+}
+
+// Adds the coverage of `o` (weight w) to cov, whose pixel (0, 0) is image pixel box.tl().
+void AddCoverage(const Outline& o, int ss, double w, const cv::Rect& box, cv::Mat* cov) {
+  const cv::Rect r = Reach(o, box);
+  if (r.area() <= 0) return;
+  const int x0 = r.x, x1 = r.x + r.width - 1, y0 = r.y, y1 = r.y + r.height - 1;
   const double inv = 1.0 / (ss * ss);
   for (int j = y0; j <= y1; ++j) {
-    float* row = cov->ptr<float>(j);
+    float* row = cov->ptr<float>(j - box.y) - box.x;
     for (int i = x0; i <= x1; ++i) {
       // The outline is convex: four corners inside means the pixel is covered.
       const bool c00 = o.Inside(i - 0.5, j - 0.5), c10 = o.Inside(i + 0.5, j - 0.5);
@@ -385,25 +391,29 @@ RenderSummary RunRender(const RenderOptions& o) {
 
   const cv::Mat bg = MakeBackground(o);
   cv::RNG rng(o.noise_seed);
-  cv::Mat cov(o.height, o.width, CV_32F), img, noise(o.height, o.width, CV_32F), out;
+  const cv::Rect frame_rect(0, 0, o.width, o.height);
+  cv::Mat img, noise(o.height, o.width, CV_32F), out;
   const int nb = o.exposure_s > 0 ? o.blur_samples : 1;
   char name[4096];
   for (long f = 0; f < frames; ++f) {
     const double tf = o.t0_s + static_cast<double>(f) / o.fps;
-    img = bg.clone();
+    bg.copyTo(img);
     const bool drop = dropped.count(f) > 0;
     for (std::size_t k = 0; k < seeds.size(); ++k) {
       const Seed& sd = seeds[k];
       if (!sd.Covers(tf)) continue;
-      cov.setTo(0);
+      // Sub-frame outlines over the exposure, and the pixels they can touch.
+      std::vector<Outline> subs;
+      cv::Rect box;
       double wsum = 0, wx = 0, wy = 0;
       for (int b = 0; b < nb; ++b) {
         const double tb = nb == 1 ? tf : tf + o.exposure_s * ((b + 0.5) / nb - 0.5);
         if (!sd.Covers(tb)) continue;
         double x, y, n[3];
         sd.At(tb, &x, &y, n);
-        const Outline ol = MakeOutline(ox + x / s, oy - y / s, n, sd, s);
-        if (!drop) AddCoverage(ol, o.supersample, 1.0 / nb, &cov);
+        subs.push_back(MakeOutline(ox + x / s, oy - y / s, n, sd, s));
+        const Outline& ol = subs.back();
+        box |= Reach(ol, frame_rect);
         wsum += ol.area_px2;
         wx += ol.area_px2 * ol.cx;
         wy += ol.area_px2 * ol.cy;
@@ -419,11 +429,14 @@ RenderSummary RunRender(const RenderOptions& o) {
       truth.rows.push_back({static_cast<double>(f), tf, static_cast<double>(k + 1), x, y, ol.cx, ol.cy,
                             cx, cy, ol.r, ol.half_band + ol.r * ol.face, ang,
                             (!drop && inside) ? 1.0 : 0.0});
-      if (!drop) {
-        // Opaque disc over the background: img = img (1 - c) + level c.
-        cv::min(cov, 1.0, cov);
-        img = img.mul(1.0 - cov) + o.disc_level * cov;
-      }
+      if (drop || box.area() <= 0) continue;
+      cv::Mat cov = cv::Mat::zeros(box.size(), CV_32F);
+      for (const Outline& sub : subs) AddCoverage(sub, o.supersample, 1.0 / nb, box, &cov);
+      // Opaque disc over the background: img = img (1 - c) + level c.
+      cv::min(cov, 1.0, cov);
+      const cv::Mat part = img(box);
+      const cv::Mat blended = part.mul(1.0 - cov) + o.disc_level * cov;
+      blended.copyTo(img(box));
     }
     if (o.noise_sigma > 0) {
       rng.fill(noise, cv::RNG::NORMAL, 0.0, o.noise_sigma);

@@ -132,6 +132,7 @@ Background EstimateBackground(FrameSource& source, const BackgroundOptions& opti
     }
   }
   bg.noise_sigma = 1.4826 * MedianOf(res);
+  bg.samples = std::move(kept);
   return bg;
 }
 

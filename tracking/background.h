@@ -2,6 +2,8 @@
 // sampled evenly over the analysed frame range, and the noise level of a frame about it.
 #pragma once
 
+#include <vector>
+
 #include <opencv2/core.hpp>
 
 #include "tracking/frame_source.h"
@@ -20,6 +22,7 @@ struct Background {
   double noise_sigma = 0;  // robust (MAD) standard deviation of frame minus background
   int frames_used = 0;
   long frames_in_range = 0;  // frames first_frame..last_frame that exist (counted by the scan)
+  std::vector<cv::Mat> samples;  // the grey frames of the median (source depth), in frame order
 };
 
 // Scans the range once (frames not sampled are skipped without conversion) and returns the

@@ -52,13 +52,14 @@ Detector::Detector(const cv::Mat& background, const DetectorOptions& options,
   if (region_.area() <= 0) throw TrackingOptionError("Detector: the region lies outside the frame");
   const int s = options_.acquire_stride;
   const int gw = (region_.width + s - 1) / s, gh = (region_.height + s - 1) / s;
-  grid_lo_.create(gh, gw, CV_32F);
-  grid_hi_.create(gh, gw, CV_32F);
+  grid_lo_.create(gh, gw, CV_32S);
+  grid_hi_.create(gh, gw, CV_32S);
   for (int j = 0; j < gh; ++j) {
     for (int i = 0; i < gw; ++i) {
-      const float b = background_.at<float>(region_.y + j * s, region_.x + i * s);
-      grid_lo_.at<float>(j, i) = b - static_cast<float>(options_.threshold);
-      grid_hi_.at<float>(j, i) = b + static_cast<float>(options_.threshold);
+      const double b = background_.at<float>(region_.y + j * s, region_.x + i * s);
+      // Integer pixel values: v > b + t  <=>  v > floor(b + t); v < b - t  <=>  v < ceil(b - t).
+      grid_lo_.at<int>(j, i) = static_cast<int>(std::ceil(b - options_.threshold));
+      grid_hi_.at<int>(j, i) = static_cast<int>(std::floor(b + options_.threshold));
     }
   }
 }
@@ -71,19 +72,22 @@ void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
   for (int j = 0; j < hits->rows; ++j) {
     const int y = region_.y + j * s;
     const T* row = frame.ptr<T>(y);
-    const float* lo = grid_lo_.ptr<float>(j);
-    const float* hi = grid_hi_.ptr<float>(j);
+    const int* lo = grid_lo_.ptr<int>(j);
+    const int* hi = grid_hi_.ptr<int>(j);
     unsigned char* h = hits->ptr<unsigned char>(j);
-    for (int i = 0; i < hits->cols; ++i) {
-      const int x = region_.x + i * s;
-      float v;
-      if (C == 1) {
-        v = static_cast<float>(row[x]);
-      } else {
-        const T* p = row + 3 * x;  // BGR
-        v = 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
+    const T* p = row + C * region_.x;
+    const int n = hits->cols;
+    // Integer luma for BGR (weights of cv::COLOR_BGR2GRAY in 1/256): cheap enough for every frame.
+    if (bright) {
+      for (int i = 0; i < n; ++i, p += C * s) {
+        const int v = C == 1 ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
+        h[i] = v > hi[i];
       }
-      if (bright ? v > hi[i] : v < lo[i]) h[i] = 1;
+    } else {
+      for (int i = 0; i < n; ++i, p += C * s) {
+        const int v = C == 1 ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
+        h[i] = v < lo[i];
+      }
     }
   }
   // Clear grid points inside excluded windows (after the scan: cheaper than testing each point).
@@ -98,7 +102,7 @@ void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
 
 std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
                                         const std::vector<cv::Rect>& exclude) const {
-  cv::Mat hits = cv::Mat::zeros(grid_lo_.size(), CV_8U);
+  cv::Mat hits(grid_lo_.size(), CV_8U);  // every grid point is written
   const int depth = frame.depth(), ch = frame.channels();
   if (depth == CV_8U && ch == 1) AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
   else if (depth == CV_8U && ch == 3) AcquireGrid<unsigned char, 3>(frame, &hits, exclude);

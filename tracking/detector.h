@@ -64,7 +64,8 @@ class Detector {
   void AcquireGrid(const cv::Mat& frame, cv::Mat* hits, const std::vector<cv::Rect>& exclude) const;
 
   cv::Mat background_;
-  cv::Mat grid_lo_, grid_hi_;  // per grid point: thresholds in grey levels (float)
+  // Per grid point: integer thresholds (bright: v > hi, dark: v < lo) in grey levels.
+  cv::Mat grid_lo_, grid_hi_;  // CV_32S
   DetectorOptions options_;
   cv::Rect region_;
 };

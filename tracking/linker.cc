@@ -132,8 +132,11 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
       }
     }
   }
-  // A blob claimed by two tracks whose predictions overlap is the two seeds merged while crossing:
-  // it is given to neither (both bridge the gap), so neither centroid is corrupted.
+  // A blob claimed by two tracks whose predictions overlap, with no other blob in either gate, is
+  // the two seeds merged while crossing: it is given to neither (both bridge the gap), so
+  // neither centroid is corrupted. Two separate blobs near each other are assigned normally.
+  std::vector<int> options_of(nt, 0);
+  for (const auto& pr : pairs) ++options_of[std::get<1>(pr)];
   std::vector<bool> merged(nd, false);
   for (std::size_t j = 0; j < nd; ++j) {
     if (claims[j] < 2) continue;
@@ -143,6 +146,7 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
     }
     for (std::size_t a = 0; a < who.size() && !merged[j]; ++a) {
       for (std::size_t b = a + 1; b < who.size(); ++b) {
+        if (options_of[who[a]] > 1 || options_of[who[b]] > 1) continue;
         const double sep = std::hypot(pred[who[a]].x - pred[who[b]].x, pred[who[a]].y - pred[who[b]].y);
         const double reach = BlobRadius(live_[who[a]]) + BlobRadius(live_[who[b]]) + 2.0;
         if (sep < reach) {

@@ -1,0 +1,99 @@
+// Frames per second of disctrack on a 1024x512 8-bit noisy video with three seeds, stored raw
+// (uncompressed, as high-speed cameras store it) and as FFV1: decoding alone, and decoding plus
+// detection plus linking (RunDisctrack's tracking pass; the background scan is reported apart).
+// Run pinned to one core for the figures:  taskset -c 0 bench_tracking [frames] [dir]
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "apps/common/track_csv.h"
+#include "apps/disctrack.h"
+#include "apps/render.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+double Seconds(Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); }
+
+void WriteSeed(const std::string& path, double x0, double y0, double vx, double vy, double t_end) {
+  disc::TrackTable t;
+  t.columns = {"t_s", "x_m", "y_m", "vx_m_s", "vy_m_s"};
+  for (int i = 0; i <= 2000; ++i) {
+    const double ts = t_end * i / 2000.0;
+    t.rows.push_back({ts, x0 + vx * ts, y0 + vy * ts - 4.9 * ts * ts, vx, vy - 9.8 * ts});
+  }
+  disc::WriteTrackCsv(path, t);
+}
+
+double DecodeOnly(const std::string& path, long* frames) {
+  cv::VideoCapture cap(path, cv::CAP_FFMPEG);
+  cv::Mat f;
+  long n = 0;
+  const auto t0 = Clock::now();
+  while (cap.read(f)) ++n;
+  *frames = n;
+  return Seconds(t0);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  const long frames = argc > 1 ? std::stol(argv[1]) : 1000;
+  const fs::path dir = argc > 2 ? fs::path(argv[2]) : fs::temp_directory_path() / "bench_tracking";
+  fs::create_directories(dir);
+  const double fps = 2000, t_end = frames / fps;
+  // Three seeds crossing the frame at different times and speeds.
+  WriteSeed((dir / "s1.csv").string(), 0.00, 0.02, 1.5, 1.2, t_end);
+  WriteSeed((dir / "s2.csv").string(), 0.01, 0.05, 1.0, 0.2, t_end);
+  WriteSeed((dir / "s3.csv").string(), 0.02, 0.01, 0.6, 1.6, t_end);
+  disc::RenderOptions ro;
+  ro.trajectories = {(dir / "s1.csv").string(), (dir / "s2.csv").string(), (dir / "s3.csv").string()};
+  ro.width = 1024, ro.height = 512;
+  ro.scale_m_per_px = 2e-4;
+  ro.origin_px = {20, 480};
+  ro.fps = fps;
+  ro.frames = frames;
+  ro.radius_m = 8e-4;
+  ro.exposure_s = 1e-4;
+  ro.noise_sigma = 0.01;
+  ro.supersample = 4;
+  const char* names[] = {"raw", "ffv1"};
+  std::cout << "bench_tracking: " << frames << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds\n";
+  for (const char* codec : names) {
+    ro.codec = codec;
+    ro.output = (dir / (std::string(codec) + ".mkv")).string();
+    if (!fs::exists(ro.output)) {
+      const auto tr = Clock::now();
+      disc::RunRender(ro);
+      std::cout << "  rendered " << ro.output << " in " << Seconds(tr) << " s\n";
+    }
+    long n = 0;
+    DecodeOnly(ro.output, &n);  // warm the page cache
+    const double dec = DecodeOnly(ro.output, &n);
+    disc::DisctrackOptions o;
+    o.input = ro.output;
+    o.out_dir = (dir / (std::string(codec) + "_tracks")).string();
+    o.fps = fps;
+    o.scale_m_per_px = 2e-4;
+    o.qa = false;
+    std::ostringstream out, err;
+    const auto t0 = Clock::now();
+    const disc::DisctrackResult r = disc::RunDisctrack(o, out, err);
+    const double total = Seconds(t0);
+    std::cout << "  " << codec << ": decode only " << n / dec << " frames/s (" << 1e3 * dec / n
+              << " ms/frame); decode+detect+link " << r.frames / r.tracking_s << " frames/s ("
+              << 1e3 * r.tracking_s / r.frames << " ms/frame, detection+linking "
+              << 1e3 * r.detect_link_s / r.frames << " ms/frame = " << 100 * r.detect_link_s / dec
+              << " % of decode); background scan " << r.background_s << " s; end to end "
+              << r.frames / total << " frames/s; " << r.tracks << " tracks\n";
+  }
+  return 0;
+}
