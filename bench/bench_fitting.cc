@@ -1,1 +1,95 @@
-int main() { return 0; }
+// Wall time of discfit's shooting fit (issue 3): one track and a 50-track joint fit, with exact
+// Jacobians (automatic differentiation through the Dormand-Prince integrator) and with central
+// finite differences for comparison. Targets on the project machine: one track < 50 ms,
+// 50 tracks < 5 s. Usage: bench_fitting [repeats=5] [threads=1] [rtol=1e-8] [atol=1e-10]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "fitting/fit.h"
+#include "fitting/synthetic.h"
+#include "model/params.h"
+
+namespace {
+
+using disc::FitOptions;
+using disc::FitResult;
+using disc::Track;
+
+std::vector<Track> MakeTracks(int n, bool has_z) {
+  std::vector<Track> tracks;
+  for (int i = 0; i < n; ++i) {
+    disc::FlightSpec spec = disc::Preset("ruellia");
+    spec.launch.speed_m_s = 9.0 + 6.0 * (i % 11) / 10.0;
+    spec.launch.beta_rad = (25.0 + 35.0 * (i % 7) / 6.0) * disc::kDegToRad;
+    spec.launch.alpha0_rad = (has_z ? 2.0 + 10.0 * (i % 5) / 4.0 : 0.0) * disc::kDegToRad;
+    spec.launch.phi0_rad = (has_z ? 250.0 + 5.0 * (i % 4) : 270.0) * disc::kDegToRad;
+    disc::SyntheticTrackOptions so;  // 2000 frames/s, 60 ms, 0.3 mm noise
+    so.seed = 100 + i;
+    so.has_z = has_z;
+    tracks.push_back(disc::MakeSyntheticTrack(spec, so, "bench-" + std::to_string(i)));
+  }
+  return tracks;
+}
+
+struct Timing {
+  double median_s = 0, min_s = 0;
+  FitResult last;
+};
+
+Timing Time(const std::vector<Track>& tracks, const FitOptions& o, int repeats) {
+  std::vector<double> t;
+  Timing out;
+  for (int r = 0; r < repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    out.last = disc::FitTracks(tracks, o);
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  out.median_s = t[t.size() / 2];
+  out.min_s = t.front();
+  return out;
+}
+
+void Report(const char* what, const Timing& t, double target_s) {
+  const FitResult& r = t.last;
+  std::printf("%-44s median %9.4f s  min %9.4f s  target %5.2f s %-4s  C_D %.4f±%.4f  C_M %.4f±%.4f"
+              "  e %s  %s, %d it\n",
+              what, t.median_s, t.min_s, target_s, t.median_s <= target_s ? "ok" : "SLOW",
+              r.c_d.value, r.c_d.std_error, r.c_m.value, r.c_m.std_error,
+              r.e.identifiable ? (std::to_string(r.e.value) + "±" + std::to_string(r.e.std_error)).c_str()
+                               : "n/i",
+              r.converged ? "converged" : "NOT CONVERGED", r.iterations);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 5;
+  const int threads = argc > 2 ? std::max(1, std::atoi(argv[2])) : 1;
+  FitOptions o;
+  const disc::FlightSpec p = disc::Preset("ruellia");
+  o.disc = p.model.disc;
+  o.air = p.model.air;
+  o.start = p.model.coef;
+  o.num_threads = threads;
+  if (argc > 3) o.rtol = std::atof(argv[3]);
+  if (argc > 4) o.atol = std::atof(argv[4]);
+  std::printf("bench_fitting: %d repeats, %d thread(s), rtol %g, atol %g; tracks: ruellia seed, 2000 frames/s, 60 ms, "
+              "0.3 mm noise; truth C_D 0.301, C_M 0.035, e 0.5\n",
+              repeats, threads, o.rtol, o.atol);
+  const std::vector<Track> one2 = MakeTracks(1, false), one3 = MakeTracks(1, true);
+  const std::vector<Track> fifty2 = MakeTracks(50, false), fifty3 = MakeTracks(50, true);
+  for (bool fd : {false, true}) {
+    o.numeric_jacobian = fd;
+    const std::string j = fd ? "central differences" : "autodiff";
+    Report(("1 track 2-D, " + j).c_str(), Time(one2, o, repeats), 0.05);
+    Report(("1 track 3-D (orientation fitted), " + j).c_str(), Time(one3, o, repeats), 0.05);
+    Report(("50 tracks 2-D joint, " + j).c_str(), Time(fifty2, o, std::max(1, repeats / 2)), 5.0);
+    Report(("50 tracks 3-D joint, " + j).c_str(), Time(fifty3, o, std::max(1, repeats / 2)), 5.0);
+  }
+  return 0;
+}

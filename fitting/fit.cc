@@ -3,7 +3,6 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SparseCore>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -283,18 +282,25 @@ class FitProblem {
     return summary;
   }
 
-  // Dense Jacobian (robustified, tangent space) of the free parameters, in `columns()` order.
-  bool Jacobian(Eigen::MatrixXd* j, double* cost) {
+  // J^T J of the Jacobian (weighted, tangent space) of the free parameters, in `columns()`
+  // order, accumulated from the sparse Jacobian (each row touches one track's few columns).
+  bool NormalMatrix(Eigen::MatrixXd* jtj) {
     ceres::Problem::EvaluateOptions eo;
     eo.parameter_blocks = free_blocks_;
     eo.num_threads = o_.num_threads;
     ceres::CRSMatrix crs;
-    if (!problem_->Evaluate(eo, cost, nullptr, nullptr, &crs)) return false;
-    j->setZero(crs.num_rows, crs.num_cols);
+    double cost = 0;
+    if (!problem_->Evaluate(eo, &cost, nullptr, nullptr, &crs)) return false;
+    if (crs.num_cols != static_cast<int>(columns_.size())) return false;
+    jtj->setZero(crs.num_cols, crs.num_cols);
     for (int r = 0; r < crs.num_rows; ++r) {
-      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) (*j)(r, crs.cols[k]) = crs.values[k];
+      for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a) {
+        for (int b = crs.rows[r]; b < crs.rows[r + 1]; ++b) {
+          (*jtj)(crs.cols[a], crs.cols[b]) += crs.values[a] * crs.values[b];
+        }
+      }
     }
-    return crs.num_cols == static_cast<int>(columns_.size());
+    return true;
   }
 
   double Cost() {
@@ -699,11 +705,78 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   std::vector<double> spin_var;
   std::vector<int> cov_coefs;
   double sigma2 = 0;
-  const Params initial = p;
   bool first_solve = true;
+  if (free[2]) {
+    // Stage 1: e held at its start value. Induced drag is a small correction that the data often
+    // cannot determine, and a solve with a free, undetermined e wanders along its bounds. At the
+    // stage-1 optimum, check whether e would be determined (its effect on the predictions and
+    // its predicted standard error); only then free it (stage 2, warm-started).
+    std::array<bool, 3> stage1 = free;
+    stage1[2] = false;
+    out = RunSolve(tracks, o, &p, setup, stage1, &fp, &weights);
+    res.solve_time_s += out.seconds;
+    res.iterations += static_cast<int>(out.summary.iterations.size());
+    res.initial_cost = out.summary.initial_cost;
+    first_solve = false;
+    if (std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE) {
+      FitProblem probe(tracks, o, &p, setup, free, &weights);
+      Eigen::MatrixXd jtj;
+      const std::size_t m = probe.num_residuals(), np = probe.columns().size();
+      const double s2 = m > np ? 2.0 * out.summary.final_cost / static_cast<double>(m - np) : 0.0;
+      if (probe.NormalMatrix(&jtj)) {
+        int ce = -1;
+        for (std::size_t c = 0; c < probe.columns().size(); ++c) {
+          if (probe.columns()[c].block_kind == 2) ce = static_cast<int>(c);
+        }
+        const double norm_e = std::sqrt(std::max(jtj(ce, ce), 0.0));
+        const double sigma = std::sqrt(std::max(s2, 1e-24));
+        if (norm_e * std::max(p.e, 1e-3) < 1e-6 * sigma) {
+          free[2] = false;
+          fix_reason[2] =
+              "no effect on the predicted positions: changing it by 100 % moves them by < 1e-6 "
+              "of the residual scale (the angle of attack stays ~0, so the induced-drag term "
+              "pi^2 sin^2(alpha)/e vanishes)";
+        } else {
+          // Predicted standard error of e from the column-scaled pseudo-inverse.
+          const Eigen::VectorXd norms = jtj.diagonal().cwiseMax(0.0).cwiseSqrt();
+          const Eigen::VectorXd inv =
+              norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(inv.asDiagonal() * jtj *
+                                                            inv.asDiagonal());
+          const Eigen::VectorXd lam = es.eigenvalues();
+          const double lmax = std::max(lam.maxCoeff(), 1e-300);
+          double var = 0;
+          bool singular = false;
+          for (int q = 0; q < lam.size(); ++q) {
+            const double v = es.eigenvectors()(ce, q);
+            if (lam[q] <= o.rank_tolerance * o.rank_tolerance * lmax) {
+              if (std::abs(v) >= 0.2) singular = true;
+              continue;
+            }
+            var += v * v / lam[q];
+          }
+          const double se = std::sqrt(var * s2) * inv[ce];
+          if (singular) {
+            free[2] = false;
+            fix_reason[2] = "rank deficiency at the e-fixed optimum: the data cannot separate e "
+                            "from the other parameters";
+          } else if (!(se <= o.max_relative_stderr * p.e)) {
+            free[2] = false;
+            fix_reason[2] = "relative standard error too large: predicted +- " + Num(se) +
+                            " at e = " + Num(p.e) + " (" + Num(100.0 * se / p.e) + " % > " +
+                            Num(100.0 * o.max_relative_stderr) +
+                            " %): the tracks barely constrain it (too short, or angle of attack "
+                            "near 0)";
+          }
+        }
+      }
+    }
+  }
+  const Params initial = p;  // warm start for every later round
   for (int round = 0; round < 4; ++round) {
     out = RunSolve(tracks, o, &p, setup, free, &fp, &weights);
     res.solve_time_s += out.seconds;
+    res.iterations += static_cast<int>(out.summary.iterations.size());
     if (first_solve) {
       res.initial_cost = out.summary.initial_cost;
       first_solve = false;
@@ -716,13 +789,12 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     const std::size_t np = fp->columns().size();
     const double cost = out.summary.final_cost;
     sigma2 = m > np ? 2.0 * cost / static_cast<double>(m - np) : 0.0;
-    Eigen::MatrixXd j;
-    double jc = 0;
+    Eigen::MatrixXd jtj;
     bool changed = false;
-    if (fp->Jacobian(&j, &jc)) {
+    if (fp->NormalMatrix(&jtj)) {
       const auto& cols = fp->columns();
       const double sigma = std::sqrt(std::max(sigma2, 1e-24));
-      Eigen::VectorXd norms = j.colwise().norm();
+      const Eigen::VectorXd norms = jtj.diagonal().cwiseMax(0.0).cwiseSqrt();
       // (1) No measurable effect: changing the coefficient by 100 % of its value moves the
       // predictions by far less than the residual scale.
       for (std::size_t c = 0; c < cols.size(); ++c) {
@@ -743,8 +815,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       if (!changed) {
         // (2) Rank deficiency of the column-scaled Jacobian.
         Eigen::VectorXd inv = norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
-        const Eigen::MatrixXd js = j * inv.asDiagonal();
-        const Eigen::MatrixXd nrm = js.transpose() * js;
+        const Eigen::MatrixXd nrm = inv.asDiagonal() * jtj * inv.asDiagonal();
         Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(nrm);
         const Eigen::VectorXd lam = es.eigenvalues();
         const double lmax = std::max(lam.maxCoeff(), 1e-300);
@@ -784,13 +855,12 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
         // The full problem is rank deficient in some per-track direction that does not involve
         // the coefficients (e.g. phi0 at alpha0 = 0): use the pseudo-inverse of J^T J.
         Eigen::MatrixXd jj;
-        double jc2 = 0;
-        if (fp->Jacobian(&jj, &jc2)) {
-          const Eigen::VectorXd norms = jj.colwise().norm();
+        if (fp->NormalMatrix(&jj)) {
+          const Eigen::VectorXd norms = jj.diagonal().cwiseMax(0.0).cwiseSqrt();
           const Eigen::VectorXd inv =
               norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
-          const Eigen::MatrixXd js = jj * inv.asDiagonal();
-          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(js.transpose() * js);
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(inv.asDiagonal() * jj *
+                                                            inv.asDiagonal());
           const Eigen::VectorXd lam = es.eigenvalues();
           const double lmax = lam.maxCoeff();
           Eigen::VectorXd li = lam.unaryExpr([&](double l) {
@@ -850,7 +920,6 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   const ceres::Solver::Summary& s = out.summary;
   res.converged = Converged(s);
   res.termination = s.message;
-  res.iterations = static_cast<int>(s.iterations.size());
   res.final_cost = s.final_cost;
   res.num_residuals = fp->num_residuals();
   res.num_parameters = fp->columns().size();

@@ -129,7 +129,7 @@ struct FitResult {
   std::vector<TrackFit> tracks;
   bool converged = false;
   std::string termination;  // Ceres termination message
-  int iterations = 0;
+  int iterations = 0;  // over all solves (stages, re-solves after dropping a coefficient)
   double initial_cost = 0, final_cost = 0;  // Ceres cost: ½ Σ ρ(r²)
   std::size_t num_residuals = 0, num_parameters = 0;  // p: free (tangent) parameters
   double residual_sigma_m = 0;  // sqrt(2 cost / (m - p)): per-coordinate residual scale
