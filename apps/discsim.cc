@@ -141,6 +141,14 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
   if (!o.plot_prefix.empty()) o.plot.Validate();
   SampleRequest req;
   req.dt_s = o.dt_s;
+  req.times_s = o.times_s;
+  for (std::size_t i = 0; i < o.times_s.size(); ++i) {
+    if (!std::isfinite(o.times_s[i]) || o.times_s[i] < 0 ||
+        (i > 0 && !(o.times_s[i] > o.times_s[i - 1]))) {
+      throw InvalidArgument("--times: expected increasing finite times >= 0, got " +
+                            FormatDouble(o.times_s[i]) + " at position " + std::to_string(i + 1));
+    }
+  }
   const bool want_traj = !o.trajectory_csv.empty();
   const bool sampled = want_traj || !o.plot_prefix.empty();
   const FlightResult r = Simulate(spec, io, sampled ? &req : nullptr);
@@ -161,7 +169,8 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     t.metadata.emplace_back("landed", r.landed ? "yes" : "no");
     t.metadata.emplace_back("flight_time_s", Num(r.flight_time_s));
     t.metadata.emplace_back("range_m", Num(r.range_m));
-    t.metadata.emplace_back("dt_s", Num(o.dt_s));
+    t.metadata.emplace_back("sampling", o.times_s.empty() ? "every " + Num(o.dt_s) + " s"
+                                                          : "at --times");
     WriteTrackCsv(o.trajectory_csv, t);
   }
   std::vector<std::string> figures;

@@ -45,6 +45,7 @@ struct FlyOptions {
   bool json = false;
   std::string trajectory_csv;  // write the sampled trajectory here (track CSV format)
   double dt_s = 0.001;         // trajectory sample interval
+  std::vector<double> times_s;  // explicit sample times instead of dt_s (ascending)
   std::string plot_prefix;     // figures PREFIX_side.png, ... (issue 4)
   PlotOptions plot;
   std::string command_line;    // recorded in outputs

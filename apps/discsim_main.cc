@@ -95,6 +95,8 @@ int main(int argc, char** argv) {
   fly_cmd->add_option("--trajectory", fly.trajectory_csv,
                       "Write the trajectory (track CSV: positions, velocities, n, angles, forces)");
   fly_cmd->add_option("--dt", fly.dt_s, "Trajectory sample interval (s)")->capture_default_str();
+  fly_cmd->add_option("--times", fly.times_s, "Sample the trajectory at these times (s) instead")
+      ->delimiter(',');
   AddPlotOptions(fly_cmd, &fly.plot_prefix, &fly.plot);
 
   disc::SweepOptions sweep;
