@@ -29,3 +29,7 @@ if(TARGET discsim AND TARGET disc_render_app)
   target_link_libraries(discsim PRIVATE disc_render_app)
   target_compile_definitions(discsim PRIVATE DISC_HAVE_RENDER=1)
 endif()
+
+# The last step of scripts/demo.sh: true against recovered coefficients.
+add_executable(demo_report demo_report.cc)
+target_link_libraries(demo_report PRIVATE disc_app_common)
