@@ -164,7 +164,8 @@ std::string UtcNow() {
 
 }  // namespace
 
-Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default) {
+Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default,
+                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes) {
   const ColumnMap cm = ParseColumns(o.columns);
   double lscale = 1, tscale = 1;
   ParseUnits(o.units, &lscale, &tscale);
@@ -207,6 +208,20 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     t.t_s.push_back(time);
     t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
   }
+  if (morphology_notes) {
+    const std::pair<const char*, double> used[] = {{"mass_kg", used_disc.mass_kg},
+                                                   {"radius_m", used_disc.radius_m},
+                                                   {"thickness_m", used_disc.thickness_m}};
+    for (const auto& [key, value] : used) {
+      double v = 0;
+      const std::string m = table.Meta(key);
+      if (!m.empty() && ParseFiniteDouble(m, &v) && std::abs(v - value) > 1e-9 * std::abs(value)) {
+        morphology_notes->push_back(path + ": metadata " + key + " = " + m +
+                                    " differs from the value used, " + Fmt(value) +
+                                    " (set it with --mass/--radius/--thickness)");
+      }
+    }
+  }
   if (t.t_s.size() < o.min_points) {
     throw InputError(path, 0, std::to_string(t.t_s.size()) + " samples: need at least " +
                                   std::to_string(o.min_points) + " (--min-points)");
@@ -245,7 +260,11 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   if (o.c_d != 0) fo.start.c_d = o.c_d;
   if (o.c_m_given) fo.start.c_m = o.c_m;
   if (o.e != 0) fo.start.e = o.e;
-  const bool morph_from_preset = o.mass_kg == 0 || o.radius_m == 0 || o.thickness_m == 0;
+  const int morph_given = (o.mass_kg != 0) + (o.radius_m != 0) + (o.thickness_m != 0);
+  const std::string morph_source =
+      morph_given == 0   ? "preset " + o.preset + ": assumed, not measured with the tracks"
+      : morph_given == 3 ? std::string("options")
+                         : "options, the rest from preset " + o.preset;
   fo.disc.Validate();  // an impossible morphology stops here, before anything is read or written
   fo.air.Validate();
   fo.fit_c_d = fo.fit_c_m = fo.fit_e = false;
@@ -282,7 +301,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   // Tracks.
   std::vector<Track> tracks;
   for (const std::string& path : o.tracks) {
-    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz);
+    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, &morph_notes);
     if (t.spin_source.empty()) {
       t.spin_source = o.spin_hz != 0 ? "option --spin-hz" : "preset " + o.preset;
     }
@@ -326,10 +345,9 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
         << LossKindName(fo.loss) << "\n";
     out << "morphology: mass " << Fmt(fo.disc.mass_kg) << " kg, radius " << Fmt(fo.disc.radius_m)
         << " m, thickness " << Fmt(fo.disc.thickness_m) << " m"
-        << (morph_from_preset ? " (from preset " + o.preset +
-                                    "; the tracks do not record mass or size)"
-                              : " (from options)")
+        << " (from " << morph_source << ")"
         << "\n";
+    for (const std::string& n : morph_notes) out << "warning: " << n << "\n";
     for (const Track& t : tracks) {
       if (t.spin_source.rfind("metadata", 0) != 0 && !fo.fit_spin) {
         out << "note: " << t.name << " has no spin_hz metadata: spin " << Fmt(t.spin_hz)
@@ -475,8 +493,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                   {"jacobian", r.jacobian},
                   {"solve_time_s", r.solve_time_s},
                   {"notes", r.notes}};
-  extra["disc_source"] = morph_from_preset ? "preset " + o.preset + " (tracks carry no mass or size)"
-                                           : "options";
+  extra["disc_source"] = morph_source;
   extra["options"] = {{"model", o.model},
                       {"preset", o.preset},
                       {"fit", o.fit},

@@ -52,7 +52,9 @@ struct DiscfitOptions {
 int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err);
 
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
-// `spin_hz_default` is used when the file has no `# spin_hz:` metadata line.
-Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options, double spin_hz_default);
+// `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,
+// radius_m or thickness_m that differ from `used_disc` add a line to `morphology_notes`.
+Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options, double spin_hz_default,
+                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes);
 
 }  // namespace disc

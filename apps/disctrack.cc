@@ -199,6 +199,9 @@ void DisctrackOptions::Validate() const {
   if (max_area_px < min_area_px) bad("--max-area", std::to_string(max_area_px), "must be >= --min-area");
   if (background_frames < 3) bad("--background-frames", std::to_string(background_frames), "must be >= 3");
   if (acquire_every < 1) bad("--acquire-every", std::to_string(acquire_every), "must be >= 1");
+  if (acquire_stride < 1 || acquire_stride > 16) {
+    bad("--acquire-stride", std::to_string(acquire_stride), "must be in [1, 16]");
+  }
   if (!(gate_px > 0)) bad("--gate", Num(gate_px), "must be > 0 pixels");
   if (!(max_step_px > 0)) bad("--max-step", Num(max_step_px), "must be > 0 pixels");
   if (max_gap < 0) bad("--max-gap", std::to_string(max_gap), "must be >= 0");
@@ -221,7 +224,7 @@ void DisctrackOptions::Validate() const {
 DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::ostream& err) {
   o.Validate();
   DisctrackResult result;
-  std::unique_ptr<FrameSource> src = FrameSource::Open(o.input);
+  std::unique_ptr<FrameSource> src = FrameSource::Open(o.input, o.raw_fast_path);
   const FrameSourceInfo info = src->info();
 
   // Frame rate and its origin.
@@ -286,6 +289,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   dop.threshold = threshold;
   dop.min_area_px = o.min_area_px;
   dop.max_area_px = o.max_area_px;
+  dop.acquire_stride = o.acquire_stride;
+  dop.grey_bgr = info.grey_bgr;
   const Detector detector(bg.image, dop, roi);
   LinkerOptions lop;
   lop.gate_px = o.gate_px;
@@ -408,6 +413,9 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
                    {"fps", Num(fps)},
                    {"fps_source", fps_source},
                    {"container_fps", Num(info.container_fps)},
+                   {"reader", info.is_sequence ? "image sequence"
+                                               : std::string("FFmpeg ") + info.codec +
+                                                     (info.raw_packets ? " (raw packets)" : "")},
                    {"t_s", "frame / fps"},
                    {"calibration", cal_text},
                    {"scale_m_per_px", Num(cal.scale_m_per_px)},

@@ -26,7 +26,9 @@ struct DisctrackOptions {
   double threshold_sigma = 5;
   int min_area_px = 4, max_area_px = 100000;
   int background_frames = 25;
-  int acquire_every = 1;  // full-frame acquisition search every N frames
+  int acquire_every = 1;   // full-frame acquisition search every N frames
+  int acquire_stride = 2;  // grid step of that search (px); seeds must span this many pixels
+  bool raw_fast_path = true;  // uncompressed grey video: read packets, skip FFmpeg's BGR conversion
   // Linking.
   double gate_px = 4, max_step_px = 40;
   int max_gap = 8, min_length = 8;

@@ -50,6 +50,11 @@ int main(int argc, char** argv) {
   app.add_option("--background-frames", o.background_frames, "Frames in the median background")->capture_default_str();
   app.add_option("--acquire-every", o.acquire_every, "Full-frame search for new seeds every N frames")
       ->capture_default_str();
+  app.add_option("--acquire-stride", o.acquire_stride, "Grid step of that search (px; seeds must span it)")
+      ->capture_default_str();
+  bool no_fast_raw = false;
+  app.add_flag("--no-fast-raw", no_fast_raw,
+               "Decode uncompressed grey video through FFmpeg's BGR conversion instead of reading packets");
   app.add_option("--gate", o.gate_px, "Gate radius around the predicted position (px)")->capture_default_str();
   app.add_option("--max-step", o.max_step_px, "Largest move per frame of a new track (px)")->capture_default_str();
   app.add_option("--max-gap", o.max_gap, "Missed frames bridged within a track")->capture_default_str();
@@ -73,6 +78,7 @@ int main(int argc, char** argv) {
   try {
     if (!config.empty()) disc::ApplyConfigFile(&app, config);
     o.qa = !no_qa;
+    o.raw_fast_path = !no_fast_raw;
     o.command_line = disc::JoinArgs(argc, argv);
     disc::RunDisctrack(o, std::cout, std::cerr);
     return 0;

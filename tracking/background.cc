@@ -103,35 +103,71 @@ Background EstimateBackground(FrameSource& source, const BackgroundOptions& opti
   }
   const int n = static_cast<int>(kept.size());
   const cv::Size size = kept[0].size();
-  bg.image.create(size, CV_32FC1);
-  std::vector<float> vals(static_cast<std::size_t>(n));
-  const bool is16 = kept[0].depth() == CV_16U;
-  for (int y = 0; y < size.height; ++y) {
-    float* out = bg.image.ptr<float>(y);
-    for (int x = 0; x < size.width; ++x) {
-      for (int k = 0; k < n; ++k) {
-        vals[static_cast<std::size_t>(k)] =
-            is16 ? kept[static_cast<std::size_t>(k)].ptr<unsigned short>(y)[x]
-                 : kept[static_cast<std::size_t>(k)].ptr<unsigned char>(y)[x];
+  // Per-pixel median by a sorting network applied to whole images (min/max are vectorised):
+  // Batcher's odd-even merge sort on the next power of two, padded with `a` black and `b` white
+  // images; the median of the n real values is then element a + (n - 1) / 2.
+  int m = 1;
+  while (m < n) m <<= 1;
+  const int pads = m - n, a = pads / 2;
+  const double white = kept[0].depth() == CV_16U ? 65535.0 : 255.0;
+  std::vector<cv::Mat> v;
+  for (int i = 0; i < a; ++i) v.push_back(cv::Mat(size, kept[0].type(), cv::Scalar(0)));
+  for (const cv::Mat& k : kept) v.push_back(k.clone());
+  for (int i = a + n; i < m; ++i) v.push_back(cv::Mat(size, kept[0].type(), cv::Scalar(white)));
+  cv::Mat lo;
+  for (int p = 1; p < m; p <<= 1) {
+    for (int k = p; k >= 1; k >>= 1) {
+      for (int j = k % p; j + k < m; j += 2 * k) {
+        for (int i = 0; i < k && i + j + k < m; ++i) {
+          if ((i + j) / (2 * p) != (i + j + k) / (2 * p)) continue;
+          cv::Mat& x = v[static_cast<std::size_t>(i + j)];
+          cv::Mat& y = v[static_cast<std::size_t>(i + j + k)];
+          cv::min(x, y, lo);
+          cv::max(x, y, y);
+          std::swap(x, lo);
+        }
       }
-      out[x] = static_cast<float>(MedianOf(vals));
     }
+  }
+  v[static_cast<std::size_t>(a + (n - 1) / 2)].convertTo(bg.image, CV_32F);
+  if (n % 2 == 0) {  // even count: mean of the two middle values
+    cv::Mat upper;
+    v[static_cast<std::size_t>(a + n / 2)].convertTo(upper, CV_32F);
+    bg.image = 0.5 * (bg.image + upper);
   }
   bg.frames_used = n;
-  // Noise: MAD of (frame - background) over a pixel grid of a few kept frames. Seeds cover a
-  // small fraction of the pixels, so the median ignores them.
+  // Noise: differences of consecutive sample frames are independent of the median and free of
+  // the static scene; sigma = std / sqrt(2), from a clipped standard deviation (robust to the few
+  // pixels a seed covers, and unlike the MAD not stuck to the integer steps of 8-bit data).
   std::vector<float> res;
   const int step = std::max(1, static_cast<int>(std::sqrt(size.area() / 40000.0)));
-  for (int k = 0; k < std::min(n, 3); ++k) {
-    cv::Mat g;
-    kept[static_cast<std::size_t>(k * (n - 1) / 2)].convertTo(g, CV_32F);
+  for (int k = 0; k + 1 < n && k < 3; ++k) {
+    cv::Mat fa, fb;
+    kept[static_cast<std::size_t>(k)].convertTo(fa, CV_32F);
+    kept[static_cast<std::size_t>(k + 1)].convertTo(fb, CV_32F);
     for (int y = 0; y < size.height; y += step) {
-      const float* a = g.ptr<float>(y);
-      const float* b = bg.image.ptr<float>(y);
-      for (int x = 0; x < size.width; x += step) res.push_back(std::fabs(a[x] - b[x]));
+      const float* pa = fa.ptr<float>(y);
+      const float* pb = fb.ptr<float>(y);
+      for (int x = 0; x < size.width; x += step) res.push_back((pa[x] - pb[x]) * 0.70710678f);
     }
   }
-  bg.noise_sigma = 1.4826 * MedianOf(res);
+  double sigma = 0;
+  if (!res.empty()) {
+    std::vector<float> absres(res.size());
+    for (std::size_t i = 0; i < res.size(); ++i) absres[i] = std::fabs(res[i]);
+    sigma = 1.4826 * MedianOf(absres);
+    for (int iter = 0; iter < 3; ++iter) {
+      const double clip = std::max(3.5 * sigma, 1.0);
+      double s2 = 0;
+      long cnt = 0;
+      for (float r : res) {
+        if (std::fabs(r) <= clip) s2 += static_cast<double>(r) * r, ++cnt;
+      }
+      // A normal distribution clipped at 3.5 sigma keeps 99.95 % of its variance.
+      sigma = cnt > 1 ? std::sqrt(s2 / static_cast<double>(cnt)) / 0.99953 : sigma;
+    }
+  }
+  bg.noise_sigma = sigma;
   bg.samples = std::move(kept);
   return bg;
 }

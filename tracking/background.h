@@ -19,7 +19,7 @@ struct BackgroundOptions {
 
 struct Background {
   cv::Mat image;           // CV_32FC1, grey levels of the source's scale
-  double noise_sigma = 0;  // robust (MAD) standard deviation of frame minus background
+  double noise_sigma = 0;  // robust standard deviation of one frame's noise (grey levels)
   int frames_used = 0;
   long frames_in_range = 0;  // frames first_frame..last_frame that exist (counted by the scan)
   std::vector<cv::Mat> samples;  // the grey frames of the median (source depth), in frame order

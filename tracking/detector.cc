@@ -75,17 +75,18 @@ void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
     const int* lo = grid_lo_.ptr<int>(j);
     const int* hi = grid_hi_.ptr<int>(j);
     unsigned char* h = hits->ptr<unsigned char>(j);
-    const T* p = row + C * region_.x;
     const int n = hits->cols;
+    const bool one = C == 1 || options_.grey_bgr;
+    const T* p = row + C * region_.x + (one && C == 3 ? 1 : 0);
     // Integer luma for BGR (weights of cv::COLOR_BGR2GRAY in 1/256): cheap enough for every frame.
     if (bright) {
       for (int i = 0; i < n; ++i, p += C * s) {
-        const int v = C == 1 ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
+        const int v = one ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
         h[i] = v > hi[i];
       }
     } else {
       for (int i = 0; i < n; ++i, p += C * s) {
-        const int v = C == 1 ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
+        const int v = one ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
         h[i] = v < lo[i];
       }
     }

@@ -20,6 +20,7 @@ struct DetectorOptions {
                           // so the faint anti-aliased rim is not cut off by the threshold
   int acquire_stride = 2;  // grid step of the full-frame acquisition search (seeds must span
                            // at least this many pixels)
+  bool grey_bgr = false;   // BGR frames of a grey video: acquisition reads one channel
   void Validate() const;   // throws TrackingOptionError
 };
 

@@ -33,9 +33,9 @@ bool IsImageFile(const fs::path& p) {
 
 class VideoFileSource : public FrameSource {
  public:
-  explicit VideoFileSource(const std::string& path) {
+  VideoFileSource(const std::string& path, bool raw_fast_path) {
     info_.path = path;
-    OpenCapture();
+    OpenCapture(false);
     cv::Mat first;
     if (!cap_.read(first) || first.empty()) {
       throw VideoError(path, "holds no frame that can be decoded (empty or corrupt video)");
@@ -48,6 +48,22 @@ class VideoFileSource : public FrameSource {
     info_.channels = first.channels();
     const double fps = cap_.get(cv::CAP_PROP_FPS);
     info_.container_fps = std::isfinite(fps) && fps > 0 ? fps : 0.0;
+    const int fourcc = static_cast<int>(cap_.get(cv::CAP_PROP_FOURCC));
+    for (int k = 0; k < 4; ++k) {
+      const char c = static_cast<char>((fourcc >> (8 * k)) & 0xff);
+      if (std::isprint(static_cast<unsigned char>(c))) info_.codec += c;
+    }
+    if (first.channels() == 3) {
+      std::vector<cv::Mat> ch;
+      cv::split(first, ch);
+      info_.grey_bgr = cv::countNonZero(ch[0] != ch[1]) == 0 && cv::countNonZero(ch[1] != ch[2]) == 0;
+    }
+    if (raw_fast_path && info_.grey_bgr && info_.depth == CV_8U && TryRawPackets(first)) {
+      info_.channels = 1;
+      info_.grey_bgr = false;
+      info_.raw_packets = true;
+      return;  // the capture is reopened in raw mode at frame 0
+    }
     pending_ = first;  // hand out the frame already decoded
     has_pending_ = true;
   }
@@ -58,6 +74,14 @@ class VideoFileSource : public FrameSource {
       has_pending_ = false;
     } else if (!cap_.read(*frame) || frame->empty()) {
       return false;
+    }
+    if (info_.raw_packets) {
+      if (static_cast<long>(frame->total() * frame->elemSize()) != info_.size.area()) {
+        throw VideoError(info_.path, "frame " + std::to_string(position_) +
+                                         " has a different size from frame 0 (raw packet of " +
+                                         std::to_string(frame->total()) + " bytes)");
+      }
+      *frame = frame->reshape(1, info_.size.height);  // a header over the packet, no copy
     }
     CheckFrame(*frame);
     ++position_;
@@ -75,17 +99,40 @@ class VideoFileSource : public FrameSource {
   }
 
   void Rewind() override {
-    OpenCapture();
+    OpenCapture(info_.raw_packets);
     position_ = 0;
     has_pending_ = false;
   }
 
  private:
-  void OpenCapture() {
+  void OpenCapture(bool raw) {
     cap_.release();
     if (!cap_.open(info_.path, cv::CAP_FFMPEG) || !cap_.isOpened()) {
       throw VideoError(info_.path, "cannot open as a video (unknown or corrupt container)");
     }
+    if (raw && !cap_.set(cv::CAP_PROP_FORMAT, -1)) {
+      throw VideoError(info_.path, "cannot reopen in raw-packet mode");
+    }
+  }
+
+  // Reopens in raw-packet mode and keeps it when packet 0 is frame 0's grey plane byte for byte.
+  bool TryRawPackets(const cv::Mat& first) {
+    cv::VideoCapture raw;
+    if (!raw.open(info_.path, cv::CAP_FFMPEG) || !raw.set(cv::CAP_PROP_FORMAT, -1)) return false;
+    cv::Mat packet;
+    if (!raw.read(packet) || packet.empty() || !packet.isContinuous() ||
+        static_cast<long>(packet.total() * packet.elemSize()) != info_.size.area()) {
+      return false;
+    }
+    cv::Mat grey;
+    cv::extractChannel(first, grey, 0);
+    if (cv::norm(grey, packet.reshape(1, info_.size.height), cv::NORM_INF) != 0) return false;
+    pending_ = packet.reshape(1, info_.size.height).clone();
+    has_pending_ = true;
+    raw.release();
+    OpenCapture(true);
+    cap_.grab();  // past packet 0, which is pending_
+    return true;
   }
 
   cv::VideoCapture cap_;
@@ -164,7 +211,7 @@ void FrameSource::CheckFrame(const cv::Mat& frame) const {
   }
 }
 
-std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path) {
+std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path, bool raw_fast_path) {
   if (path.empty()) throw VideoError("(empty path)", "no input given");
   if (path.find('%') != std::string::npos) {
     std::vector<std::string> files = PatternFiles(path);
@@ -187,7 +234,7 @@ std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path) {
   if (IsImageFile(path)) {
     return std::make_unique<ImageSequenceSource>(path, std::vector<std::string>{path});
   }
-  return std::make_unique<VideoFileSource>(path);
+  return std::make_unique<VideoFileSource>(path, raw_fast_path);
 }
 
 }  // namespace disc

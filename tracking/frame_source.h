@@ -18,6 +18,9 @@ struct FrameSourceInfo {
   int depth = CV_8U;        // CV_8U or CV_16U
   int channels = 1;         // 1 or 3 (FFmpeg delivers BGR even for grey video)
   double container_fps = 0;  // rate stored in the container; 0 when there is none
+  bool grey_bgr = false;     // 3 channels that are equal in frame 0 (grey video decoded as BGR)
+  bool raw_packets = false;  // frames are the container's packets (uncompressed 8-bit grey)
+  std::string codec;         // FourCC text reported by FFmpeg ("" for image sequences)
 };
 
 // Sequential frame reader. Frames are returned in their native type (CV_8UC1, CV_8UC3,
@@ -27,7 +30,10 @@ class FrameSource {
   virtual ~FrameSource() = default;
   // Opens `path` and reads its first frame to learn size and type. Throws VideoError when the
   // path is missing, cannot be opened or decoded, or holds no frame.
-  static std::unique_ptr<FrameSource> Open(const std::string& path);
+  // `raw_fast_path`: for uncompressed 8-bit grey video (FourCC Y800 and the like) hand out the
+  // container's packets as frames, without FFmpeg's conversion to BGR; used only after frame 0
+  // read both ways is identical.
+  static std::unique_ptr<FrameSource> Open(const std::string& path, bool raw_fast_path = true);
 
   // Reads the next frame into *frame. Returns false at the end. Throws VideoError when a frame
   // cannot be decoded or its size or type differs from the first frame's.

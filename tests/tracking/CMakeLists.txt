@@ -1,4 +1,5 @@
 add_executable(tracking_tests
+  background_test.cc
   calibration_test.cc
   kinematics_test.cc
   render_test.cc

@@ -330,3 +330,28 @@ TEST(Disctrack, DarkSeedOnTexturedBackgroundWithRoiAndCalibrationPoints) {
 
 }  // namespace
 }  // namespace disc
+
+namespace disc {
+namespace {
+
+// Uncompressed grey video read as raw packets gives exactly the tracks of FFmpeg's decoding.
+TEST(Disctrack, RawPacketReaderMatchesDecoding) {
+  TempDir dir;
+  RenderOptions o = ModerateFlight(dir, dir / "raw.mkv");
+  o.codec = "raw";
+  RunRender(o);
+  std::ostringstream out, err;
+  DisctrackOptions fast = TrackOptions(dir / "raw.mkv", dir / "fast");
+  DisctrackOptions slow = TrackOptions(dir / "raw.mkv", dir / "slow");
+  slow.raw_fast_path = false;
+  ASSERT_EQ(RunDisctrack(fast, out, err).tracks, 1);
+  ASSERT_EQ(RunDisctrack(slow, out, err).tracks, 1);
+  const auto a = ReadTracks(dir / "fast"), b = ReadTracks(dir / "slow");
+  EXPECT_NE(a[0].Meta("reader").find("raw packets"), std::string::npos) << a[0].Meta("reader");
+  EXPECT_EQ(b[0].Meta("reader").find("raw packets"), std::string::npos) << b[0].Meta("reader");
+  ASSERT_EQ(a[0].rows.size(), b[0].rows.size());
+  for (std::size_t i = 0; i < a[0].rows.size(); ++i) EXPECT_EQ(a[0].rows[i], b[0].rows[i]) << i;
+}
+
+}  // namespace
+}  // namespace disc
