@@ -2,12 +2,14 @@ add_executable(fitting_tests
   ballistic_test.cc
   fit_test.cc
   discfit_test.cc
+  sample_tracks_test.cc
 )
 target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_app_common
                       GTest::gtest_main)
-add_dependencies(fitting_tests discfit)
+add_dependencies(fitting_tests discfit make_sample_tracks)
 target_compile_definitions(fitting_tests PRIVATE
   DISC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   DISC_SAMPLE_TRACKS_DIR="${PROJECT_SOURCE_DIR}/sample_tracks"
-  DISCFIT_EXE="$<TARGET_FILE:discfit>")
+  DISCFIT_EXE="$<TARGET_FILE:discfit>"
+  MAKE_SAMPLE_TRACKS_EXE="$<TARGET_FILE:make_sample_tracks>")
 gtest_discover_tests(fitting_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

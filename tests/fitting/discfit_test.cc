@@ -198,7 +198,8 @@ TEST_F(DiscfitTest, CliSucceedsOnTheRealTrack) {
   ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(P("out.txt"));
   const std::string out = Slurp(P("out.txt"));
   EXPECT_NE(out.find("no spin_hz metadata: spin 1040 Hz assumed (preset ruellia)"), std::string::npos) << out;
-  EXPECT_NE(out.find("the tracks do not record mass or size"), std::string::npos);
+  EXPECT_NE(out.find("from preset ruellia: assumed, not measured with the tracks"),
+            std::string::npos);
   EXPECT_EQ(ReadJson(P("real.json"))["converged"], true);
 }
 

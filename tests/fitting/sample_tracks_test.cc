@@ -1,0 +1,100 @@
+// sample_tracks/: the committed files are what the generator makes, and discfit returns on them
+// what sample_tracks/README.md says.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "apps/discfit.h"
+#include "fitting/fit.h"
+
+namespace disc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string Sample(const std::string& name) { return std::string(DISC_SAMPLE_TRACKS_DIR) + "/" + name; }
+
+TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "sample_tracks_regen";
+  fs::remove_all(dir);
+  const std::string cmd = std::string(MAKE_SAMPLE_TRACKS_EXE) + " " + dir.string() + " >/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), dir);
+    EXPECT_EQ(Slurp(e.path()), Slurp(fs::path(DISC_SAMPLE_TRACKS_DIR) / rel)) << rel;
+    ++n;
+  }
+  EXPECT_EQ(n, 9);
+  fs::remove_all(dir);
+}
+
+FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = {}) {
+  FitOptions fo;
+  const FlightSpec p = Preset("ruellia");
+  fo.disc = p.model.disc;
+  fo.start = p.model.coef;
+  fo.loss = ParseLossKind(o.loss);
+  fo.loss_scale_m = o.loss_scale_m;
+  std::vector<Track> tracks;
+  std::vector<std::string> notes;
+  for (const auto& f : files) tracks.push_back(ReadTrackForFit(Sample(f), o, 1040, fo.disc, &notes));
+  EXPECT_TRUE(notes.empty());
+  return FitTracks(tracks, fo);
+}
+
+// The README's table, to its printed precision.
+TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
+  {
+    const FitResult r = Fit({"seed_backspin_2d.csv"});
+    EXPECT_NEAR(r.c_d.value, 0.3006, 5e-5);
+    EXPECT_NEAR(r.c_m.value, 0.0302, 5e-5);
+    EXPECT_FALSE(r.e.identifiable);
+  }
+  {
+    DiscfitOptions o;
+    o.loss = "huber";
+    o.loss_scale_m = 0.001;
+    const FitResult r = Fit({"seed_outliers_2d.csv"}, o);
+    EXPECT_NEAR(r.c_d.value, 0.3050, 5e-5);
+    EXPECT_EQ(r.tracks[0].n_downweighted, 6u);
+  }
+  {
+    DiscfitOptions o;
+    o.columns = "t=time,x=x,y=y";
+    o.units = "cm,ms";
+    const FitResult r = Fit({"seed_tracker_cm_ms.csv"}, o);
+    EXPECT_NEAR(r.c_d.value, 0.2977, 5e-5);
+  }
+  {
+    const FitResult r = Fit({"batch/seed_batch_01.csv", "batch/seed_batch_02.csv",
+                             "batch/seed_batch_03.csv", "batch/seed_batch_04.csv",
+                             "batch/seed_batch_05.csv"});
+    ASSERT_TRUE(r.converged);
+    EXPECT_NEAR(r.c_d.value, 0.3026, 5e-5);
+    EXPECT_NEAR(r.c_m.value, 0.0303, 5e-5);
+    EXPECT_NEAR(r.e.value, 0.528, 5e-4);
+    EXPECT_NEAR(r.e.std_error, 0.071, 5e-4);
+    // Truth inside the 95 % intervals.
+    EXPECT_LT(r.c_d.ci95_low, 0.301);
+    EXPECT_GT(r.c_d.ci95_high, 0.301);
+    EXPECT_LT(r.c_m.ci95_low, 0.035);
+    EXPECT_GT(r.c_m.ci95_high, 0.035);
+    EXPECT_LT(r.e.ci95_low, 0.5);
+    EXPECT_GT(r.e.ci95_high, 0.5);
+  }
+}
+
+}  // namespace
+}  // namespace disc
