@@ -119,6 +119,56 @@ TEST(Fit, NinetyFivePercentIntervalsCoverTheTruth) {
   EXPECT_LE(cover_cm, 198);
 }
 
+// The same for 3-D tracks with the orientation fitted (two more nonlinear parameters per track).
+TEST(Fit, NinetyFivePercentIntervalsCoverTheTruthIn3D) {
+  const int n = 100;
+  int cover_cd = 0, cover_cm = 0, converged = 0;
+  for (int i = 0; i < n; ++i) {
+    const FlightSpec spec = SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7), 1.0 + (i % 4),
+                                     255.0 + 2 * (i % 6));
+    const Track t = Synthetic(spec, 5000 + i, true);
+    FitOptions o = SeedOptions();
+    o.fit_e = false;
+    const FitResult r = FitTracks({t}, o);
+    converged += r.converged;
+    cover_cd += r.c_d.ci95_low <= kTrueCd && kTrueCd <= r.c_d.ci95_high;
+    cover_cm += r.c_m.ci95_low <= kTrueCm && kTrueCm <= r.c_m.ci95_high;
+  }
+  std::printf("3-D coverage of 95%% intervals over %d replicas: C_D %.3f, C_M %.3f\n", n,
+              cover_cd / double(n), cover_cm / double(n));
+  EXPECT_EQ(converged, n);
+  // Binomial(100, 0.95): standard deviation 2.2 %; [0.88, 1.00) is about -3.2 sd to +2.3 sd.
+  EXPECT_GE(cover_cd, 88);
+  EXPECT_LE(cover_cd, 99);
+  EXPECT_GE(cover_cm, 88);
+  EXPECT_LE(cover_cm, 99);
+}
+
+TEST(Fit, SpinRateFittedFromPrecession) {
+  // The spin enters only through the precession rate (~ 1/spin). Over 60 ms it is not
+  // determined (about ±5000 Hz at 10° angle of attack); over 0.3 s of flight at 10° it is.
+  FlightSpec spec = SeedSpec(12.0, 42.0, 10.0, 260.0);
+  spec.model.disc.spin_hz = 800;
+  SyntheticTrackOptions so;
+  so.seed = 71;
+  so.has_z = true;
+  so.duration_s = 0.3;
+  so.fps = 500;
+  Track t = MakeSyntheticTrack(spec, so, "spin800");
+  t.spin_hz = 0;  // unknown: start from the preset's 1040 Hz
+  FitOptions o = SeedOptions();
+  o.fit_e = false;
+  o.fit_spin = true;
+  const FitResult r = FitTracks({t}, o);
+  ASSERT_TRUE(r.converged);
+  const TrackFit& tf = r.tracks[0];
+  ASSERT_GT(tf.spin_stderr_hz, 0);
+  std::printf("spin fitted: %.1f +- %.1f Hz (truth 800)\n", tf.spin_hz, tf.spin_stderr_hz);
+  EXPECT_NEAR(tf.spin_hz, 800.0, 3 * tf.spin_stderr_hz);
+  EXPECT_LT(tf.spin_stderr_hz, 250.0);  // measured 131 Hz
+  EXPECT_EQ(tf.spin_source, "fitted");
+}
+
 TEST(Fit, ThreeDTrackFitsOrientation) {
   const Track t = Synthetic(SeedSpec(12.0, 42.0, 3.0, 260.0), 11, true);
   const FitResult r = FitTracks({t}, SeedOptions());
