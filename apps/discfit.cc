@@ -88,8 +88,9 @@ void ParseUnits(const std::string& spec, double* length, double* time) {
       *time = times.at(item);
       have_time = true;
     } else {
-      throw InvalidArgument("--units '" + spec + "': '" + item +
-                            "' is not a length unit (m, cm, mm) or time unit (s, ms), or repeats one");
+      throw InvalidArgument(
+          "--units '" + spec + "': '" + item +
+          "' is not a length unit (m, cm, mm) or time unit (s, ms), or repeats one");
     }
   }
 }
@@ -127,12 +128,9 @@ json MatrixJson(const Eigen::MatrixXd& m) {
 }
 
 json BallisticJson(const BallisticEstimate& b) {
-  json j = {{"valid", b.valid},
-            {"k_D_per_m", b.k_d_per_m},
-            {"k_M_per_m", b.k_m_per_m},
-            {"C_D", b.c_d},
-            {"C_M", b.c_m},
-            {"windows", b.windows}};
+  json j = {
+      {"valid", b.valid}, {"k_D_per_m", b.k_d_per_m}, {"k_M_per_m", b.k_m_per_m}, {"C_D", b.c_d},
+      {"C_M", b.c_m},     {"windows", b.windows}};
   if (b.k_d_spread_per_m > 0 || b.k_m_spread_per_m > 0) {
     j["k_D_half_iqr_per_m"] = b.k_d_spread_per_m;
     j["k_M_half_iqr_per_m"] = b.k_m_spread_per_m;
@@ -172,11 +170,12 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   const TrackTable table = ReadTrackCsv(path);
   for (const std::string* c : {&cm.t, &cm.x, &cm.y}) {
     if (!table.HasColumn(*c)) {
-      throw InputError(path, 0, "missing column " + *c + " (columns are: " + [&] {
-        std::string s;
-        for (const auto& n : table.columns) s += (s.empty() ? "" : ",") + n;
-        return s;
-      }() + "; map them with --columns t=...,x=...,y=...)");
+      throw InputError(
+          path, 0, "missing column " + *c + " (columns are: " + [&] {
+            std::string s;
+            for (const auto& n : table.columns) s += (s.empty() ? "" : ",") + n;
+            return s;
+          }() + "; map them with --columns t=...,x=...,y=...)");
     }
   }
   bool has_z = false;
@@ -223,8 +222,9 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     }
   }
   if (t.t_s.size() < o.min_points) {
-    throw InputError(path, 0, std::to_string(t.t_s.size()) + " samples: need at least " +
-                                  std::to_string(o.min_points) + " (--min-points)");
+    throw InputError(path, 0,
+                     std::to_string(t.t_s.size()) + " samples: need at least " +
+                         std::to_string(o.min_points) + " (--min-points)");
   }
   const std::string spin = table.Meta("spin_hz");
   if (!spin.empty()) {
@@ -317,8 +317,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     }
     if (hi > lo * 1.01) {
       throw InvalidArgument("tracks of different frame rates: " + lo_name + " at " +
-                            Fmt(1.0 / lo, 5) + " frames/s, " + hi_name + " at " +
-                            Fmt(1.0 / hi, 5) +
+                            Fmt(1.0 / lo, 5) + " frames/s, " + hi_name + " at " + Fmt(1.0 / hi, 5) +
                             " frames/s; fit them separately or pass --allow-mixed-fps");
     }
   }
@@ -357,7 +356,8 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     out << "\n"
         << std::left << std::setw(6) << "coef" << std::right << std::setw(12) << "value"
         << std::setw(12) << "stderr" << std::setw(26) << "95% interval" << std::setw(12)
-        << "ballistic" << std::setw(12) << "start" << "  status\n";
+        << "ballistic" << std::setw(12) << "start"
+        << "  status\n";
     const CoefficientEstimate* cs[3] = {&r.c_d, &r.c_m, &r.e};
     const double ball[3] = {r.ballistic.c_d, r.ballistic.c_m, NAN};
     const double start[3] = {r.start.c_d, r.start.c_m, r.start.e};
@@ -369,7 +369,10 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
           << (se ? "[" + Fmt(c.ci95_low, 5) + ", " + Fmt(c.ci95_high, 5) + "]" : "-")
           << std::setw(12) << (std::isfinite(ball[i]) && r.ballistic.valid ? Fmt(ball[i], 4) : "-")
           << std::setw(12) << Fmt(start[i], 4) << "  "
-          << (!c.fitted ? "fixed" : c.identifiable ? "fitted" : "NOT IDENTIFIABLE") << "\n";
+          << (!c.fitted        ? "fixed"
+              : c.identifiable ? "fitted"
+                               : "NOT IDENTIFIABLE")
+          << "\n";
       if (c.fitted && !c.identifiable) out << "      " << c.note << "\n";
     }
     if (r.cov_names.size() > 1) {
@@ -378,18 +381,23 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       out << "\n";
       for (int a = 0; a < r.correlation.rows(); ++a) {
         out << std::setw(12) << r.cov_names[a];
-        for (int b = 0; b < r.correlation.cols(); ++b) out << std::setw(9) << Fmt(r.correlation(a, b), 3);
+        for (int b = 0; b < r.correlation.cols(); ++b)
+          out << std::setw(9) << Fmt(r.correlation(a, b), 3);
         out << "\n";
       }
     }
-    out << "\nballistic route (thesis §3.1, A = 2 r d = " << Fmt(2 * fo.disc.radius_m * fo.disc.thickness_m)
-        << " m^2): k_D = " << Fmt(r.ballistic.k_d_per_m, 4) << " 1/m, k_M = "
-        << Fmt(r.ballistic.k_m_per_m, 4) << " 1/m -> C_D = " << Fmt(r.ballistic.c_d, 4)
-        << ", C_M = " << Fmt(r.ballistic.c_m, 4) << " (" << r.ballistic.note << ")\n";
-    out << "\n" << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
+    out << "\nballistic route (thesis §3.1, A = 2 r d = "
+        << Fmt(2 * fo.disc.radius_m * fo.disc.thickness_m)
+        << " m^2): k_D = " << Fmt(r.ballistic.k_d_per_m, 4)
+        << " 1/m, k_M = " << Fmt(r.ballistic.k_m_per_m, 4)
+        << " 1/m -> C_D = " << Fmt(r.ballistic.c_d, 4) << ", C_M = " << Fmt(r.ballistic.c_m, 4)
+        << " (" << r.ballistic.note << ")\n";
+    out << "\n"
+        << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
         << std::setw(5) << "dim" << std::setw(12) << "rms_m" << std::setw(12) << "max_m"
         << std::setw(9) << "V0_m_s" << std::setw(9) << "elev_deg" << std::setw(10) << "spin_hz"
-        << std::setw(10) << "alpha0" << std::setw(9) << "phi0" << "  sense\n";
+        << std::setw(10) << "alpha0" << std::setw(9) << "phi0"
+        << "  sense\n";
     for (const TrackFit& t : r.tracks) {
       const double elev = std::atan2(t.v0.y(), std::hypot(t.v0.x(), t.v0.z())) / kDegToRad;
       std::string name = t.name.size() > 39 ? "..." + t.name.substr(t.name.size() - 36) : t.name;
@@ -410,9 +418,9 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       out << "\n";
     }
     out << "\nresidual scale " << Fmt(r.residual_sigma_m, 3) << " m per coordinate, RMS "
-        << Fmt(r.rms_residual_m, 3) << " m over all tracks; " << r.num_residuals
-        << " residuals, " << r.num_parameters << " free parameters; " << r.iterations
-        << " iterations, " << Fmt(r.solve_time_s, 3) << " s\n";
+        << Fmt(r.rms_residual_m, 3) << " m over all tracks; " << r.num_residuals << " residuals, "
+        << r.num_parameters << " free parameters; " << r.iterations << " iterations, "
+        << Fmt(r.solve_time_s, 3) << " s\n";
     for (const auto& n : r.notes) out << "note: " << n << "\n";
     out << (r.converged ? "converged: yes" : "converged: NO") << " (" << r.termination << ")\n";
   }
@@ -481,18 +489,12 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                     {"source", fo.ballistic_start ? "ballistic estimates for fitted C_D, C_M; "
                                                     "preset/options otherwise"
                                                   : "preset/options"}};
-  extra["fit"] = {{"converged", r.converged},
-                  {"termination", r.termination},
-                  {"iterations", r.iterations},
-                  {"initial_cost", r.initial_cost},
-                  {"final_cost", r.final_cost},
-                  {"num_residuals", r.num_residuals},
-                  {"num_parameters", r.num_parameters},
-                  {"residual_sigma_m", r.residual_sigma_m},
-                  {"rms_residual_m", r.rms_residual_m},
-                  {"jacobian", r.jacobian},
-                  {"solve_time_s", r.solve_time_s},
-                  {"notes", r.notes}};
+  extra["fit"] = {{"converged", r.converged},           {"termination", r.termination},
+                  {"iterations", r.iterations},         {"initial_cost", r.initial_cost},
+                  {"final_cost", r.final_cost},         {"num_residuals", r.num_residuals},
+                  {"num_parameters", r.num_parameters}, {"residual_sigma_m", r.residual_sigma_m},
+                  {"rms_residual_m", r.rms_residual_m}, {"jacobian", r.jacobian},
+                  {"solve_time_s", r.solve_time_s},     {"notes", r.notes}};
   extra["disc_source"] = morph_source;
   extra["options"] = {{"model", o.model},
                       {"preset", o.preset},

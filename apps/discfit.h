@@ -16,13 +16,13 @@ struct DiscfitOptions {
   std::string residuals_dir;        // per-track residual CSVs; empty: none
   // Input mapping: logical name -> source column, "t=time,x=x,y=y[,z=z]"; empty: t_s,x_m,y_m(,z_m).
   std::string columns;
-  std::string units;  // "LENGTH[,TIME]", LENGTH in m|cm|mm, TIME in s|ms; empty: m,s
+  std::string units;          // "LENGTH[,TIME]", LENGTH in m|cm|mm, TIME in s|ms; empty: m,s
   std::string dims = "auto";  // auto (3-D when a z column is present) | 2 | 3
   std::string model = "vector";
   std::string preset = "ruellia";
   double mass_kg = 0, radius_m = 0, thickness_m = 0, spin_hz = 0;  // 0: from the preset
-  double rho_kg_m3 = 0;  // 0: from the preset
-  std::string fit = "C_D,C_M,e";  // coefficients to fit; the rest fixed
+  double rho_kg_m3 = 0;                                            // 0: from the preset
+  std::string fit = "C_D,C_M,e";   // coefficients to fit; the rest fixed
   double c_d = 0, c_m = 0, e = 0;  // start/fixed values; 0: the preset's (c_m: use c_m_given)
   bool c_m_given = false;
   bool ballistic_start = true;
@@ -41,7 +41,7 @@ struct DiscfitOptions {
   double max_relative_stderr = 0.5;  // i.e. the 95 % interval must not reach zero
   bool allow_mixed_fps = false;
   bool keep_unconverged = false;
-  bool quiet = false;  // no summary table
+  bool quiet = false;        // no summary table
   std::string command_line;  // for provenance
 };
 
@@ -54,7 +54,8 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,
 // radius_m or thickness_m that differ from `used_disc` add a line to `morphology_notes`.
-Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options, double spin_hz_default,
-                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes);
+Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options,
+                      double spin_hz_default, const DiscParams& used_disc,
+                      std::vector<std::string>* morphology_notes);
 
 }  // namespace disc

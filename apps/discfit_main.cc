@@ -13,7 +13,8 @@ int main(int argc, char** argv) {
   app.add_option("tracks", o.tracks, "track CSV files (t_s,x_m,y_m[,z_m] or mapped with --columns)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("-o,--output", o.output, "coefficient JSON to write (read by discsim --coefficients)")
+  app.add_option("-o,--output", o.output,
+                 "coefficient JSON to write (read by discsim --coefficients)")
       ->required();
   app.add_option("--residuals-dir", o.residuals_dir,
                  "write per-track residual CSVs (t, observed, predicted, residual) here");
@@ -24,7 +25,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"auto", "2", "3"}));
   app.add_option("--model", o.model, "formulation: vector, thesis or thesis-atan2")
       ->check(CLI::IsMember({"vector", "thesis", "thesis-atan2"}));
-  app.add_option("--preset", o.preset, "morphology and start values: ruellia, ruellia-notebook, coaster")
+  app.add_option("--preset", o.preset,
+                 "morphology and start values: ruellia, ruellia-notebook, coaster")
       ->check(CLI::IsMember({"ruellia", "ruellia-notebook", "coaster"}));
   app.add_option("--mass", o.mass_kg, "disc mass, kg (overrides the preset)");
   app.add_option("--radius", o.radius_m, "disc radius, m");
@@ -40,7 +42,8 @@ int main(int argc, char** argv) {
                "start fitted C_D, C_M from the preset/options, not the ballistic estimates");
   app.add_option("--orientation", o.orientation, "spin axis n(0): auto (fit in 3-D), fit, fixed")
       ->check(CLI::IsMember({"auto", "fit", "fixed"}));
-  app.add_option("--spin-sense", o.spin_sense, "backspin, topspin or both (try both, keep the better)")
+  app.add_option("--spin-sense", o.spin_sense,
+                 "backspin, topspin or both (try both, keep the better)")
       ->check(CLI::IsMember({"backspin", "topspin", "both"}));
   app.add_option("--alpha0-deg", o.alpha0_deg, "initial angle of attack (fixed value or start)");
   auto* phi = app.add_option("--phi0-deg", o.phi0_deg,
@@ -48,11 +51,13 @@ int main(int argc, char** argv) {
   app.add_flag("--fit-spin", o.fit_spin, "fit each track's spin rate");
   app.add_option("--loss", o.loss, "robust loss: none, huber, cauchy")
       ->check(CLI::IsMember({"none", "huber", "cauchy"}));
-  app.add_option("--loss-scale", o.loss_scale_m, "robust loss scale, m")->check(CLI::PositiveNumber);
+  app.add_option("--loss-scale", o.loss_scale_m, "robust loss scale, m")
+      ->check(CLI::PositiveNumber);
   app.add_option("--rtol", o.rtol, "integrator relative tolerance")->check(CLI::PositiveNumber);
   app.add_option("--max-iterations", o.max_iterations, "Levenberg-Marquardt iterations")
       ->check(CLI::PositiveNumber);
-  app.add_option("--threads", o.threads, "threads for residual evaluation")->check(CLI::PositiveNumber);
+  app.add_option("--threads", o.threads, "threads for residual evaluation")
+      ->check(CLI::PositiveNumber);
   app.add_option("--min-points", o.min_points, "minimum samples per track");
   app.add_option("--max-relative-stderr", o.max_relative_stderr,
                  "flag a coefficient not identifiable above this relative standard error");

@@ -56,13 +56,14 @@ Timing Time(const std::vector<Track>& tracks, const FitOptions& o, int repeats) 
 
 void Report(const char* what, const Timing& t, double target_s) {
   const FitResult& r = t.last;
-  std::printf("%-44s median %9.4f s  min %9.4f s  target %5.2f s %-4s  C_D %.4f±%.4f  C_M %.4f±%.4f"
-              "  e %s  %s, %d it\n",
-              what, t.median_s, t.min_s, target_s, t.median_s <= target_s ? "ok" : "SLOW",
-              r.c_d.value, r.c_d.std_error, r.c_m.value, r.c_m.std_error,
-              r.e.identifiable ? (std::to_string(r.e.value) + "±" + std::to_string(r.e.std_error)).c_str()
-                               : "n/i",
-              r.converged ? "converged" : "NOT CONVERGED", r.iterations);
+  std::printf(
+      "%-44s median %9.4f s  min %9.4f s  target %5.2f s %-4s  C_D %.4f±%.4f  C_M %.4f±%.4f"
+      "  e %s  %s, %d it\n",
+      what, t.median_s, t.min_s, target_s, t.median_s <= target_s ? "ok" : "SLOW", r.c_d.value,
+      r.c_d.std_error, r.c_m.value, r.c_m.std_error,
+      r.e.identifiable ? (std::to_string(r.e.value) + "±" + std::to_string(r.e.std_error)).c_str()
+                       : "n/i",
+      r.converged ? "converged" : "NOT CONVERGED", r.iterations);
 }
 
 }  // namespace
@@ -78,9 +79,11 @@ int main(int argc, char** argv) {
   o.num_threads = threads;
   if (argc > 3) o.rtol = std::atof(argv[3]);
   if (argc > 4) o.atol = std::atof(argv[4]);
-  std::printf("bench_fitting: %d repeats, %d thread(s), rtol %g, atol %g; tracks: ruellia seed, 2000 frames/s, 60 ms, "
-              "0.3 mm noise; truth C_D 0.301, C_M 0.035, e 0.5\n",
-              repeats, threads, o.rtol, o.atol);
+  std::printf(
+      "bench_fitting: %d repeats, %d thread(s), rtol %g, atol %g; tracks: ruellia seed, 2000 "
+      "frames/s, 60 ms, "
+      "0.3 mm noise; truth C_D 0.301, C_M 0.035, e 0.5\n",
+      repeats, threads, o.rtol, o.atol);
   const std::vector<Track> one2 = MakeTracks(1, false), one3 = MakeTracks(1, true);
   const std::vector<Track> fifty2 = MakeTracks(50, false), fifty3 = MakeTracks(50, true);
   for (bool fd : {false, true}) {

@@ -149,7 +149,7 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
     if (!(speed > 0)) continue;
     const Eigen::Vector3d u = v / speed;
     const Eigen::Vector3d aero = a - g;  // thesis §3.1: subtract gravity
-    const double a_par = -aero.dot(u);    // deceleration along the velocity
+    const double a_par = -aero.dot(u);   // deceleration along the velocity
     const Eigen::Vector3d perp = aero + a_par * u;
     // Direction of the Magnus force of the given sense at alpha 0 (n × v, MODEL.md §14.2).
     const Eigen::Vector3d axis = spin_axis_sign * NormalFromAngles(v, 0.0, 270.0 * kDegToRad);

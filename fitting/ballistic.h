@@ -19,8 +19,8 @@ namespace disc {
 // residual exceeds 4 robust sigmas (MAD) are dropped and the fit repeated (at most 3 rounds).
 struct PolyFit {
   double t_ref = 0;
-  Eigen::VectorXd c;        // c[k]: coefficient of (t - t_ref)^k
-  double sigma = 0;         // robust residual scale of the inliers
+  Eigen::VectorXd c;  // c[k]: coefficient of (t - t_ref)^k
+  double sigma = 0;   // robust residual scale of the inliers
   std::size_t outliers = 0;
   double Value(double t) const;
   double Derivative(double t, int order) const;
@@ -31,11 +31,11 @@ PolyFit FitPolynomial(const std::vector<double>& t, const std::vector<double>& y
 
 struct BallisticEstimate {
   bool valid = false;
-  std::string note;  // why not valid, or remarks
-  double k_d_per_m = 0, k_m_per_m = 0;              // medians over the windows
+  std::string note;                                   // why not valid, or remarks
+  double k_d_per_m = 0, k_m_per_m = 0;                // medians over the windows
   double k_d_spread_per_m = 0, k_m_spread_per_m = 0;  // half the interquartile range
-  double c_d = 0, c_m = 0;                          // converted with m and A = 2 r d
-  double speed_m_s = 0;                             // mean speed over the windows
+  double c_d = 0, c_m = 0;                            // converted with m and A = 2 r d
+  double speed_m_s = 0;                               // mean speed over the windows
   int windows = 0;
   double noise_m = 0;  // robust residual scale of the position fits (tracking-noise estimate)
   Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();  // at t_s[0]

@@ -26,9 +26,12 @@ SpinSense ParseSpinSense(const std::string& name) {
 }
 std::string SpinSenseName(SpinSense s) {
   switch (s) {
-    case SpinSense::kBackspin: return "backspin";
-    case SpinSense::kTopspin: return "topspin";
-    case SpinSense::kBoth: return "both";
+    case SpinSense::kBackspin:
+      return "backspin";
+    case SpinSense::kTopspin:
+      return "topspin";
+    case SpinSense::kBoth:
+      return "both";
   }
   return "?";
 }
@@ -40,9 +43,12 @@ OrientationMode ParseOrientationMode(const std::string& name) {
 }
 std::string OrientationModeName(OrientationMode m) {
   switch (m) {
-    case OrientationMode::kAuto: return "auto";
-    case OrientationMode::kFit: return "fit";
-    case OrientationMode::kFixed: return "fixed";
+    case OrientationMode::kAuto:
+      return "auto";
+    case OrientationMode::kFit:
+      return "fit";
+    case OrientationMode::kFixed:
+      return "fixed";
   }
   return "?";
 }
@@ -54,9 +60,12 @@ LossKind ParseLossKind(const std::string& name) {
 }
 std::string LossKindName(LossKind k) {
   switch (k) {
-    case LossKind::kNone: return "none";
-    case LossKind::kHuber: return "huber";
-    case LossKind::kCauchy: return "cauchy";
+    case LossKind::kNone:
+      return "none";
+    case LossKind::kHuber:
+      return "huber";
+    case LossKind::kCauchy:
+      return "cauchy";
   }
   return "?";
 }
@@ -123,7 +132,8 @@ void FitOptions::Validate() const {
 namespace {
 
 // MODEL.md §14.1 NormalFromAngles in the scalar type T (so that v0 and the angles carry
-// derivatives): e1 = v/|v|, e3 = unit(y × e1), e2 = e3 × e1, n = sin a e1 + cos a (cos p e2 + sin p e3).
+// derivatives): e1 = v/|v|, e3 = unit(y × e1), e2 = e3 × e1, n = sin a e1 + cos a (cos p e2 + sin p
+// e3).
 template <typename T>
 Vec3T<T> NormalFromAnglesT(const Vec3T<T>& v, const T& alpha, const T& phi) {
   using std::cos;
@@ -189,7 +199,8 @@ struct ShootingResidual {
   bool operator()(const T* c_d, const T* c_m, const T* e, const T* x0, const T* orient,
                   const T* spin, T* residuals) const {
     const ModelConstants<T> k{T(mass), T(radius), T(thickness), T(2.0 * kPi) * spin[0],
-                              c_d[0], c_m[0], e[0], T(rho), T(g)};
+                              c_d[0],  c_m[0],    e[0],         T(rho),
+                              T(g)};
     const Vec3T<T> r0(x0[0], x0[1], x0[2]), v0(x0[3], x0[4], x0[5]);
     try {
       Shoot<T>(form, k, r0, v0, orient[0], orient[1], track->t_s, rk,
@@ -209,8 +220,8 @@ struct ShootingResidual {
   }
 };
 
-using AutoDiffShooting = ceres::AutoDiffCostFunction<ShootingResidual, ceres::DYNAMIC, 1, 1, 1,
-                                                     6, 2, 1>;
+using AutoDiffShooting =
+    ceres::AutoDiffCostFunction<ShootingResidual, ceres::DYNAMIC, 1, 1, 1, 6, 2, 1>;
 using NumericShooting = ceres::NumericDiffCostFunction<ShootingResidual, ceres::CENTRAL,
                                                        ceres::DYNAMIC, 1, 1, 1, 6, 2, 1>;
 
@@ -490,9 +501,12 @@ struct Outcome {
 // weight rho'(r^2), so that the weighted least-squares fixed point is the M-estimate.
 double LossWeight(LossKind kind, double r, double k) {
   switch (kind) {
-    case LossKind::kHuber: return r <= k ? 1.0 : k / r;
-    case LossKind::kCauchy: return 1.0 / (1.0 + (r / k) * (r / k));
-    case LossKind::kNone: break;
+    case LossKind::kHuber:
+      return r <= k ? 1.0 : k / r;
+    case LossKind::kCauchy:
+      return 1.0 / (1.0 + (r / k) * (r / k));
+    case LossKind::kNone:
+      break;
   }
   return 1.0;
 }
@@ -521,7 +535,8 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
       const Track& t = tracks[i];
       std::vector<Eigen::Vector3d> pred;
       try {
-        pred = PredictTrack(o, coef, p->spin[i], Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
+        pred = PredictTrack(o, coef, p->spin[i],
+                            Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
                             Eigen::Vector3d(p->x0[i][3], p->x0[i][4], p->x0[i][5]), p->orient[i][0],
                             p->orient[i][1], t.t_s);
       } catch (const Error&) {
@@ -570,8 +585,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   for (std::size_t i = 0; i < nt; ++i) {
     setup[i].orientation_fitted = o.orientation == OrientationMode::kFit ||
                                   (o.orientation == OrientationMode::kAuto && tracks[i].has_z);
-    setup[i].sense = o.spin_sense == SpinSense::kTopspin ? SpinSense::kTopspin
-                                                         : SpinSense::kBackspin;
+    setup[i].sense =
+        o.spin_sense == SpinSense::kTopspin ? SpinSense::kTopspin : SpinSense::kBackspin;
     ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air,
                                 SenseSign(setup[i].sense));
     if (!(ball[i].v0.norm() > 0)) {
@@ -659,8 +674,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
         q.spin.resize(1);
         InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
         const Outcome out = RunSolve(one, o, &q, su, free, nullptr);
-        ok[s] = std::isfinite(out.summary.final_cost) &&
-                out.summary.termination_type != ceres::FAILURE;
+        ok[s] =
+            std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[s] = out.summary.final_cost;
         best[s] = q;
       }
@@ -674,8 +689,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
                            "): the data cannot tell; chose the sense with C_M >= 0";
         } else {
           pick = cost[0] <= cost[1] ? 0 : 1;
-          sense_notes[i] = "tried both: cost backspin " + Num(cost[0]) + ", topspin " +
-                           Num(cost[1]);
+          sense_notes[i] =
+              "tried both: cost backspin " + Num(cost[0]) + ", topspin " + Num(cost[1]);
         }
       } else if (ok[1]) {
         pick = 1;
@@ -688,8 +703,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       p.orient[i] = best[pick].orient[0];
       p.spin[i] = best[pick].spin[0];
       if (setup[i].sense == SpinSense::kTopspin) {
-        ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air,
-                                    -1.0);
+        ball[i] =
+            EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air, -1.0);
       }
     }
     if (nt == 1 && setup[0].sense == SpinSense::kTopspin) res.start.c_m = -res.start.c_m;
@@ -758,8 +773,9 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
           const double se = std::sqrt(var * s2) * inv[ce];
           if (singular) {
             free[2] = false;
-            fix_reason[2] = "rank deficiency at the e-fixed optimum: the data cannot separate e "
-                            "from the other parameters";
+            fix_reason[2] =
+                "rank deficiency at the e-fixed optimum: the data cannot separate e "
+                "from the other parameters";
           } else if (!(se <= o.max_relative_stderr * p.e)) {
             free[2] = false;
             fix_reason[2] = "relative standard error too large: predicted +- " + Num(se) +
@@ -805,11 +821,13 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
           free[k] = false;
           changed = true;
           fix_reason[k] =
-              std::string("no effect on the predicted positions: changing it by 100 % moves them "
-                          "by < 1e-6 of the residual scale") +
-              (k == 2 ? " (the angle of attack stays ~0, so the induced-drag term pi^2 sin^2(alpha)/e "
-                        "vanishes)"
-                      : "");
+              std::string(
+                  "no effect on the predicted positions: changing it by 100 % moves them "
+                  "by < 1e-6 of the residual scale") +
+              (k == 2
+                   ? " (the angle of attack stays ~0, so the induced-drag term pi^2 sin^2(alpha)/e "
+                     "vanishes)"
+                   : "");
         }
       }
       if (!changed) {
@@ -898,8 +916,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
             free[c] = false;
             changed = true;
             fix_reason[c] = "relative standard error too large: " + Num(val) + " +- " + Num(se) +
-                            " (" + Num(100.0 * se / std::max(std::abs(val), 1e-300)) +
-                            " % > " + Num(100.0 * o.max_relative_stderr) +
+                            " (" + Num(100.0 * se / std::max(std::abs(val), 1e-300)) + " % > " +
+                            Num(100.0 * o.max_relative_stderr) +
                             " %): the tracks barely constrain it (too short, or angle of attack "
                             "near 0)";
           }
@@ -942,7 +960,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     }
   }
   res.cov_names.clear();
-  for (std::size_t a = 0; a < cov_coefs.size(); ++a) res.cov_names.push_back(kCoefNames[cov_coefs[a]]);
+  for (std::size_t a = 0; a < cov_coefs.size(); ++a)
+    res.cov_names.push_back(kCoefNames[cov_coefs[a]]);
   res.covariance = cov;
   res.correlation = cov;
   for (int a = 0; a < cov.rows(); ++a) {
@@ -987,11 +1006,11 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     tf.observed = t.r_m;
     tf.ballistic = ball[i];
     try {
-      tf.predicted = PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad,
-                                  tf.phi0_rad, t.t_s);
+      tf.predicted =
+          PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad, tf.phi0_rad, t.t_s);
     } catch (const Error& err) {
-      throw FitError("track " + t.name + ": prediction at the final parameters failed: " +
-                     err.what());
+      throw FitError("track " + t.name +
+                     ": prediction at the final parameters failed: " + err.what());
     }
     double s2 = 0, s2_in = 0, wcost = 0;
     std::size_t n_in = 0;

@@ -73,7 +73,7 @@ struct FitOptions {
   // Robust loss per observed point, on the norm of its position residual, applied by iteratively
   // reweighted least squares (a Ceres loss would act on a whole track at once).
   LossKind loss = LossKind::kNone;
-  double loss_scale_m = 1e-3;  // residual size where the robust loss starts to act
+  double loss_scale_m = 1e-3;        // residual size where the robust loss starts to act
   double rtol = 1e-8, atol = 1e-10;  // integrator tolerances (model/rk.h)
   int max_iterations = 200;
   bool numeric_jacobian = false;  // central finite differences instead of autodiff (benchmark)
@@ -129,8 +129,8 @@ struct FitResult {
   std::vector<TrackFit> tracks;
   bool converged = false;
   std::string termination;  // Ceres termination message
-  int iterations = 0;  // over all solves (stages, re-solves after dropping a coefficient)
-  double initial_cost = 0, final_cost = 0;  // Ceres cost: ½ Σ ρ(r²)
+  int iterations = 0;       // over all solves (stages, re-solves after dropping a coefficient)
+  double initial_cost = 0, final_cost = 0;            // Ceres cost: ½ Σ ρ(r²)
   std::size_t num_residuals = 0, num_parameters = 0;  // p: free (tangent) parameters
   double residual_sigma_m = 0;  // sqrt(2 cost / (m - p)): per-coordinate residual scale
   double rms_residual_m = 0;    // over all tracks

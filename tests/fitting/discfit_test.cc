@@ -197,7 +197,9 @@ TEST_F(DiscfitTest, CliSucceedsOnTheRealTrack) {
                           " --loss huber --loss-scale 0.0005 >" + P("out.txt") + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(P("out.txt"));
   const std::string out = Slurp(P("out.txt"));
-  EXPECT_NE(out.find("no spin_hz metadata: spin 1040 Hz assumed (preset ruellia)"), std::string::npos) << out;
+  EXPECT_NE(out.find("no spin_hz metadata: spin 1040 Hz assumed (preset ruellia)"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("from preset ruellia: assumed, not measured with the tracks"),
             std::string::npos);
   EXPECT_EQ(ReadJson(P("real.json"))["converged"], true);
@@ -211,7 +213,8 @@ TEST_F(DiscfitTest, CliBadInputTable) {
     std::ofstream(P(name)) << text;
   };
   std::string few = "t_s,x_m,y_m\n";
-  for (int i = 0; i < 5; ++i) few += std::to_string(i * 5e-4) + "," + std::to_string(i * 0.004) + ",0\n";
+  for (int i = 0; i < 5; ++i)
+    few += std::to_string(i * 5e-4) + "," + std::to_string(i * 0.004) + ",0\n";
   write("few.csv", few);
   write("nocol.csv", "t_s,x_m\n0,0\n0.0005,0.004\n");
   write("text.csv", "t_s,x_m,y_m\n0,0,0\n0.0005,0.004,nan?\n");

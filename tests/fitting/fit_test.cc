@@ -124,8 +124,8 @@ TEST(Fit, NinetyFivePercentIntervalsCoverTheTruthIn3D) {
   const int n = 100;
   int cover_cd = 0, cover_cm = 0, converged = 0;
   for (int i = 0; i < n; ++i) {
-    const FlightSpec spec = SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7), 1.0 + (i % 4),
-                                     255.0 + 2 * (i % 6));
+    const FlightSpec spec =
+        SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7), 1.0 + (i % 4), 255.0 + 2 * (i % 6));
     const Track t = Synthetic(spec, 5000 + i, true);
     FitOptions o = SeedOptions();
     o.fit_e = false;
@@ -232,11 +232,13 @@ TEST(Fit, RobustLossResistsOutliers) {
   const FitResult cauchy = FitTracks({t}, o);
   ASSERT_TRUE(huber.converged);
   ASSERT_TRUE(cauchy.converged);
-  std::printf("outliers: plain C_D %.4f C_M %.4f; huber %.4f +- %.4f, %.4f +- %.4f; cauchy %.4f %.4f\n",
-              plain.c_d.value, plain.c_m.value, huber.c_d.value, huber.c_d.std_error,
-              huber.c_m.value, huber.c_m.std_error, cauchy.c_d.value, cauchy.c_m.value);
+  std::printf(
+      "outliers: plain C_D %.4f C_M %.4f; huber %.4f +- %.4f, %.4f +- %.4f; cauchy %.4f %.4f\n",
+      plain.c_d.value, plain.c_m.value, huber.c_d.value, huber.c_d.std_error, huber.c_m.value,
+      huber.c_m.std_error, cauchy.c_d.value, cauchy.c_m.value);
   // Plain least squares is pulled far off; the robust fits are not.
-  const double plain_err = std::abs(plain.c_d.value - kTrueCd) + std::abs(plain.c_m.value - kTrueCm);
+  const double plain_err =
+      std::abs(plain.c_d.value - kTrueCd) + std::abs(plain.c_m.value - kTrueCm);
   EXPECT_NEAR(huber.c_d.value, kTrueCd, 3 * huber.c_d.std_error);
   EXPECT_NEAR(huber.c_m.value, kTrueCm, 3 * huber.c_m.std_error);
   EXPECT_NEAR(cauchy.c_d.value, kTrueCd, 3 * cauchy.c_d.std_error);
@@ -352,11 +354,12 @@ TEST(FitRealTrack, ConvergesFromAutomaticStartWithResidualsAtTrackingNoise) {
   const FitResult r = FitTracks({t}, o);
   ASSERT_TRUE(r.converged) << r.termination;
   const TrackFit& tf = r.tracks[0];
-  std::printf("real track: C_D %.4f +- %.4f, C_M %.4f +- %.4f, rms %.3g m, inlier rms %.3g m "
-              "(%zu down-weighted), noise estimate %.3g m/coord, ballistic C_D %.4f C_M %.4f\n",
-              r.c_d.value, r.c_d.std_error, r.c_m.value, r.c_m.std_error, tf.rms_residual_m,
-              tf.rms_inlier_residual_m, tf.n_downweighted, tf.ballistic.noise_m, r.ballistic.c_d,
-              r.ballistic.c_m);
+  std::printf(
+      "real track: C_D %.4f +- %.4f, C_M %.4f +- %.4f, rms %.3g m, inlier rms %.3g m "
+      "(%zu down-weighted), noise estimate %.3g m/coord, ballistic C_D %.4f C_M %.4f\n",
+      r.c_d.value, r.c_d.std_error, r.c_m.value, r.c_m.std_error, tf.rms_residual_m,
+      tf.rms_inlier_residual_m, tf.n_downweighted, tf.ballistic.noise_m, r.ballistic.c_d,
+      r.ballistic.c_m);
   EXPECT_TRUE(r.c_d.identifiable);
   EXPECT_GT(r.c_d.value, 0.3);
   EXPECT_LT(r.c_d.value, 0.6);
@@ -365,7 +368,7 @@ TEST(FitRealTrack, ConvergesFromAutomaticStartWithResidualsAtTrackingNoise) {
   EXPECT_LT(tf.ballistic.noise_m, 2.5e-4);
   EXPECT_LT(tf.rms_inlier_residual_m, 4e-4);
   EXPECT_LT(tf.rms_inlier_residual_m, 2.5 * std::sqrt(2.0) * tf.ballistic.noise_m);
-  EXPECT_LE(tf.n_downweighted, 6u);  // the noisy launch samples only
+  EXPECT_LE(tf.n_downweighted, 6u);      // the noisy launch samples only
   EXPECT_NEAR(tf.v0.norm(), 12.0, 1.0);  // README: roughly 12 m/s at roughly 42°
   EXPECT_NEAR(std::atan2(tf.v0.y(), tf.v0.x()) / kDegToRad, 42.0, 3.0);
 }

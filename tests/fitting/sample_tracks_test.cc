@@ -22,7 +22,9 @@ std::string Slurp(const fs::path& p) {
   return s.str();
 }
 
-std::string Sample(const std::string& name) { return std::string(DISC_SAMPLE_TRACKS_DIR) + "/" + name; }
+std::string Sample(const std::string& name) {
+  return std::string(DISC_SAMPLE_TRACKS_DIR) + "/" + name;
+}
 
 TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
   const fs::path dir = fs::path(::testing::TempDir()) / "sample_tracks_regen";
@@ -49,7 +51,8 @@ FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = {}) {
   fo.loss_scale_m = o.loss_scale_m;
   std::vector<Track> tracks;
   std::vector<std::string> notes;
-  for (const auto& f : files) tracks.push_back(ReadTrackForFit(Sample(f), o, 1040, fo.disc, &notes));
+  for (const auto& f : files)
+    tracks.push_back(ReadTrackForFit(Sample(f), o, 1040, fo.disc, &notes));
   EXPECT_TRUE(notes.empty());
   return FitTracks(tracks, fo);
 }
@@ -78,9 +81,9 @@ TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
     EXPECT_NEAR(r.c_d.value, 0.2977, 5e-5);
   }
   {
-    const FitResult r = Fit({"batch/seed_batch_01.csv", "batch/seed_batch_02.csv",
-                             "batch/seed_batch_03.csv", "batch/seed_batch_04.csv",
-                             "batch/seed_batch_05.csv"});
+    const FitResult r =
+        Fit({"batch/seed_batch_01.csv", "batch/seed_batch_02.csv", "batch/seed_batch_03.csv",
+             "batch/seed_batch_04.csv", "batch/seed_batch_05.csv"});
     ASSERT_TRUE(r.converged);
     EXPECT_NEAR(r.c_d.value, 0.3026, 5e-5);
     EXPECT_NEAR(r.c_m.value, 0.0303, 5e-5);
