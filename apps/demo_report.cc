@@ -45,14 +45,14 @@ int main(int argc, char** argv) {
     const disc::CoefficientEntry* got[3] = {&fit.c_d, &fit.c_m, &fit.e};
     const char* names[3] = {"C_D", "C_M", "e"};
     std::printf("\n%-5s %10s %12s %12s %22s  %s\n", "", "true", "recovered", "stderr",
-                "95%% interval", "truth inside?");
+                "95% interval", "truth inside?");
     for (int i = 0; i < 3; ++i) {
       const disc::CoefficientEntry& c = *got[i];
       if (!c.fitted) {
         std::printf("%-5s %10.4f %12.4f %12s %22s  fixed (%s)\n", names[i], truth[i], c.value, "-",
                     "-", c.note.c_str());
       } else if (!c.identifiable || c.std_error < 0) {
-        std::printf("%-5s %10.4f %12.4f %12s %22s  not identifiable: %s\n", names[i], truth[i],
+        std::printf("%-5s %10.4f %12.4f %12s %22s  %s\n", names[i], truth[i],
                     c.value, "-", "-", c.note.c_str());
       } else {
         const double lo = c.value - 1.96 * c.std_error, hi = c.value + 1.96 * c.std_error;
