@@ -252,15 +252,16 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   fo.air = preset.model.air;
   fo.start = preset.model.coef;
   std::vector<std::string> morph_notes;
-  if (o.mass_kg != 0) fo.disc.mass_kg = o.mass_kg;
-  if (o.radius_m != 0) fo.disc.radius_m = o.radius_m;
-  if (o.thickness_m != 0) fo.disc.thickness_m = o.thickness_m;
-  if (o.spin_hz != 0) fo.disc.spin_hz = o.spin_hz;
-  if (o.rho_kg_m3 != 0) fo.air.rho_kg_m3 = o.rho_kg_m3;
-  if (o.c_d != 0) fo.start.c_d = o.c_d;
-  if (o.c_m_given) fo.start.c_m = o.c_m;
-  if (o.e != 0) fo.start.e = o.e;
-  const int morph_given = (o.mass_kg != 0) + (o.radius_m != 0) + (o.thickness_m != 0);
+  if (o.mass_kg) fo.disc.mass_kg = *o.mass_kg;
+  if (o.radius_m) fo.disc.radius_m = *o.radius_m;
+  if (o.thickness_m) fo.disc.thickness_m = *o.thickness_m;
+  if (o.spin_hz) fo.disc.spin_hz = *o.spin_hz;
+  if (o.rho_kg_m3) fo.air.rho_kg_m3 = *o.rho_kg_m3;
+  if (o.c_d) fo.start.c_d = *o.c_d;
+  if (o.c_m) fo.start.c_m = *o.c_m;
+  if (o.e) fo.start.e = *o.e;
+  const int morph_given =
+      o.mass_kg.has_value() + o.radius_m.has_value() + o.thickness_m.has_value();
   const std::string morph_source =
       morph_given == 0   ? "preset " + o.preset + ": assumed, not measured with the tracks"
       : morph_given == 3 ? std::string("options")
@@ -303,7 +304,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   for (const std::string& path : o.tracks) {
     Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, &morph_notes);
     if (t.spin_source.empty()) {
-      t.spin_source = o.spin_hz != 0 ? "option --spin-hz" : "preset " + o.preset;
+      t.spin_source = o.spin_hz ? "option --spin-hz" : "preset " + o.preset;
     }
     tracks.push_back(std::move(t));
   }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,11 +21,10 @@ struct DiscfitOptions {
   std::string dims = "auto";  // auto (3-D when a z column is present) | 2 | 3
   std::string model = "vector";
   std::string preset = "ruellia";
-  double mass_kg = 0, radius_m = 0, thickness_m = 0, spin_hz = 0;  // 0: from the preset
-  double rho_kg_m3 = 0;                                            // 0: from the preset
-  std::string fit = "C_D,C_M,e";   // coefficients to fit; the rest fixed
-  double c_d = 0, c_m = 0, e = 0;  // start/fixed values; 0: the preset's (c_m: use c_m_given)
-  bool c_m_given = false;
+  // Unset: from the preset.
+  std::optional<double> mass_kg, radius_m, thickness_m, spin_hz, rho_kg_m3;
+  std::string fit = "C_D,C_M,e";      // coefficients to fit; the rest fixed
+  std::optional<double> c_d, c_m, e;  // start (fitted) or value (fixed); unset: the preset's
   bool ballistic_start = true;
   std::string orientation = "auto";  // auto|fit|fixed
   std::string spin_sense = "backspin";

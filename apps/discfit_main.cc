@@ -8,11 +8,13 @@
 
 int main(int argc, char** argv) {
   disc::DiscfitOptions o;
+  // Numeric options that default to the preset: bound to plain doubles, copied when given.
+  double mass = 0, radius = 0, thickness = 0, spin = 0, rho = 0, c_d = 0, c_m = 0, e_value = 0;
   CLI::App app{"discfit: fit C_D, C_M and e to tracked flights by shooting the disc model"};
   app.set_config("--config", "", "TOML file of options (keys = long option names)");
+  app.allow_config_extras(CLI::config_extras_mode::error);  // an unknown key is an error
   app.add_option("tracks", o.tracks, "track CSV files (t_s,x_m,y_m[,z_m] or mapped with --columns)")
-      ->required()
-      ->check(CLI::ExistingFile);
+      ->required();
   app.add_option("-o,--output", o.output,
                  "coefficient JSON to write (read by discsim --coefficients)")
       ->required();
@@ -28,15 +30,16 @@ int main(int argc, char** argv) {
   app.add_option("--preset", o.preset,
                  "morphology and start values: ruellia, ruellia-notebook, coaster")
       ->check(CLI::IsMember({"ruellia", "ruellia-notebook", "coaster"}));
-  app.add_option("--mass", o.mass_kg, "disc mass, kg (overrides the preset)");
-  app.add_option("--radius", o.radius_m, "disc radius, m");
-  app.add_option("--thickness", o.thickness_m, "disc thickness, m");
-  app.add_option("--spin-hz", o.spin_hz, "spin rate of tracks without '# spin_hz:' metadata, Hz");
-  app.add_option("--rho", o.rho_kg_m3, "air density, kg/m^3");
+  auto* o_mass = app.add_option("--mass", mass, "disc mass, kg (overrides the preset)");
+  auto* o_radius = app.add_option("--radius", radius, "disc radius, m");
+  auto* o_thick = app.add_option("--thickness", thickness, "disc thickness, m");
+  auto* o_spin =
+      app.add_option("--spin-hz", spin, "spin rate of tracks without '# spin_hz:' metadata, Hz");
+  auto* o_rho = app.add_option("--rho", rho, "air density, kg/m^3");
   app.add_option("--fit", o.fit, "coefficients to fit: any of C_D,C_M,e or none (rest fixed)");
-  app.add_option("--c-d", o.c_d, "C_D start (fitted) or value (fixed)");
-  auto* cm = app.add_option("--c-m", o.c_m, "C_M start (fitted) or value (fixed)");
-  app.add_option("--e", o.e, "e start (fitted) or value (fixed), 0 < e <= 1");
+  auto* o_cd = app.add_option("--c-d", c_d, "C_D start (fitted) or value (fixed)");
+  auto* o_cm = app.add_option("--c-m", c_m, "C_M start (fitted) or value (fixed)");
+  auto* o_e = app.add_option("--e", e_value, "e start (fitted) or value (fixed), 0 < e <= 1");
   bool no_ballistic = false;
   app.add_flag("--no-ballistic-start", no_ballistic,
                "start fitted C_D, C_M from the preset/options, not the ballistic estimates");
@@ -71,7 +74,18 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
-  o.c_m_given = cm->count() > 0;
+  const std::pair<CLI::Option*, std::pair<double, std::optional<double>*>> given[] = {
+      {o_mass, {mass, &o.mass_kg}},
+      {o_radius, {radius, &o.radius_m}},
+      {o_thick, {thickness, &o.thickness_m}},
+      {o_spin, {spin, &o.spin_hz}},
+      {o_rho, {rho, &o.rho_kg_m3}},
+      {o_cd, {c_d, &o.c_d}},
+      {o_cm, {c_m, &o.c_m}},
+      {o_e, {e_value, &o.e}}};
+  for (const auto& [opt, target] : given) {
+    if (opt->count() > 0) *target.second = target.first;
+  }
   o.phi0_given = phi->count() > 0;
   o.ballistic_start = !no_ballistic;
   for (int i = 0; i < argc; ++i) o.command_line += (i ? " " : "") + std::string(argv[i]);

@@ -225,6 +225,7 @@ TEST_F(DiscfitTest, CliBadInputTable) {
             std::to_string(i * 0.003) + "\n";
   }
   write("backwards.csv", back);
+  write("unknown_key.toml", "loss = \"huber\"\nbogus = 1\n");
   struct Case {
     std::string args;
     int exit_code;
@@ -244,9 +245,11 @@ TEST_F(DiscfitTest, CliBadInputTable) {
       {P("good.csv") + " --columns q=time", 1, "unknown name 'q'"},
       {P("good.csv") + " --units furlong", 1, "furlong"},
       {P("good.csv") + " --fit C_D,Q", 1, "unknown coefficient 'Q'"},
-      {P("missing_file.csv"), 2, "missing_file.csv"},
+      {P("missing_file.csv"), 1, "missing_file.csv"},
+      {P("good.csv") + " --mass 0", 1, "mass_kg = 0"},
       {P("good.csv") + " --no-such-option", 2, "no-such-option"},
       {P("good.csv") + " --model newton", 2, "newton"},
+      {P("good.csv") + " --config " + P("unknown_key.toml"), 2, "bogus"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
