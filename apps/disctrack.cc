@@ -80,20 +80,6 @@ Polarity DetectPolarity(FrameSource& src, const Background& bg, const cv::Rect& 
   return neg > pos ? Polarity::kDark : Polarity::kBright;
 }
 
-// Merges detections of the same blob found through overlapping windows.
-void AddUnique(const std::vector<Detection>& in, std::vector<Detection>* out) {
-  for (const Detection& d : in) {
-    bool dup = false;
-    for (const Detection& e : *out) {
-      if (std::hypot(d.x_px - e.x_px, d.y_px - e.y_px) < 1.0) {
-        dup = true;
-        break;
-      }
-    }
-    if (!dup) out->push_back(d);
-  }
-}
-
 double NiceLength(double approx) {
   const double p = std::pow(10.0, std::floor(std::log10(approx)));
   for (double m : {1.0, 2.0, 5.0, 10.0}) {
@@ -198,6 +184,7 @@ void DisctrackOptions::Validate() const {
   if (min_area_px < 1) bad("--min-area", std::to_string(min_area_px), "must be >= 1");
   if (max_area_px < min_area_px) bad("--max-area", std::to_string(max_area_px), "must be >= --min-area");
   if (background_frames < 3) bad("--background-frames", std::to_string(background_frames), "must be >= 3");
+  if (background_span < 0) bad("--background-span", std::to_string(background_span), "must be >= 0");
   if (acquire_every < 1) bad("--acquire-every", std::to_string(acquire_every), "must be >= 1");
   if (acquire_stride < 1 || acquire_stride > 16) {
     bad("--acquire-stride", std::to_string(acquire_stride), "must be in [1, 16]");
@@ -273,6 +260,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   bo.frames = o.background_frames;
   bo.first_frame = o.first_frame;
   bo.last_frame = o.last_frame;
+  bo.span = o.background_span;
   const Background bg = EstimateBackground(*src, bo);
   const double full_scale = info.depth == CV_16U ? 65535.0 : 255.0;
   // A floor keeps a noise-free (synthetic) video from giving a zero threshold.
@@ -313,12 +301,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     if (!src->Read(&frame)) break;
     const auto td = Clock::now();
     ++frames;
-    std::vector<Detection> dets;
-    const std::vector<cv::Rect> windows = linker.SearchWindows(f);
-    for (const cv::Rect& w : windows) AddUnique(detector.DetectGrowing(frame, w), &dets);
-    if ((f - o.first_frame) % o.acquire_every == 0) {
-      for (const cv::Rect& w : detector.Acquire(frame, windows)) AddUnique(detector.DetectGrowing(frame, w), &dets);
-    }
+    const std::vector<Detection> dets =
+        detector.DetectFrame(frame, linker.SearchWindows(f), (f - o.first_frame) % o.acquire_every == 0);
     linker.Update(f, dets);
     if (all_dets.size() < 200000) {
       for (const Detection& d : dets) all_dets.emplace_back(d.x_px, d.y_px);
@@ -429,7 +413,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
                    {"threshold", Num(threshold)},
                    {"threshold_source", thr_source},
                    {"noise_sigma", Num(bg.noise_sigma)},
-                   {"background", "median of " + std::to_string(bg.frames_used) + " frames"},
+                   {"background", "median of " + std::to_string(bg.frames_used) + " frames sampled from " +
+                                      std::to_string(bg.frames_in_range) + " frames"},
                    {"min_area_px", std::to_string(o.min_area_px)},
                    {"max_area_px", std::to_string(o.max_area_px)},
                    {"gate_px", Num(o.gate_px)},

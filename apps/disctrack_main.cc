@@ -48,6 +48,10 @@ int main(int argc, char** argv) {
   app.add_option("--min-area", o.min_area_px, "Smallest blob (px above threshold)")->capture_default_str();
   app.add_option("--max-area", o.max_area_px, "Largest blob (px)")->capture_default_str();
   app.add_option("--background-frames", o.background_frames, "Frames in the median background")->capture_default_str();
+  app.add_option("--background-span", o.background_span,
+                 "Sample the background from the first N frames of the range only (0: all; saves a "
+                 "decoding pass over long compressed videos)")
+      ->capture_default_str();
   app.add_option("--acquire-every", o.acquire_every, "Full-frame search for new seeds every N frames")
       ->capture_default_str();
   app.add_option("--acquire-stride", o.acquire_stride, "Grid step of that search (px; seeds must span it)")

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <sstream>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -14,6 +15,7 @@
 #include "apps/common/track_csv.h"
 #include "apps/disctrack.h"
 #include "apps/render.h"
+#include "tracking/frame_source.h"
 
 namespace {
 
@@ -78,22 +80,50 @@ int main(int argc, char** argv) {
     long n = 0;
     DecodeOnly(ro.output, &n);  // warm the page cache
     const double dec = DecodeOnly(ro.output, &n);
-    disc::DisctrackOptions o;
-    o.input = ro.output;
-    o.out_dir = (dir / (std::string(codec) + "_tracks")).string();
-    o.fps = fps;
-    o.scale_m_per_px = 2e-4;
-    o.qa = false;
-    std::ostringstream out, err;
-    const auto t0 = Clock::now();
-    const disc::DisctrackResult r = disc::RunDisctrack(o, out, err);
-    const double total = Seconds(t0);
-    std::cout << "  " << codec << ": decode only " << n / dec << " frames/s (" << 1e3 * dec / n
-              << " ms/frame); decode+detect+link " << r.frames / r.tracking_s << " frames/s ("
-              << 1e3 * r.tracking_s / r.frames << " ms/frame, detection+linking "
-              << 1e3 * r.detect_link_s / r.frames << " ms/frame = " << 100 * r.detect_link_s / dec
-              << " % of decode); background scan " << r.background_s << " s; end to end "
-              << r.frames / total << " frames/s; " << r.tracks << " tracks\n";
+    std::cout << "  " << codec << ": decode only (OpenCV FFmpeg to BGR) " << n / dec << " frames/s ("
+              << 1e3 * dec / n << " ms/frame)\n";
+    double dec_packets = 0;
+    {
+      auto src = disc::FrameSource::Open(ro.output, true);
+      if (src->info().raw_packets) {
+        cv::Mat f;
+        long m = 0;
+        const auto t0 = Clock::now();
+        while (src->Read(&f)) ++m;
+        dec_packets = Seconds(t0);
+        std::cout << "  " << codec << ": decode only (raw packets, disctrack's reader) " << m / dec_packets
+                  << " frames/s (" << 1e3 * dec_packets / m << " ms/frame)\n";
+      }
+    }
+    struct Variant {
+      const char* name;
+      bool fast;
+      long span;
+    };
+    std::vector<Variant> variants = {{"default", true, 0}};
+    if (dec_packets > 0) variants.push_back({"--no-fast-raw", false, 0});
+    if (dec_packets == 0) variants.push_back({"--background-span 100", true, 100});
+    for (const Variant& v : variants) {
+      disc::DisctrackOptions o;
+      o.input = ro.output;
+      o.out_dir = (dir / (std::string(codec) + "_tracks")).string();
+      o.fps = fps;
+      o.scale_m_per_px = 2e-4;
+      o.qa = false;
+      o.raw_fast_path = v.fast;
+      o.background_span = v.span;
+      std::ostringstream out, err;
+      const auto t0 = Clock::now();
+      const disc::DisctrackResult r = disc::RunDisctrack(o, out, err);
+      const double total = Seconds(t0);
+      const double read = v.fast && dec_packets > 0 ? dec_packets : dec;
+      std::cout << "  " << codec << " disctrack " << v.name << ": decode+detect+link "
+                << r.frames / r.tracking_s << " frames/s (" << 1e3 * r.tracking_s / r.frames
+                << " ms/frame; detection+linking " << 1e3 * r.detect_link_s / r.frames << " ms/frame = "
+                << 100 * r.detect_link_s / read << " % of that reader's decode time); background scan "
+                << r.background_s << " s; end to end " << r.frames / total << " frames/s; " << r.tracks
+                << " tracks\n";
+    }
   }
   return 0;
 }

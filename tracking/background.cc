@@ -40,6 +40,9 @@ void BackgroundOptions::Validate() const {
     throw TrackingOptionError("BackgroundOptions.first_frame = " + std::to_string(first_frame) +
                               ": must be >= 0");
   }
+  if (span < 0) {
+    throw TrackingOptionError("BackgroundOptions.span = " + std::to_string(span) + ": must be >= 0");
+  }
   if (last_frame >= 0 && last_frame < first_frame) {
     throw TrackingOptionError("BackgroundOptions.last_frame = " + std::to_string(last_frame) +
                               ": must be >= first_frame (" + std::to_string(first_frame) + ")");
@@ -68,7 +71,8 @@ Background EstimateBackground(FrameSource& source, const BackgroundOptions& opti
   long stride = 1;
   long index = 0;
   cv::Mat frame;
-  while (options.last_frame < 0 || index <= options.last_frame) {
+  while ((options.last_frame < 0 || index <= options.last_frame) &&
+         (options.span <= 0 || index < options.first_frame + options.span)) {
     const long rel = index - options.first_frame;
     const bool want = rel >= 0 && rel % stride == 0;
     if (want) {

@@ -14,6 +14,8 @@ struct BackgroundOptions {
   int frames = 25;        // number of frames in the median (>= 3)
   long first_frame = 0;   // analysed range, inclusive
   long last_frame = -1;   // -1: to the end
+  long span = 0;          // > 0: sample only the first `span` frames of the range (saves a
+                          // decoding pass over long compressed videos); 0: the whole range
   void Validate() const;  // throws TrackingOptionError
 };
 
@@ -21,7 +23,7 @@ struct Background {
   cv::Mat image;           // CV_32FC1, grey levels of the source's scale
   double noise_sigma = 0;  // robust standard deviation of one frame's noise (grey levels)
   int frames_used = 0;
-  long frames_in_range = 0;  // frames first_frame..last_frame that exist (counted by the scan)
+  long frames_in_range = 0;  // frames of the range that the scan saw (all of them unless span)
   std::vector<cv::Mat> samples;  // the grey frames of the median (source depth), in frame order
 };
 

@@ -112,15 +112,28 @@ std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
   else throw TrackingOptionError("Detector: unsupported frame type");
   std::vector<cv::Rect> windows;
   if (cv::countNonZero(hits) == 0) return windows;
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(hits, labels, stats, centroids, 8, CV_32S);
+  // Few points in general (new seeds, noise): cluster them directly instead of labelling the grid.
+  std::vector<cv::Point> pts;
+  cv::findNonZero(hits, pts);
   const int s = options_.acquire_stride;
   const int pad = s + options_.margin_px + 3;
-  for (int c = 1; c < n; ++c) {
-    cv::Rect r(region_.x + stats.at<int>(c, cv::CC_STAT_LEFT) * s,
-               region_.y + stats.at<int>(c, cv::CC_STAT_TOP) * s,
-               (stats.at<int>(c, cv::CC_STAT_WIDTH) - 1) * s + 1,
-               (stats.at<int>(c, cv::CC_STAT_HEIGHT) - 1) * s + 1);
+  std::vector<cv::Rect> boxes;  // in grid units, grown by one grid step for the clustering
+  for (const cv::Point& p : pts) {
+    const cv::Rect cell(p.x - 1, p.y - 1, 3, 3);
+    bool joined = false;
+    for (cv::Rect& b : boxes) {
+      if ((b & cell).area() > 0) {
+        b |= cell;
+        joined = true;
+        break;
+      }
+    }
+    if (!joined) boxes.push_back(cell);
+    if (boxes.size() > 4096) break;  // a flood of hits (wrong threshold): enough to go on
+  }
+  for (const cv::Rect& b : boxes) {
+    cv::Rect r(region_.x + (b.x + 1) * s, region_.y + (b.y + 1) * s, (b.width - 3) * s + 1,
+               (b.height - 3) * s + 1);
     windows.push_back(Grow(r, pad) & region_);
   }
   // Merge overlapping windows so a blob is measured once.
@@ -219,6 +232,26 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
     out.push_back(det);
   }
   return out;
+}
+
+namespace {
+void AddUnique(const std::vector<Detection>& in, std::vector<Detection>* out) {
+  for (const Detection& d : in) {
+    bool dup = false;
+    for (const Detection& e : *out) dup = dup || std::hypot(d.x_px - e.x_px, d.y_px - e.y_px) < 1.0;
+    if (!dup) out->push_back(d);
+  }
+}
+}  // namespace
+
+std::vector<Detection> Detector::DetectFrame(const cv::Mat& frame, const std::vector<cv::Rect>& windows,
+                                             bool acquire) const {
+  std::vector<Detection> dets;
+  for (const cv::Rect& w : windows) AddUnique(DetectGrowing(frame, w), &dets);
+  if (acquire) {
+    for (const cv::Rect& w : Acquire(frame, windows)) AddUnique(DetectGrowing(frame, w), &dets);
+  }
+  return dets;
 }
 
 std::vector<Detection> Detector::DetectGrowing(const cv::Mat& frame, cv::Rect window) const {

@@ -57,6 +57,11 @@ class Detector {
   // DetectIn, growing the window (up to three times) while a blob touches its edge.
   std::vector<Detection> DetectGrowing(const cv::Mat& frame, cv::Rect window) const;
 
+  // One frame: DetectGrowing in each window, then (when `acquire`) the full-frame acquisition
+  // outside them; detections found twice through overlapping windows are kept once.
+  std::vector<Detection> DetectFrame(const cv::Mat& frame, const std::vector<cv::Rect>& windows,
+                                     bool acquire) const;
+
   const cv::Rect& region() const { return region_; }
   const DetectorOptions& options() const { return options_; }
 

@@ -73,7 +73,7 @@ bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) co
   if (pts.empty()) return false;
   const long gap = frame - t.last_frame;  // >= 1
   const std::size_t n = std::min<std::size_t>(pts.size(), static_cast<std::size_t>(options_.history));
-  if (n == 1) {
+  if (n == 1) {  // unknown velocity: anywhere within the largest step
     *p = {pts.back().det.x_px, pts.back().det.y_px};
     *gate = options_.max_step_px * static_cast<double>(gap);
     return true;
@@ -91,6 +91,7 @@ bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) co
   const double g = options_.gate_px * (degree == 1 ? 2.0 : 1.0);
   *gate = g * (1.0 + 0.5 * static_cast<double>(gap - 1)) +
           (degree == 1 ? 0.1 * options_.max_step_px * at : 0.0);
+  *gate = std::min(*gate, 2.0 * options_.max_step_px);
   return true;
 }
 
@@ -180,7 +181,10 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
   for (Live& t : live_) {
     cv::Point2d p;
     double g;
-    bool end = frame - t.last_frame > options_.max_gap;
+    // A tentative track (fewer than three points: no acceleration yet) may miss one frame only;
+    // its wide gate would otherwise sweep up other seeds' blobs.
+    const long allowed = t.track.points.size() < 3 ? std::min(1, options_.max_gap) : options_.max_gap;
+    bool end = frame - t.last_frame > allowed;
     if (!end && t.track.points.size() >= 2 && Predict(t, frame + 1, &p, &g)) {
       const double r = BlobRadius(t);
       end = p.x < region_.x - r || p.y < region_.y - r || p.x > region_.x + region_.width - 1 + r ||
