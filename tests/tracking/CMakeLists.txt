@@ -3,6 +3,7 @@ add_executable(tracking_tests
   calibration_test.cc
   kinematics_test.cc
   render_test.cc
+  render_cli_test.cc
   disctrack_test.cc
   bad_input_test.cc
 )
