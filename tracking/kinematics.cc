@@ -76,7 +76,8 @@ Kinematics EstimateKinematics(const std::vector<double>& t, const std::vector<do
   }
   Kinematics k;
   k.points = n;
-  int w = options.window > 0 ? options.window : std::max(9, n / 8);
+  // Longer windows cut the noise of the acceleration as w^-2.5; four windows still give a spread.
+  int w = options.window > 0 ? options.window : std::max(9, n / 4);
   w = std::min(w, n);
   k.window = w;
   const double g = options.g_m_s2;

@@ -10,7 +10,7 @@
 namespace disc {
 
 struct KinematicsOptions {
-  int window = 0;      // points per fit window (odd, >= 5); 0: automatic (n / 8, at least 9)
+  int window = 0;      // points per fit window (>= 5); 0: automatic (n / 4, at least 9)
   double g_m_s2 = 9.81;
   void Validate() const;  // throws TrackingOptionError
 };

@@ -355,3 +355,35 @@ TEST(Disctrack, RawPacketReaderMatchesDecoding) {
 
 }  // namespace
 }  // namespace disc
+
+namespace disc {
+namespace {
+
+// Frame range, rotated axes and the first-detection origin, on the moderate flight.
+TEST(Disctrack, FrameRangeRotationAndFirstDetectionOrigin) {
+  TempDir dir;
+  RunRender(ModerateFlight(dir, dir / "flight.mkv"));
+  DisctrackOptions t = TrackOptions(dir / "flight.mkv", dir / "tracks");
+  t.first_frame = 20;
+  t.last_frame = 80;
+  t.origin_px.clear();  // the first detection
+  t.rotation_deg = 90;  // lab +x points up the image
+  std::ostringstream out, err;
+  const DisctrackResult r = RunDisctrack(t, out, err);
+  ASSERT_EQ(r.tracks, 1);
+  EXPECT_EQ(r.frames, 61);
+  const auto tracks = ReadTracks(dir / "tracks");
+  const auto& rows = tracks[0].rows;
+  EXPECT_EQ(rows.front()[0], 20);
+  EXPECT_EQ(rows.back()[0], 80);
+  EXPECT_EQ(rows.front()[2], 0);  // origin at the first detection
+  EXPECT_EQ(rows.front()[3], 0);
+  // With lab x up the image, lab y points to image left: x_m = -(dy_px) s, y_m = -(dx_px) s.
+  const auto& last = rows.back();
+  EXPECT_NEAR(last[2], -(last[5] - rows.front()[5]) * 2e-4, 1e-12);
+  EXPECT_NEAR(last[3], -(last[4] - rows.front()[4]) * 2e-4, 1e-12);
+  EXPECT_NE(tracks[0].Meta("origin_source").find("first detection"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace disc

@@ -25,7 +25,7 @@ TEST(Kinematics, VacuumParabolaHasNoDragOrMagnus) {
   EXPECT_NEAR(k.launch_angle_deg, std::atan2(4.0, 3.0) * 180 / std::acos(-1.0), 1e-7);
   EXPECT_NEAR(k.k_d_per_m.value, 0, 1e-9);
   EXPECT_NEAR(k.k_m_per_m.value, 0, 1e-9);
-  EXPECT_GE(k.windows, 4);
+  EXPECT_EQ(k.windows, 4);
 }
 
 TEST(Kinematics, PerpendicularPushIsPositiveToTheLeft) {
@@ -40,6 +40,7 @@ TEST(Kinematics, PerpendicularPushIsPositiveToTheLeft) {
   }
   KinematicsOptions o;
   o.g_m_s2 = 0;
+  o.window = 15;  // 0.03 rad of arc: the quadratic's bias on a circle stays below 1e-5 relative
   const Kinematics k = EstimateKinematics(t, x, y, o);
   EXPECT_NEAR(k.k_m_per_m.value, 1.0 / R, 1e-4);
   EXPECT_NEAR(k.k_d_per_m.value, 0, 1e-4);
