@@ -594,8 +594,10 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
                      ": no start velocity from the polynomial fit (is the track moving?)");
     }
   }
-  // Pooled ballistic estimate: medians over the tracks.
-  {
+  // Pooled ballistic estimate (medians over the tracks) and the start values taken from it.
+  auto pool = [&]() {
+    res.ballistic = BallisticEstimate();
+    res.start = o.start;
     std::vector<double> kd, km;
     for (const auto& b : ball) {
       if (b.valid) {
@@ -619,21 +621,15 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     } else {
       res.ballistic.note = "no track gave a ballistic estimate";
     }
-  }
-  if (o.ballistic_start) {
-    if (o.fit_c_d) {
-      if (res.ballistic.valid && res.ballistic.c_d > 0) {
-        res.start.c_d = res.ballistic.c_d;
-      } else {
-        res.notes.push_back("ballistic C_D estimate unusable (" + Num(res.ballistic.c_d) +
-                            "); C_D started at " + Num(o.start.c_d));
-      }
+    if (o.ballistic_start && o.fit_c_d && res.ballistic.valid && res.ballistic.c_d > 0) {
+      res.start.c_d = res.ballistic.c_d;
     }
-    if (o.fit_c_m) {
-      if (res.ballistic.valid) {
-        res.start.c_m = res.ballistic.c_m;
-      }
-    }
+    if (o.ballistic_start && o.fit_c_m && res.ballistic.valid) res.start.c_m = res.ballistic.c_m;
+  };
+  pool();
+  if (o.ballistic_start && o.fit_c_d && !(res.ballistic.valid && res.ballistic.c_d > 0)) {
+    res.notes.push_back("ballistic C_D estimate unusable (" + Num(res.ballistic.c_d) +
+                        "); C_D started at " + Num(o.start.c_d));
   }
 
   std::array<bool, 3> free = {o.fit_c_d, o.fit_c_m, o.fit_e};
@@ -655,59 +651,117 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
 
   std::vector<std::string> sense_notes(nt);
   if (o.spin_sense == SpinSense::kBoth) {
-    // Try both spin senses track by track (each alone, coefficients free as configured) and
-    // keep the better one; MODEL.md §14.7.
+    // Try both spin senses (MODEL.md §14.7). First each track alone; a track is decided when the
+    // two fits differ by more than 9 in chi^2 (2 delta-cost / sigma^2). The undecided tracks then
+    // take one common sense, chosen by joint fits of all tracks with them as backspin and as
+    // topspin; if those do not differ significantly either, the sense with C_M >= 0 is kept.
+    constexpr double kDecisive = 9.0;
+    std::vector<std::array<Params, 2>> best(nt);
+    std::vector<std::array<double, 2>> cost(nt);
+    std::vector<std::array<bool, 2>> ok(nt);
+    std::vector<int> pick(nt, -1);
+    std::array<bool, 3> pre = free;
+    pre[2] = false;  // e held, as in stage 1 below
     for (std::size_t i = 0; i < nt; ++i) {
       std::vector<Track> one = {tracks[i]};
-      double cost[2] = {0, 0};
-      bool ok[2] = {false, false};
-      Params best[2];
       for (int s = 0; s < 2; ++s) {
         std::vector<TrackSetup> su = {setup[i]};
         su[0].sense = s == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
         Params q;
         q.c_d = res.start.c_d;
-        q.c_m = s == 0 ? res.start.c_m : -res.start.c_m;  // the ballistic k_M sign flips too
+        // The ballistic k_M (counted along backspin's n x v) flips sign with the sense.
+        q.c_m = s == 0 || !o.ballistic_start ? res.start.c_m : -res.start.c_m;
         q.e = res.start.e;
         q.x0.resize(1);
         q.orient.resize(1);
         q.spin.resize(1);
         InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
-        const Outcome out = RunSolve(one, o, &q, su, free, nullptr);
-        ok[s] =
+        const Outcome out = RunSolve(one, o, &q, su, pre, nullptr);
+        ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
-        cost[s] = out.summary.final_cost;
-        best[s] = q;
+        cost[i][s] = out.summary.final_cost;
+        best[i][s] = q;
       }
-      int pick = 0;
-      if (ok[0] && ok[1]) {
-        const double rel = std::abs(cost[0] - cost[1]) / std::max(cost[0], cost[1]);
-        if (rel < 1e-6) {
-          // Degenerate (planar flight at alpha 0: -n with -C_M is the same flight): keep C_M >= 0.
-          pick = best[0].c_m >= 0 ? 0 : 1;
-          sense_notes[i] = "both senses fit equally well (cost " + Num(cost[0]) +
-                           "): the data cannot tell; chose the sense with C_M >= 0";
-        } else {
-          pick = cost[0] <= cost[1] ? 0 : 1;
-          sense_notes[i] =
-              "tried both: cost backspin " + Num(cost[0]) + ", topspin " + Num(cost[1]);
+      const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
+      if (ok[i][0] && ok[i][1]) {
+        const double s2 = 2.0 * std::min(cost[i][0], cost[i][1]) / std::max(m - 10.0, 1.0);
+        const double dchi2 = 2.0 * std::abs(cost[i][0] - cost[i][1]) / std::max(s2, 1e-300);
+        sense_notes[i] = "tried both: cost backspin " + Num(cost[i][0]) + ", topspin " +
+                         Num(cost[i][1]) + " (delta chi^2 " + Num(dchi2) + ")";
+        if (dchi2 > kDecisive) {
+          pick[i] = cost[i][0] <= cost[i][1] ? 0 : 1;
+          sense_notes[i] += ": decided by this track";
         }
-      } else if (ok[1]) {
-        pick = 1;
-        sense_notes[i] = "backspin fit failed; topspin used";
+      } else if (ok[i][0] || ok[i][1]) {
+        pick[i] = ok[i][0] ? 0 : 1;
+        sense_notes[i] = std::string(ok[i][0] ? "topspin" : "backspin") + " fit failed";
       } else {
-        sense_notes[i] = ok[0] ? "topspin fit failed; backspin used" : "both senses failed";
+        pick[i] = 0;
+        sense_notes[i] = "both senses failed alone";
       }
-      setup[i].sense = pick == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
-      p.x0[i] = best[pick].x0[0];
-      p.orient[i] = best[pick].orient[0];
-      p.spin[i] = best[pick].spin[0];
+    }
+    std::vector<std::size_t> undecided;
+    for (std::size_t i = 0; i < nt; ++i) {
+      if (pick[i] < 0) undecided.push_back(i);
+    }
+    if (!undecided.empty()) {
+      double jcost[2] = {0, 0}, jcm[2] = {0, 0};
+      bool jok[2] = {false, false};
+      for (int s = 0; s < 2; ++s) {
+        std::vector<TrackSetup> su = setup;
+        Params q = p;
+        double cm = 0;
+        for (std::size_t i = 0; i < nt; ++i) {
+          const int k = pick[i] >= 0 ? pick[i] : s;
+          su[i].sense = k == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
+          q.x0[i] = best[i][k].x0[0];
+          q.orient[i] = best[i][k].orient[0];
+          q.spin[i] = best[i][k].spin[0];
+          cm += best[i][k].c_m / nt;
+        }
+        q.c_m = cm;
+        const Outcome out = RunSolve(tracks, o, &q, su, pre, nullptr);
+        jok[s] =
+            std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
+        jcost[s] = out.summary.final_cost;
+        jcm[s] = q.c_m;
+      }
+      double m = 0;
+      for (const Track& t : tracks) m += (t.has_z ? 3.0 : 2.0) * t.t_s.size();
+      int s_pick = 0;
+      std::string how;
+      if (jok[0] && jok[1]) {
+        const double s2 = 2.0 * std::min(jcost[0], jcost[1]) / std::max(m - 10.0 * nt, 1.0);
+        const double dchi2 = 2.0 * std::abs(jcost[0] - jcost[1]) / std::max(s2, 1e-300);
+        how = "joint fit with the " + std::to_string(undecided.size()) +
+              " undecided track(s) as backspin: cost " + Num(jcost[0]) +
+              ", as topspin: " + Num(jcost[1]) + " (delta chi^2 " + Num(dchi2) + ")";
+        if (dchi2 > kDecisive) {
+          s_pick = jcost[0] <= jcost[1] ? 0 : 1;
+        } else {
+          s_pick = jcm[0] >= 0 ? 0 : 1;
+          how += ": the data cannot tell the spin sense; chose the one with C_M >= 0";
+        }
+      } else {
+        s_pick = jok[1] && !jok[0] ? 1 : 0;
+        how = "joint fit failed for one sense";
+      }
+      for (std::size_t i : undecided) {
+        pick[i] = s_pick;
+        sense_notes[i] += "; not decisive alone; " + how;
+      }
+    }
+    for (std::size_t i = 0; i < nt; ++i) {
+      setup[i].sense = pick[i] == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
+      p.x0[i] = best[i][pick[i]].x0[0];
+      p.orient[i] = best[i][pick[i]].orient[0];
+      p.spin[i] = best[i][pick[i]].spin[0];
       if (setup[i].sense == SpinSense::kTopspin) {
         ball[i] =
             EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air, -1.0);
       }
     }
-    if (nt == 1 && setup[0].sense == SpinSense::kTopspin) res.start.c_m = -res.start.c_m;
+    pool();  // the ballistic k_M of each track now counts along its chosen sense
     reset_coefs();
   }
 

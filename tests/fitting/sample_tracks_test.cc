@@ -42,8 +42,10 @@ TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
   fs::remove_all(dir);
 }
 
-FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = {}) {
+FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = {},
+              SpinSense sense = SpinSense::kBackspin) {
   FitOptions fo;
+  fo.spin_sense = sense;
   const FlightSpec p = Preset("ruellia");
   fo.disc = p.model.disc;
   fo.start = p.model.coef;
@@ -97,6 +99,28 @@ TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
     EXPECT_LT(r.e.ci95_low, 0.5);
     EXPECT_GT(r.e.ci95_high, 0.5);
   }
+}
+
+// A single 60 ms track rarely shows its spin sense (delta chi^2 < 9 for four of the five); the
+// joint fit of the undecided ones does (delta chi^2 ~ 69), and all come out backspin as made.
+TEST(SampleTracks, SpinSenseTriedBothWaysIsDecidedJointly) {
+  const FitResult r =
+      Fit({"batch/seed_batch_01.csv", "batch/seed_batch_02.csv", "batch/seed_batch_03.csv",
+           "batch/seed_batch_04.csv", "batch/seed_batch_05.csv"},
+          {}, SpinSense::kBoth);
+  ASSERT_TRUE(r.converged);
+  int undecided_alone = 0;
+  for (const TrackFit& t : r.tracks) {
+    EXPECT_EQ(t.spin_sense, SpinSense::kBackspin) << t.spin_sense_note;
+    undecided_alone += t.spin_sense_note.find("not decisive alone") != std::string::npos;
+  }
+  EXPECT_GE(undecided_alone, 1);
+  EXPECT_NEAR(r.c_m.value, 0.0303, 5e-5);
+  // A planar 2-D track cannot tell at all (-n with -C_M is the same flight): C_M >= 0 is kept.
+  const FitResult planar = Fit({"seed_backspin_2d.csv"}, {}, SpinSense::kBoth);
+  EXPECT_EQ(planar.tracks[0].spin_sense, SpinSense::kBackspin);
+  EXPECT_NE(planar.tracks[0].spin_sense_note.find("cannot tell"), std::string::npos);
+  EXPECT_NEAR(planar.c_m.value, 0.0302, 5e-5);
 }
 
 }  // namespace
