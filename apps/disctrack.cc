@@ -88,14 +88,12 @@ double NiceLength(double approx) {
   return 10 * p;
 }
 
-std::vector<unsigned char> QaPicture(const Background& bg, const std::vector<Track>& tracks,
+std::vector<unsigned char> QaPicture(const Background& bg, double full_scale, const std::vector<Track>& tracks,
                                      const std::vector<cv::Point2d>& stray, const Calibration& cal,
                                      const cv::Rect& roi) {
-  double lo, hi;
-  cv::minMaxLoc(bg.image, &lo, &hi);
+  // The background at its true brightness, compressed into 30..200 so the drawings stand out.
   cv::Mat grey, img;
-  bg.image.convertTo(grey, CV_8U, hi > lo ? 255.0 / (hi - lo) * 0.6 : 1.0,
-                     hi > lo ? -lo * 255.0 / (hi - lo) * 0.6 + 40 : 0.0);
+  bg.image.convertTo(grey, CV_8U, 170.0 / full_scale, 30.0);
   cv::cvtColor(grey, img, cv::COLOR_GRAY2BGR);
   cv::rectangle(img, roi, {90, 90, 90}, 1);
   for (const cv::Point2d& p : stray) cv::drawMarker(img, p, {140, 140, 140}, cv::MARKER_CROSS, 5, 1);
@@ -109,8 +107,9 @@ std::vector<unsigned char> QaPicture(const Background& bg, const std::vector<Tra
       cv::circle(img, line.back(), 1, c, -1);
     }
     cv::polylines(img, line, false, c, 1, cv::LINE_AA);
-    cv::putText(img, std::to_string(t.id), line.front() + cv::Point(4, -4), cv::FONT_HERSHEY_SIMPLEX,
-                0.45, c, 1, cv::LINE_AA);
+    const cv::Point at = line.front() + cv::Point(6, -6);
+    cv::putText(img, std::to_string(t.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 3, cv::LINE_AA);
+    cv::putText(img, std::to_string(t.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1, cv::LINE_AA);
   }
   // Scale bar, bottom left: a round length near a fifth of the width.
   const double len_m = NiceLength(0.2 * img.cols * cal.scale_m_per_px);
@@ -425,6 +424,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     jt["id"] = t.id;
     jt["file"] = (fs::path(o.out_dir) / name).string();
     jt["points"] = t.points.size();
+    jt["clean_points"] = kt.size();
     jt["first_frame"] = t.points.front().frame;
     jt["last_frame"] = t.points.back().frame;
     text << "  track " << t.id << ": " << t.points.size() << " points, frames " << t.points.front().frame
@@ -458,7 +458,11 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
              << f * k.k_m_per_m.value << " +- " << f * k.k_m_per_m.se << " (edge-on area 2 r d)";
       }
     } else {
-      text << ", too few clean points for the coefficients";
+      bool merged = true;
+      for (const TrackPoint& p : t.points) merged = merged && (p.det.quality & kQualityMerged);
+      text << (merged ? ", several seeds as one blob (quality 2): no coefficients"
+                      : ", too few clean points for the coefficients");
+      jt["merged"] = merged;
     }
     text << "\n";
     js["tracks"].push_back(jt);
@@ -466,7 +470,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   }
 
   std::vector<unsigned char> png;
-  if (o.qa) png = QaPicture(bg, tracks, all_dets, cal, roi);
+  if (o.qa) png = QaPicture(bg, full_scale, tracks, all_dets, cal, roi);
 
   // Write: every track file atomically, then remove stale tracks of an earlier run.
   EnsureDirectory(o.out_dir);

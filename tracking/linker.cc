@@ -167,6 +167,38 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
     live_[i].track.points.push_back(tp);
     live_[i].last_frame = frame;
   }
+  // A split: free detections next to a track that saw one blob until the last frame (two or more
+  // when the track found none now, one when it found one): the track followed several seeds as
+  // one blob, as when seeds leave a fruit together. Walking back from the split, its points with
+  // more than 1.2 times a single seed's area are flagged merged; the free detections start tracks
+  // of their own below. (Seeds that overlap exactly look like one seed and are not flagged; their
+  // common centroid is then each seed's position.)
+  for (std::size_t i = 0; i < nt; ++i) {
+    auto& pts = live_[i].track.points;
+    const bool got = track_used[i];
+    const std::size_t before = got ? pts.size() - 1 : pts.size();  // points up to frame - 1
+    if (before == 0 || pts[before - 1].frame != frame - 1) continue;
+    const double reach = gate[i] + 2.0 * BlobRadius(live_[i]) + 2.0;
+    std::vector<double> areas;
+    if (got) areas.push_back(pts.back().det.area_px);
+    std::size_t free_near = 0;
+    for (std::size_t j = 0; j < nd; ++j) {
+      if (det_used[j] || merged[j] || claims[j] > 0) continue;
+      if (std::hypot(dets[j].x_px - pred[i].x, dets[j].y_px - pred[i].y) <= reach) {
+        areas.push_back(dets[j].area_px);
+        ++free_near;
+      }
+    }
+    if (free_near == 0 || areas.size() < 2) continue;
+    double child = 0;
+    for (double a : areas) child += a;
+    child /= static_cast<double>(areas.size());
+    // The last frames before a split may already show one seed alone (the other below the area
+    // limit): look back past up to three of them.
+    std::size_t k = before, skipped = 0;
+    while (k > 0 && skipped < 3 && !(pts[k - 1].det.area_px > 1.2 * child)) --k, ++skipped;
+    for (; k > 0 && pts[k - 1].det.area_px > 1.2 * child; --k) pts[k - 1].det.quality |= kQualityMerged;
+  }
   // New tracks from detections that no track gates.
   for (std::size_t j = 0; j < nd; ++j) {
     if (det_used[j] || merged[j] || claims[j] > 0) continue;

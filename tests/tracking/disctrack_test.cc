@@ -387,3 +387,63 @@ TEST(Disctrack, FrameRangeRotationAndFirstDetectionOrigin) {
 
 }  // namespace
 }  // namespace disc
+
+namespace disc {
+namespace {
+
+// Two seeds leaving one point together: the joint blob is one track flagged merged, and each seed
+// gets its own clean track once they separate.
+TEST(Disctrack, SeedsLaunchedTogetherSplit) {
+  TempDir dir;
+  WriteTrajectory(dir / "a.csv", -0.001, 0.05, 0.0005,
+                  [](double t, double* x, double* y) { *x = 0.004 + 1.0 * t; *y = 0.01 + 0.30 * t; });
+  WriteTrajectory(dir / "b.csv", -0.001, 0.05, 0.0005,
+                  [](double t, double* x, double* y) { *x = 0.004 + 1.0 * t; *y = 0.01 - 0.05 * t; });
+  RenderOptions o;
+  o.trajectories = {dir / "a.csv", dir / "b.csv"};
+  o.output = dir / "split.mkv";
+  o.width = 320, o.height = 160;
+  o.scale_m_per_px = 2e-4;
+  o.origin_px = {10, 150};
+  o.fps = 2000;
+  o.frames = 100;
+  o.radius_m = 6e-4;
+  o.noise_sigma = 0.01;
+  RunRender(o);
+  DisctrackOptions t = TrackOptions(dir / "split.mkv", dir / "tracks");
+  t.origin_px = {10, 150};
+  t.json = true;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDisctrack(t, out, err).tracks, 2) << out.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  // Track 1 follows the joint blob from frame 0 and goes on with one seed; track 2 starts at the
+  // split. The joint frames with the doubled area just before the split are flagged merged.
+  EXPECT_EQ(tracks[0].rows.front()[0], 0);
+  const long split = std::lround(tracks[1].rows.front()[0]);
+
+  EXPECT_GT(split, 3);
+  EXPECT_LT(split, 20);
+  EXPECT_EQ(static_cast<int>(tracks[0].rows[split - 2][11]) & 2, 2);
+  int flagged = 0;
+  for (const auto& row : tracks[0].rows) flagged += (static_cast<int>(row[11]) & 2) != 0;
+  EXPECT_LE(flagged, split);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(tracks[k].rows.back()[0], 99);
+    // After the split each track stays on one seed.
+    double worst = 0;
+    for (const auto& row : tracks[k].rows) {
+      if (row[0] <= split + 1) continue;
+      double best = 1e9;
+      for (int seed = 1; seed <= 2; ++seed) {
+        const auto tr = ReadTruth(dir / "split.truth.csv", seed).at(std::lround(row[0]));
+        best = std::min(best, std::hypot(row[4] - tr.cx, row[5] - tr.cy));
+      }
+      worst = std::max(worst, best);
+    }
+    EXPECT_LT(worst, 0.3) << k;
+  }
+}
+
+
+}  // namespace
+}  // namespace disc
