@@ -410,6 +410,12 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
           << "  " << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)")
           << "\n";
       if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
+      if (t.spin_source == "fitted") {
+        out << "      spin fitted: " << Fmt(t.spin_hz, 5) << " +- "
+            << (t.spin_stderr_hz >= 0 ? Fmt(t.spin_stderr_hz, 3) : std::string("?")) << " Hz\n";
+      } else if (t.spin_source.find("fitting it") != std::string::npos) {
+        out << "      spin: " << t.spin_source << "\n";
+      }
       out << "      tracking-noise estimate " << Fmt(t.ballistic.noise_m, 3)
           << " m per coordinate (robust local polynomial fit)";
       if (fo.loss != LossKind::kNone) {

@@ -244,6 +244,7 @@ struct Params {
 
 struct TrackSetup {
   bool orientation_fitted = false;
+  bool spin_fitted = false;
   SpinSense sense = SpinSense::kBackspin;
 };
 
@@ -333,8 +334,8 @@ class FitProblem {
     for (int c = 0; c < 3; ++c) {
       if (coef_free_[c]) blocks.push_back(p_->coef(c));
     }
-    if (o_.fit_spin) {
-      for (double& s : p_->spin) blocks.push_back(&s);
+    for (std::size_t i = 0; i < p_->spin.size(); ++i) {
+      if (setup_[i].spin_fitted) blocks.push_back(&p_->spin[i]);
     }
     std::vector<std::pair<const double*, const double*>> pairs;
     for (std::size_t a = 0; a < blocks.size(); ++a) {
@@ -353,8 +354,8 @@ class FitProblem {
       }
     }
     spin_var->assign(p_->spin.size(), -1);
-    if (o_.fit_spin) {
-      for (std::size_t i = 0; i < p_->spin.size(); ++i) {
+    for (std::size_t i = 0; i < p_->spin.size(); ++i) {
+      if (setup_[i].spin_fitted) {
         double v = 0;
         covariance.GetCovarianceBlock(&p_->spin[i], &p_->spin[i], &v);
         (*spin_var)[i] = v;
@@ -400,7 +401,7 @@ class FitProblem {
       problem_->SetManifold(p_->x0[i].data(), new ceres::SubsetManifold(6, {2, 5}));
     }
     if (!setup_[i].orientation_fitted) problem_->SetParameterBlockConstant(p_->orient[i].data());
-    if (!o_.fit_spin) {
+    if (!setup_[i].spin_fitted) {
       problem_->SetParameterBlockConstant(&p_->spin[i]);
     } else {
       problem_->SetParameterLowerBound(&p_->spin[i], 0, 1.0);
@@ -427,7 +428,7 @@ class FitProblem {
         columns_.push_back({4, static_cast<int>(i), tn + "alpha0"});
         columns_.push_back({4, static_cast<int>(i), tn + "phi0"});
       }
-      if (o_.fit_spin) {
+      if (setup_[i].spin_fitted) {
         free_blocks_.push_back(&p_->spin[i]);
         columns_.push_back({5, static_cast<int>(i), tn + "spin"});
       }
@@ -585,6 +586,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   for (std::size_t i = 0; i < nt; ++i) {
     setup[i].orientation_fitted = o.orientation == OrientationMode::kFit ||
                                   (o.orientation == OrientationMode::kAuto && tracks[i].has_z);
+    setup[i].spin_fitted = o.fit_spin;
     setup[i].sense =
         o.spin_sense == SpinSense::kTopspin ? SpinSense::kTopspin : SpinSense::kBackspin;
     ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air,
@@ -649,7 +651,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     InitTrackParams(tracks[i], ball[i], o, setup[i], &p.x0[i], &p.orient[i], &p.spin[i]);
   }
 
-  std::vector<std::string> sense_notes(nt);
+  std::vector<std::string> sense_notes(nt), spin_notes(nt);
   if (o.spin_sense == SpinSense::kBoth) {
     // Try both spin senses (MODEL.md §14.7). First each track alone; a track is decided when the
     // two fits differ by more than 9 in chi^2 (2 delta-cost / sigma^2). The undecided tracks then
@@ -869,6 +871,15 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       // predictions by far less than the residual scale.
       for (std::size_t c = 0; c < cols.size(); ++c) {
         const int k = cols[c].block_kind;
+        if (k == 5 && norms[c] * p.spin[cols[c].track] < 1e-6 * sigma) {
+          // The spin acts only through the precession, i.e. not at all at angle of attack 0.
+          setup[cols[c].track].spin_fitted = false;
+          spin_notes[cols[c].track] =
+              "not identifiable: no effect on the predicted positions (angle of attack ~0, no "
+              "precession); held at " +
+              Num(initial.spin[cols[c].track]) + " Hz";
+          changed = true;
+        }
         if (k > 2) continue;
         const double scale = std::max(std::abs(*p.coef(k)), 1e-3);
         if (norms[c] * scale < 1e-6 * sigma) {
@@ -1049,8 +1060,12 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     tf.n0 = NormalFromAnglesT<double>(tf.v0, tf.alpha0_rad, tf.phi0_rad);
     tf.orientation_fitted = setup[i].orientation_fitted;
     tf.spin_hz = p.spin[i];
-    tf.spin_source = o.fit_spin ? "fitted" : t.spin_source;
-    if (o.fit_spin && i < spin_var.size() && spin_var[i] >= 0) {
+    tf.spin_source = setup[i].spin_fitted ? "fitted" : t.spin_source;
+    if (!spin_notes[i].empty()) {
+      tf.spin_source = (t.spin_source.empty() ? std::string("default") : t.spin_source) +
+                       "; fitting it: " + spin_notes[i];
+    }
+    if (setup[i].spin_fitted && i < spin_var.size() && spin_var[i] >= 0) {
       tf.spin_stderr_hz = std::sqrt(spin_var[i] * sigma2);
     }
     tf.spin_sense = setup[i].sense;
