@@ -418,6 +418,16 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       }
       out << "      tracking-noise estimate " << Fmt(t.ballistic.noise_m, 3)
           << " m per coordinate (robust local polynomial fit)";
+      if (fo.loss == LossKind::kNone && t.ballistic.noise_m > 0) {
+        std::size_t gross = 0;
+        for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+          gross += (t.predicted[k] - t.observed[k]).norm() >
+                   10.0 * t.ballistic.noise_m * std::sqrt(t.dims);
+        }
+        if (gross > 0) {
+          out << "; " << gross << " point(s) off by more than 10x that: consider --loss huber";
+        }
+      }
       if (fo.loss != LossKind::kNone) {
         out << "; " << t.n_downweighted << " point(s) down-weighted below 0.5, RMS of the others "
             << Fmt(t.rms_inlier_residual_m, 3) << " m";
