@@ -89,7 +89,7 @@ struct SweepData {
   std::vector<double> heights, phis, spins, betas, speeds;
   // (height, phi, spin, beta, speed) -> range (NaN when not landed)
   std::map<std::tuple<double, double, double, double, double>, double> range;
-  std::string model, preset;
+  std::string model, preset, coefficients;
 };
 
 SweepData LoadSweep(const std::string& path) {
@@ -100,6 +100,8 @@ SweepData LoadSweep(const std::string& path) {
   SweepData s;
   s.model = t.Meta("model");
   s.preset = t.Meta("preset");
+  s.coefficients = "C_D " + t.Meta("c_d", "?") + ", C_M " + t.Meta("c_m", "?") + ", e " +
+                   t.Meta("e", "?");
   std::set<double> h, p, w, b, v;
   const int ih = t.Column("height_m"), ip = t.Column("phi0_deg"), iw = t.Column("spin_hz"),
             ib = t.Column("beta0_deg"), iv = t.Column("speed_m_s"), il = t.Column("landed"),
@@ -140,7 +142,7 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
   FigureWriter fw(prefix, opt);
   const double speed = s.speeds.front();
   const double h_map = Nearest(s.heights, 1.0);  // Figs 4.31-4.33 use h = 1 m
-  const std::string who = "model " + s.model + ", preset " + s.preset;
+  const std::string who = "model " + s.model + ", preset " + s.preset + ", " + s.coefficients;
   // Spins for the maps: those nearest 500, 1000, 1500 Hz (Figs 4.31-4.33).
   std::set<double> map_spins;
   for (double target : {500.0, 1000.0, 1500.0}) map_spins.insert(Nearest(s.spins, target));
