@@ -6,13 +6,12 @@
 #include <filesystem>
 #include <iomanip>
 #include <limits>
-#include <ostream>
-#include <regex>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <ostream>
+#include <regex>
+#include <sstream>
 
 #include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
@@ -54,7 +53,8 @@ Polarity DetectPolarity(FrameSource& src, const Background& bg, const cv::Rect& 
     for (int y = roi.y; y < roi.y + roi.height; y += step) {
       const float* b = bg.image.ptr<float>(y);
       for (int x = roi.x; x < roi.x + roi.width; x += step) {
-        const double v = grey.depth() == CV_16U ? grey.ptr<unsigned short>(y)[x] : grey.ptr<unsigned char>(y)[x];
+        const double v =
+            grey.depth() == CV_16U ? grey.ptr<unsigned short>(y)[x] : grey.ptr<unsigned char>(y)[x];
         const double d = v - b[x];
         if (d > threshold) pos += d - threshold;
         if (d < -threshold) neg += -d - threshold;
@@ -88,7 +88,8 @@ double NiceLength(double approx) {
   return 10 * p;
 }
 
-std::vector<unsigned char> QaPicture(const Background& bg, double full_scale, const std::vector<Track>& tracks,
+std::vector<unsigned char> QaPicture(const Background& bg, double full_scale,
+                                     const std::vector<Track>& tracks,
                                      const std::vector<cv::Point2d>& stray, const Calibration& cal,
                                      const cv::Rect& roi) {
   // The background at its true brightness, compressed into 30..200 so the drawings stand out.
@@ -96,19 +97,22 @@ std::vector<unsigned char> QaPicture(const Background& bg, double full_scale, co
   bg.image.convertTo(grey, CV_8U, 170.0 / full_scale, 30.0);
   cv::cvtColor(grey, img, cv::COLOR_GRAY2BGR);
   cv::rectangle(img, roi, {90, 90, 90}, 1);
-  for (const cv::Point2d& p : stray) cv::drawMarker(img, p, {140, 140, 140}, cv::MARKER_CROSS, 5, 1);
-  const cv::Scalar colors[] = {{0, 0, 255},   {0, 200, 0},   {255, 80, 0}, {0, 200, 255},
+  for (const cv::Point2d& p : stray)
+    cv::drawMarker(img, p, {140, 140, 140}, cv::MARKER_CROSS, 5, 1);
+  const cv::Scalar colors[] = {{0, 0, 255},   {0, 200, 0},   {255, 80, 0},  {0, 200, 255},
                                {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {128, 0, 255}};
   for (const Track& t : tracks) {
     const cv::Scalar c = colors[(t.id - 1) % 8];
     std::vector<cv::Point> line;
     for (const TrackPoint& p : t.points) {
-      line.emplace_back(static_cast<int>(std::lround(p.det.x_px)), static_cast<int>(std::lround(p.det.y_px)));
+      line.emplace_back(static_cast<int>(std::lround(p.det.x_px)),
+                        static_cast<int>(std::lround(p.det.y_px)));
       cv::circle(img, line.back(), 1, c, -1);
     }
     cv::polylines(img, line, false, c, 1, cv::LINE_AA);
     const cv::Point at = line.front() + cv::Point(6, -6);
-    cv::putText(img, std::to_string(t.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 3, cv::LINE_AA);
+    cv::putText(img, std::to_string(t.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 3,
+                cv::LINE_AA);
     cv::putText(img, std::to_string(t.id), at, cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1, cv::LINE_AA);
   }
   // Scale bar, bottom left: a round length near a fifth of the width.
@@ -122,8 +126,8 @@ std::vector<unsigned char> QaPicture(const Background& bg, double full_scale, co
   } else {
     label << len_m << " m";
   }
-  cv::putText(img, label.str(), a + cv::Point(0, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, {255, 255, 255}, 1,
-              cv::LINE_AA);
+  cv::putText(img, label.str(), a + cv::Point(0, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              {255, 255, 255}, 1, cv::LINE_AA);
   std::vector<unsigned char> png;
   if (!cv::imencode(".png", img, png)) throw TrackingError("cannot encode the QA picture");
   return png;
@@ -145,45 +149,58 @@ void DisctrackOptions::Validate() const {
   const bool has_scale = scale_m_per_px != 0;
   const bool has_points = !calib_points_px.empty() || calib_distance_m != 0;
   if (has_scale && has_points) {
-    bad("--scale", Num(scale_m_per_px), "give either --scale or --calib-points with --calib-distance, not both");
+    bad("--scale", Num(scale_m_per_px),
+        "give either --scale or --calib-points with --calib-distance, not both");
   }
   if (!has_scale && !has_points) {
-    bad("--scale", "(none)", "a calibration is required: --scale M_PER_PX or --calib-points X1 Y1 X2 Y2 with --calib-distance M");
+    bad("--scale", "(none)",
+        "a calibration is required: --scale M_PER_PX or --calib-points X1 Y1 X2 Y2 with "
+        "--calib-distance M");
   }
   if (has_scale && !(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
     bad("--scale", Num(scale_m_per_px), "must be a finite number of metres per pixel > 0");
   }
   if (has_points) {
-    if (calib_points_px.size() != 4) bad("--calib-points", Join(calib_points_px), "needs four numbers X1 Y1 X2 Y2");
+    if (calib_points_px.size() != 4)
+      bad("--calib-points", Join(calib_points_px), "needs four numbers X1 Y1 X2 Y2");
     for (double v : calib_points_px) {
       if (!std::isfinite(v)) bad("--calib-points", Join(calib_points_px), "must be finite");
     }
-    ScaleFromPoints({calib_points_px[0], calib_points_px[1]}, {calib_points_px[2], calib_points_px[3]},
-                    calib_distance_m);
+    ScaleFromPoints({calib_points_px[0], calib_points_px[1]},
+                    {calib_points_px[2], calib_points_px[3]}, calib_distance_m);
   }
-  if (!origin_px.empty() && (origin_px.size() != 2 || !std::isfinite(origin_px[0]) || !std::isfinite(origin_px[1]))) {
+  if (!origin_px.empty() &&
+      (origin_px.size() != 2 || !std::isfinite(origin_px[0]) || !std::isfinite(origin_px[1]))) {
     bad("--origin", Join(origin_px), "needs two finite numbers X Y (pixels)");
   }
   if (!std::isfinite(rotation_deg)) bad("--rotation-deg", Num(rotation_deg), "must be finite");
   if (first_frame < 0) bad("--first-frame", std::to_string(first_frame), "must be >= 0");
   if (last_frame >= 0 && last_frame < first_frame) {
-    bad("--last-frame", std::to_string(last_frame), "must be >= --first-frame (" + std::to_string(first_frame) + ")");
+    bad("--last-frame", std::to_string(last_frame),
+        "must be >= --first-frame (" + std::to_string(first_frame) + ")");
   }
-  if (!roi_px.empty() && (roi_px.size() != 4 || roi_px[2] < 8 || roi_px[3] < 8 || roi_px[0] < 0 || roi_px[1] < 0)) {
-    bad("--roi", roi_px.size() == 4 ? std::to_string(roi_px[0]) + " " + std::to_string(roi_px[1]) + " " +
-                                          std::to_string(roi_px[2]) + " " + std::to_string(roi_px[3])
-                                    : "(wrong count)",
+  if (!roi_px.empty() &&
+      (roi_px.size() != 4 || roi_px[2] < 8 || roi_px[3] < 8 || roi_px[0] < 0 || roi_px[1] < 0)) {
+    bad("--roi",
+        roi_px.size() == 4 ? std::to_string(roi_px[0]) + " " + std::to_string(roi_px[1]) + " " +
+                                 std::to_string(roi_px[2]) + " " + std::to_string(roi_px[3])
+                           : "(wrong count)",
         "needs X Y W H with X, Y >= 0 and W, H >= 8");
   }
   if (polarity != "auto" && polarity != "bright" && polarity != "dark") {
     bad("--polarity", polarity, "must be bright, dark or auto");
   }
-  if (!(std::isfinite(threshold) && threshold >= 0)) bad("--threshold", Num(threshold), "must be >= 0 (0: automatic)");
-  if (!(std::isfinite(threshold_sigma) && threshold_sigma > 0)) bad("--threshold-sigma", Num(threshold_sigma), "must be > 0");
+  if (!(std::isfinite(threshold) && threshold >= 0))
+    bad("--threshold", Num(threshold), "must be >= 0 (0: automatic)");
+  if (!(std::isfinite(threshold_sigma) && threshold_sigma > 0))
+    bad("--threshold-sigma", Num(threshold_sigma), "must be > 0");
   if (min_area_px < 1) bad("--min-area", std::to_string(min_area_px), "must be >= 1");
-  if (max_area_px < min_area_px) bad("--max-area", std::to_string(max_area_px), "must be >= --min-area");
-  if (background_frames < 3) bad("--background-frames", std::to_string(background_frames), "must be >= 3");
-  if (background_span < 0) bad("--background-span", std::to_string(background_span), "must be >= 0");
+  if (max_area_px < min_area_px)
+    bad("--max-area", std::to_string(max_area_px), "must be >= --min-area");
+  if (background_frames < 3)
+    bad("--background-frames", std::to_string(background_frames), "must be >= 3");
+  if (background_span < 0)
+    bad("--background-span", std::to_string(background_span), "must be >= 0");
   if (acquire_every < 1) bad("--acquire-every", std::to_string(acquire_every), "must be >= 1");
   if (acquire_stride < 1 || acquire_stride > 16) {
     bad("--acquire-stride", std::to_string(acquire_stride), "must be in [1, 16]");
@@ -192,7 +209,8 @@ void DisctrackOptions::Validate() const {
   if (!(max_step_px > 0)) bad("--max-step", Num(max_step_px), "must be > 0 pixels");
   if (max_gap < 0) bad("--max-gap", std::to_string(max_gap), "must be >= 0");
   if (min_length < 5) bad("--min-length", std::to_string(min_length), "must be >= 5");
-  if (fit_window != 0 && fit_window < 5) bad("--fit-window", std::to_string(fit_window), "must be 0 or >= 5");
+  if (fit_window != 0 && fit_window < 5)
+    bad("--fit-window", std::to_string(fit_window), "must be 0 or >= 5");
   if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) bad("--g", Num(g_m_s2), "must be >= 0");
   if (!(std::isfinite(rho_kg_m3) && rho_kg_m3 > 0)) bad("--rho", Num(rho_kg_m3), "must be > 0");
   const int given = (mass_kg != 0) + (radius_m != 0) + (thickness_m != 0);
@@ -218,7 +236,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   std::string fps_source = "--fps";
   if (fps == 0) {
     if (info.container_fps <= 0) {
-      throw TrackingOptionError("--fps: " + o.input + " stores no frame rate (image sequence or "
+      throw TrackingOptionError("--fps: " + o.input +
+                                " stores no frame rate (image sequence or "
                                 "bare stream); give the camera rate with --fps");
     }
     fps = info.container_fps;
@@ -234,10 +253,11 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     cal.scale_m_per_px = o.scale_m_per_px;
     cal_text = "--scale " + Num(o.scale_m_per_px) + " m/px";
   } else {
-    cal.scale_m_per_px = ScaleFromPoints({o.calib_points_px[0], o.calib_points_px[1]},
-                                         {o.calib_points_px[2], o.calib_points_px[3]}, o.calib_distance_m);
-    cal_text = "--calib-points " + Join(o.calib_points_px) + " --calib-distance " + Num(o.calib_distance_m) +
-               " m -> " + Num(cal.scale_m_per_px) + " m/px";
+    cal.scale_m_per_px =
+        ScaleFromPoints({o.calib_points_px[0], o.calib_points_px[1]},
+                        {o.calib_points_px[2], o.calib_points_px[3]}, o.calib_distance_m);
+    cal_text = "--calib-points " + Join(o.calib_points_px) + " --calib-distance " +
+               Num(o.calib_distance_m) + " m -> " + Num(cal.scale_m_per_px) + " m/px";
   }
   cal.rotation_rad = o.rotation_deg * kPi / 180.0;
 
@@ -246,8 +266,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   if (!o.roi_px.empty()) {
     roi = cv::Rect(o.roi_px[0], o.roi_px[1], o.roi_px[2], o.roi_px[3]);
     if ((roi & frame_rect) != roi) {
-      throw TrackingOptionError("--roi = " + std::to_string(roi.x) + " " + std::to_string(roi.y) + " " +
-                                std::to_string(roi.width) + " " + std::to_string(roi.height) +
+      throw TrackingOptionError("--roi = " + std::to_string(roi.x) + " " + std::to_string(roi.y) +
+                                " " + std::to_string(roi.width) + " " + std::to_string(roi.height) +
                                 ": must lie inside the " + std::to_string(info.size.width) + "x" +
                                 std::to_string(info.size.height) + " frame");
     }
@@ -266,9 +286,11 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   const double floor_thr = 2.0 * full_scale / 255.0;
   const double threshold =
       o.threshold > 0 ? o.threshold : std::max(floor_thr, o.threshold_sigma * bg.noise_sigma);
-  const std::string thr_source = o.threshold > 0 ? "--threshold" : Num(o.threshold_sigma) + " x noise sigma";
+  const std::string thr_source =
+      o.threshold > 0 ? "--threshold" : Num(o.threshold_sigma) + " x noise sigma";
   Polarity pol = o.polarity == "dark" ? Polarity::kDark : Polarity::kBright;
-  if (o.polarity == "auto") pol = DetectPolarity(*src, bg, roi, threshold, o.first_frame, o.last_frame);
+  if (o.polarity == "auto")
+    pol = DetectPolarity(*src, bg, roi, threshold, o.first_frame, o.last_frame);
   result.background_s = Seconds(t_bg0, Clock::now());
 
   DetectorOptions dop;
@@ -300,8 +322,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     if (!src->Read(&frame)) break;
     const auto td = Clock::now();
     ++frames;
-    const std::vector<Detection> dets =
-        detector.DetectFrame(frame, linker.SearchWindows(f), (f - o.first_frame) % o.acquire_every == 0);
+    const std::vector<Detection> dets = detector.DetectFrame(
+        frame, linker.SearchWindows(f), (f - o.first_frame) % o.acquire_every == 0);
     linker.Update(f, dets);
     if (all_dets.size() < 200000) {
       for (const Detection& d : dets) all_dets.emplace_back(d.x_px, d.y_px);
@@ -313,14 +335,15 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   result.frames = frames;
   std::vector<Track> tracks = linker.Finish();
   if (frames == 0) {
-    throw VideoError(o.input, "no frame in the range starting at --first-frame " + std::to_string(o.first_frame));
+    throw VideoError(o.input, "no frame in the range starting at --first-frame " +
+                                  std::to_string(o.first_frame));
   }
   if (tracks.empty()) {
-    throw TrackingError(o.input + ": no seed found in frames " + std::to_string(o.first_frame) + ".." +
-                        std::to_string(o.first_frame + frames - 1) + " (threshold " + Num(threshold) +
-                        " grey levels, noise sigma " + Num(bg.noise_sigma) + ", polarity " +
-                        (pol == Polarity::kBright ? "bright" : "dark") + ", tracks need " +
-                        std::to_string(o.min_length) +
+    throw TrackingError(o.input + ": no seed found in frames " + std::to_string(o.first_frame) +
+                        ".." + std::to_string(o.first_frame + frames - 1) + " (threshold " +
+                        Num(threshold) + " grey levels, noise sigma " + Num(bg.noise_sigma) +
+                        ", polarity " + (pol == Polarity::kBright ? "bright" : "dark") +
+                        ", tracks need " + std::to_string(o.min_length) +
                         " points); try --threshold, --polarity, --min-area or --min-length");
   }
 
@@ -330,7 +353,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     origin_text = "--origin " + Join(o.origin_px);
   } else {
     cal.origin_px = {tracks[0].points[0].det.x_px, tracks[0].points[0].det.y_px};
-    origin_text = "first detection (track 1, frame " + std::to_string(tracks[0].points[0].frame) + ")";
+    origin_text =
+        "first detection (track 1, frame " + std::to_string(tracks[0].points[0].frame) + ")";
   }
   cal.Validate();
 
@@ -352,27 +376,31 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   js["noise_sigma"] = bg.noise_sigma;
   js["polarity"] = pol == Polarity::kBright ? "bright" : "dark";
   js["out_dir"] = o.out_dir;
-  js["k_definition"] = "k_D = -(a.v_hat)/|V|^2, k_M = (a.(z_hat x v_hat))/|V|^2, a with gravity removed (thesis 3.1)";
-  if (want_c) js["c_area"] = "edge-on area A = 2 r d = " + Num(area_m2) + " m^2; C = 2 m k / (rho A)";
+  js["k_definition"] =
+      "k_D = -(a.v_hat)/|V|^2, k_M = (a.(z_hat x v_hat))/|V|^2, a with gravity removed (thesis "
+      "3.1)";
+  if (want_c)
+    js["c_area"] = "edge-on area A = 2 r d = " + Num(area_m2) + " m^2; C = 2 m k / (rho A)";
   js["tracks"] = nlohmann::json::array();
 
   std::vector<std::pair<std::string, TrackTable>> tables;
   std::ostringstream text;
   text << "disctrack: " << o.input << ": " << frames << " frames at " << Num(fps) << " frames/s ("
-       << fps_source << "), " << Num(cal.scale_m_per_px) << " m/px, " << tracks.size() << " track(s)\n";
+       << fps_source << "), " << Num(cal.scale_m_per_px) << " m/px, " << tracks.size()
+       << " track(s)\n";
   for (const Track& t : tracks) {
     char name[64];
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
     TrackTable tt;
-    tt.columns = {"frame", "t_s", "x_m", "y_m", "x_px", "y_px", "area_px", "intensity",
-                  "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
+    tt.columns = {"frame",   "t_s",       "x_m",           "y_m",           "x_px",      "y_px",
+                  "area_px", "intensity", "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
     std::vector<double> kt, kx, ky;
     for (const TrackPoint& p : t.points) {
       const cv::Point2d m = cal.ToMetres({p.det.x_px, p.det.y_px});
       const double ts = static_cast<double>(p.frame) / fps;
-      tt.rows.push_back({static_cast<double>(p.frame), ts, m.x, m.y, p.det.x_px, p.det.y_px, p.det.area_px,
-                         p.det.intensity, p.det.semi_major_px, p.det.semi_minor_px, p.det.angle_deg,
-                         static_cast<double>(p.det.quality)});
+      tt.rows.push_back({static_cast<double>(p.frame), ts, m.x, m.y, p.det.x_px, p.det.y_px,
+                         p.det.area_px, p.det.intensity, p.det.semi_major_px, p.det.semi_minor_px,
+                         p.det.angle_deg, static_cast<double>(p.det.quality)});
       if (p.det.quality == 0) {
         kt.push_back(ts);
         kx.push_back(m.x);
@@ -385,41 +413,43 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     Kinematics k;
     const bool have_k = kt.size() >= 5;
     if (have_k) k = EstimateKinematics(kt, kx, ky, ko);
-    tt.metadata = {{"format", "discflight-track 1"},
-                   {"tool", "disctrack"},
-                   {"version", DISC_VERSION},
-                   {"command", o.command_line},
-                   {"source", o.input},
-                   {"track", std::to_string(t.id)},
-                   {"frame", "lab x-y plane of the image: y up; x_px, y_px OpenCV image coordinates "
-                             "(origin at the centre of the top-left pixel, y down)"},
-                   {"fps", Num(fps)},
-                   {"fps_source", fps_source},
-                   {"container_fps", Num(info.container_fps)},
-                   {"reader", info.is_sequence ? "image sequence"
-                                               : std::string("FFmpeg ") + info.codec +
-                                                     (info.raw_packets ? " (raw packets)" : "")},
-                   {"t_s", "frame / fps"},
-                   {"calibration", cal_text},
-                   {"scale_m_per_px", Num(cal.scale_m_per_px)},
-                   {"origin_px", Num(cal.origin_px.x) + " " + Num(cal.origin_px.y)},
-                   {"origin_source", origin_text},
-                   {"rotation_deg", Num(o.rotation_deg)},
-                   {"frame_range", std::to_string(o.first_frame) + " " + std::to_string(o.last_frame)},
-                   {"roi_px", std::to_string(roi.x) + " " + std::to_string(roi.y) + " " +
-                                  std::to_string(roi.width) + " " + std::to_string(roi.height)},
-                   {"polarity", pol == Polarity::kBright ? "bright" : "dark"},
-                   {"threshold", Num(threshold)},
-                   {"threshold_source", thr_source},
-                   {"noise_sigma", Num(bg.noise_sigma)},
-                   {"background", "median of " + std::to_string(bg.frames_used) + " frames sampled from " +
-                                      std::to_string(bg.frames_in_range) + " frames"},
-                   {"min_area_px", std::to_string(o.min_area_px)},
-                   {"max_area_px", std::to_string(o.max_area_px)},
-                   {"gate_px", Num(o.gate_px)},
-                   {"max_gap", std::to_string(o.max_gap)},
-                   {"min_length", std::to_string(o.min_length)},
-                   {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}};
+    tt.metadata = {
+        {"format", "discflight-track 1"},
+        {"tool", "disctrack"},
+        {"version", DISC_VERSION},
+        {"command", o.command_line},
+        {"source", o.input},
+        {"track", std::to_string(t.id)},
+        {"frame",
+         "lab x-y plane of the image: y up; x_px, y_px OpenCV image coordinates "
+         "(origin at the centre of the top-left pixel, y down)"},
+        {"fps", Num(fps)},
+        {"fps_source", fps_source},
+        {"container_fps", Num(info.container_fps)},
+        {"reader", info.is_sequence ? "image sequence"
+                                    : std::string("FFmpeg ") + info.codec +
+                                          (info.raw_packets ? " (raw packets)" : "")},
+        {"t_s", "frame / fps"},
+        {"calibration", cal_text},
+        {"scale_m_per_px", Num(cal.scale_m_per_px)},
+        {"origin_px", Num(cal.origin_px.x) + " " + Num(cal.origin_px.y)},
+        {"origin_source", origin_text},
+        {"rotation_deg", Num(o.rotation_deg)},
+        {"frame_range", std::to_string(o.first_frame) + " " + std::to_string(o.last_frame)},
+        {"roi_px", std::to_string(roi.x) + " " + std::to_string(roi.y) + " " +
+                       std::to_string(roi.width) + " " + std::to_string(roi.height)},
+        {"polarity", pol == Polarity::kBright ? "bright" : "dark"},
+        {"threshold", Num(threshold)},
+        {"threshold_source", thr_source},
+        {"noise_sigma", Num(bg.noise_sigma)},
+        {"background", "median of " + std::to_string(bg.frames_used) + " frames sampled from " +
+                           std::to_string(bg.frames_in_range) + " frames"},
+        {"min_area_px", std::to_string(o.min_area_px)},
+        {"max_area_px", std::to_string(o.max_area_px)},
+        {"gate_px", Num(o.gate_px)},
+        {"max_gap", std::to_string(o.max_gap)},
+        {"min_length", std::to_string(o.min_length)},
+        {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}};
     nlohmann::json jt;
     jt["id"] = t.id;
     jt["file"] = (fs::path(o.out_dir) / name).string();
@@ -427,8 +457,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     jt["clean_points"] = kt.size();
     jt["first_frame"] = t.points.front().frame;
     jt["last_frame"] = t.points.back().frame;
-    text << "  track " << t.id << ": " << t.points.size() << " points, frames " << t.points.front().frame
-         << ".." << t.points.back().frame;
+    text << "  track " << t.id << ": " << t.points.size() << " points, frames "
+         << t.points.front().frame << ".." << t.points.back().frame;
     if (have_k) {
       jt["launch_speed_m_s"] = k.launch_speed_m_s;
       jt["launch_angle_deg"] = k.launch_angle_deg;
@@ -442,9 +472,9 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
       tt.SetMeta("launch_angle_deg", Num(k.launch_angle_deg));
       tt.SetMeta("k_d_per_m", Num(k.k_d_per_m.value) + " +- " + Num(k.k_d_per_m.se));
       tt.SetMeta("k_m_per_m", Num(k.k_m_per_m.value) + " +- " + Num(k.k_m_per_m.se));
-      text << ", launch " << std::setprecision(4) << k.launch_speed_m_s << " m/s at " << k.launch_angle_deg
-           << " deg, k_D " << k.k_d_per_m.value << " +- " << k.k_d_per_m.se << " 1/m, k_M " << k.k_m_per_m.value
-           << " +- " << k.k_m_per_m.se << " 1/m";
+      text << ", launch " << std::setprecision(4) << k.launch_speed_m_s << " m/s at "
+           << k.launch_angle_deg << " deg, k_D " << k.k_d_per_m.value << " +- " << k.k_d_per_m.se
+           << " 1/m, k_M " << k.k_m_per_m.value << " +- " << k.k_m_per_m.se << " 1/m";
       if (want_c) {
         const double f = 2.0 * o.mass_kg / (o.rho_kg_m3 * area_m2);
         jt["c_d"] = NumOrNull(f * k.k_d_per_m.value);

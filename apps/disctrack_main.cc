@@ -14,59 +14,85 @@ int main(int argc, char** argv) {
   setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
   disc::DisctrackOptions o;
   CLI::App app{
-      "disctrack: find every seed in a high-speed video, write one track CSV per seed (OUT/track_NNN.csv),\n"
-      "a QA picture (OUT/qa.png) and a summary with launch speed and angle, k_D and k_M (thesis 3.1).\n"
+      "disctrack: find every seed in a high-speed video, write one track CSV per seed "
+      "(OUT/track_NNN.csv),\n"
+      "a QA picture (OUT/qa.png) and a summary with launch speed and angle, k_D and k_M (thesis "
+      "3.1).\n"
       "Example: disctrack flight.mkv --fps 2000 --scale 2e-4 --out tracks --json"};
   app.set_version_flag("--version", DISC_VERSION);
   std::string config;
-  app.add_option("--config", config, "TOML file with the long option names as keys (command line wins)");
-  app.add_option("input", o.input, "Video (AVI, MOV, MP4, MKV, .cine), image folder, or pattern like f_%05d.png")
+  app.add_option("--config", config,
+                 "TOML file with the long option names as keys (command line wins)");
+  app.add_option("input", o.input,
+                 "Video (AVI, MOV, MP4, MKV, .cine), image folder, or pattern like f_%05d.png")
       ->required();
-  app.add_option("-o,--out", o.out_dir, "Output folder for track_NNN.csv and qa.png")->capture_default_str();
-  app.add_option("--fps", o.fps, "Camera frame rate (frames/s); default: the container's, with a warning");
+  app.add_option("-o,--out", o.out_dir, "Output folder for track_NNN.csv and qa.png")
+      ->capture_default_str();
+  app.add_option("--fps", o.fps,
+                 "Camera frame rate (frames/s); default: the container's, with a warning");
   auto* scale = app.add_option("--scale", o.scale_m_per_px, "Calibration: metres per pixel");
-  auto* pts = app.add_option("--calib-points", o.calib_points_px,
-                             "Calibration: two image points X1 Y1 X2 Y2 (px) a known distance apart")
-                  ->expected(4);
-  auto* dist = app.add_option("--calib-distance", o.calib_distance_m, "Distance between --calib-points (m)");
+  auto* pts =
+      app.add_option("--calib-points", o.calib_points_px,
+                     "Calibration: two image points X1 Y1 X2 Y2 (px) a known distance apart")
+          ->expected(4);
+  auto* dist =
+      app.add_option("--calib-distance", o.calib_distance_m, "Distance between --calib-points (m)");
   scale->excludes(pts)->excludes(dist);
   pts->needs(dist);
   dist->needs(pts);
-  app.add_option("--origin", o.origin_px, "Pixel X Y of the lab origin (default: first detection)")->expected(2);
+  app.add_option("--origin", o.origin_px, "Pixel X Y of the lab origin (default: first detection)")
+      ->expected(2);
   app.add_option("--rotation-deg", o.rotation_deg,
                  "Direction of lab +x in the image, counter-clockwise from image right (deg)")
       ->capture_default_str();
-  app.add_option("--first-frame", o.first_frame, "First frame analysed (0-based)")->capture_default_str();
-  app.add_option("--last-frame", o.last_frame, "Last frame analysed, inclusive (-1: to the end)")->capture_default_str();
+  app.add_option("--first-frame", o.first_frame, "First frame analysed (0-based)")
+      ->capture_default_str();
+  app.add_option("--last-frame", o.last_frame, "Last frame analysed, inclusive (-1: to the end)")
+      ->capture_default_str();
   app.add_option("--roi", o.roi_px, "Region of interest X Y W H (px)")->expected(4);
-  app.add_option("--polarity", o.polarity, "Seeds brighter or darker than the background: bright, dark, auto")
+  app.add_option("--polarity", o.polarity,
+                 "Seeds brighter or darker than the background: bright, dark, auto")
       ->capture_default_str();
-  app.add_option("--threshold", o.threshold, "Detection threshold in grey levels (0: --threshold-sigma x noise)")
+  app.add_option("--threshold", o.threshold,
+                 "Detection threshold in grey levels (0: --threshold-sigma x noise)")
       ->capture_default_str();
-  app.add_option("--threshold-sigma", o.threshold_sigma, "Automatic threshold in noise standard deviations")
+  app.add_option("--threshold-sigma", o.threshold_sigma,
+                 "Automatic threshold in noise standard deviations")
       ->capture_default_str();
-  app.add_option("--min-area", o.min_area_px, "Smallest blob (px above threshold)")->capture_default_str();
+  app.add_option("--min-area", o.min_area_px, "Smallest blob (px above threshold)")
+      ->capture_default_str();
   app.add_option("--max-area", o.max_area_px, "Largest blob (px)")->capture_default_str();
-  app.add_option("--background-frames", o.background_frames, "Frames in the median background")->capture_default_str();
+  app.add_option("--background-frames", o.background_frames, "Frames in the median background")
+      ->capture_default_str();
   app.add_option("--background-span", o.background_span,
                  "Sample the background from the first N frames of the range only (0: all; saves a "
                  "decoding pass over long compressed videos)")
       ->capture_default_str();
-  app.add_option("--acquire-every", o.acquire_every, "Full-frame search for new seeds every N frames")
+  app.add_option("--acquire-every", o.acquire_every,
+                 "Full-frame search for new seeds every N frames")
       ->capture_default_str();
-  app.add_option("--acquire-stride", o.acquire_stride, "Grid step of that search (px; seeds must span it)")
+  app.add_option("--acquire-stride", o.acquire_stride,
+                 "Grid step of that search (px; seeds must span it)")
       ->capture_default_str();
   bool no_fast_raw = false;
-  app.add_flag("--no-fast-raw", no_fast_raw,
-               "Decode uncompressed grey video through FFmpeg's BGR conversion instead of reading packets");
-  app.add_option("--gate", o.gate_px, "Gate radius around the predicted position (px)")->capture_default_str();
-  app.add_option("--max-step", o.max_step_px, "Largest move per frame of a new track (px)")->capture_default_str();
-  app.add_option("--max-gap", o.max_gap, "Missed frames bridged within a track")->capture_default_str();
-  app.add_option("--min-length", o.min_length, "Shorter tracks are dropped (points)")->capture_default_str();
-  app.add_option("--fit-window", o.fit_window, "Points per local polynomial fit (0: automatic)")->capture_default_str();
-  app.add_option("--g", o.g_m_s2, "Gravity removed from the acceleration (m/s^2)")->capture_default_str();
+  app.add_flag(
+      "--no-fast-raw", no_fast_raw,
+      "Decode uncompressed grey video through FFmpeg's BGR conversion instead of reading packets");
+  app.add_option("--gate", o.gate_px, "Gate radius around the predicted position (px)")
+      ->capture_default_str();
+  app.add_option("--max-step", o.max_step_px, "Largest move per frame of a new track (px)")
+      ->capture_default_str();
+  app.add_option("--max-gap", o.max_gap, "Missed frames bridged within a track")
+      ->capture_default_str();
+  app.add_option("--min-length", o.min_length, "Shorter tracks are dropped (points)")
+      ->capture_default_str();
+  app.add_option("--fit-window", o.fit_window, "Points per local polynomial fit (0: automatic)")
+      ->capture_default_str();
+  app.add_option("--g", o.g_m_s2, "Gravity removed from the acceleration (m/s^2)")
+      ->capture_default_str();
   app.add_option("--rho", o.rho_kg_m3, "Air density for C_D, C_M (kg/m^3)")->capture_default_str();
-  app.add_option("--mass", o.mass_kg, "Seed mass (kg); with --radius and --thickness gives C_D, C_M");
+  app.add_option("--mass", o.mass_kg,
+                 "Seed mass (kg); with --radius and --thickness gives C_D, C_M");
   app.add_option("--radius", o.radius_m, "Seed radius r (m); C uses the edge-on area 2 r d");
   app.add_option("--thickness", o.thickness_m, "Seed thickness d (m)");
   app.add_flag("--json", o.json, "Print one JSON object instead of the text summary");

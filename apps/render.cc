@@ -8,12 +8,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <set>
-#include <sstream>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <set>
+#include <sstream>
 
 #include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
@@ -126,12 +125,12 @@ Seed LoadSeed(const std::string& path, const RenderOptions& o) {
 
 // Projected disc in pixel units around its centre (image coordinates, y down).
 struct Outline {
-  double cx = 0, cy = 0;    // centre, px
-  double r = 0;             // R in px
-  double half_band = 0;     // d/2 |n_xy| in px
-  double face = 0;          // |n_z|
-  double ux = 1, uy = 0;    // image-plane unit along the face ellipse's major axis (image coords)
-  double wx = 0, wy = 1;    // unit along n's image-plane part (image coords)
+  double cx = 0, cy = 0;  // centre, px
+  double r = 0;           // R in px
+  double half_band = 0;   // d/2 |n_xy| in px
+  double face = 0;        // |n_z|
+  double ux = 1, uy = 0;  // image-plane unit along the face ellipse's major axis (image coords)
+  double wx = 0, wy = 1;  // unit along n's image-plane part (image coords)
   double area_px2 = 0;
 
   bool Inside(double px, double py) const {
@@ -228,15 +227,15 @@ cv::Mat MakeBackground(const RenderOptions& o) {
 
 std::string TempSibling(const std::string& path, const std::string& tag) {
   fs::path p(path);
-  const std::string name = "." + p.stem().string() + "." + tag + "-" + std::to_string(getpid()) +
-                           p.extension().string();
+  const std::string name =
+      "." + p.stem().string() + "." + tag + "-" + std::to_string(getpid()) + p.extension().string();
   return (p.parent_path() / name).string();
 }
 
 void CheckFraction(const char* field, double v, double lo, double hi) {
   if (!(std::isfinite(v) && v >= lo && v <= hi)) {
-    throw InvalidArgument(std::string("RenderOptions.") + field + " = " + Num(v) + ": must be in [" +
-                          Num(lo) + ", " + Num(hi) + "]");
+    throw InvalidArgument(std::string("RenderOptions.") + field + " = " + Num(v) +
+                          ": must be in [" + Num(lo) + ", " + Num(hi) + "]");
   }
 }
 
@@ -249,7 +248,8 @@ std::string DefaultTruthPath(const std::string& output) {
 }
 
 void RenderOptions::Validate() const {
-  if (trajectories.empty()) throw InvalidArgument("RenderOptions.trajectories: give at least one CSV");
+  if (trajectories.empty())
+    throw InvalidArgument("RenderOptions.trajectories: give at least one CSV");
   if (output.empty()) throw InvalidArgument("RenderOptions.output: required");
   const OutKind kind = KindOf(output);
   if (codec != "ffv1" && codec != "raw") {
@@ -260,13 +260,15 @@ void RenderOptions::Validate() const {
                           std::to_string(height) + ": each must be in [8, 16384]");
   }
   if (!(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
-    throw InvalidArgument("RenderOptions.scale_m_per_px = " + Num(scale_m_per_px) + ": must be > 0");
+    throw InvalidArgument("RenderOptions.scale_m_per_px = " + Num(scale_m_per_px) +
+                          ": must be > 0");
   }
-  if (!origin_px.empty() && (origin_px.size() != 2 || !std::isfinite(origin_px[0]) ||
-                             !std::isfinite(origin_px[1]))) {
+  if (!origin_px.empty() &&
+      (origin_px.size() != 2 || !std::isfinite(origin_px[0]) || !std::isfinite(origin_px[1]))) {
     throw InvalidArgument("RenderOptions.origin_px: must be two finite numbers x y");
   }
-  if (!(std::isfinite(fps) && fps > 0)) throw InvalidArgument("RenderOptions.fps = " + Num(fps) + ": must be > 0");
+  if (!(std::isfinite(fps) && fps > 0))
+    throw InvalidArgument("RenderOptions.fps = " + Num(fps) + ": must be > 0");
   if (!(std::isfinite(container_fps) && container_fps >= 0)) {
     throw InvalidArgument("RenderOptions.container_fps = " + Num(container_fps) + ": must be >= 0");
   }
@@ -278,33 +280,41 @@ void RenderOptions::Validate() const {
                           "sequence, or a lower container rate");
   }
   if (!std::isfinite(t0_s)) throw InvalidArgument("RenderOptions.t0_s: must be finite");
-  if (frames < 0) throw InvalidArgument("RenderOptions.frames = " + std::to_string(frames) + ": must be >= 0");
+  if (frames < 0)
+    throw InvalidArgument("RenderOptions.frames = " + std::to_string(frames) + ": must be >= 0");
   if (!(std::isfinite(exposure_s) && exposure_s >= 0 && exposure_s <= 1.0 / fps)) {
     throw InvalidArgument("RenderOptions.exposure_s = " + Num(exposure_s) +
                           ": must be in [0, 1/fps = " + Num(1.0 / fps) + "]");
   }
   if (blur_samples < 1 || blur_samples > 256) {
-    throw InvalidArgument("RenderOptions.blur_samples = " + std::to_string(blur_samples) + ": must be in [1, 256]");
+    throw InvalidArgument("RenderOptions.blur_samples = " + std::to_string(blur_samples) +
+                          ": must be in [1, 256]");
   }
   if (supersample < 1 || supersample > 64) {
-    throw InvalidArgument("RenderOptions.supersample = " + std::to_string(supersample) + ": must be in [1, 64]");
+    throw InvalidArgument("RenderOptions.supersample = " + std::to_string(supersample) +
+                          ": must be in [1, 64]");
   }
   if (!std::isfinite(radius_m) || radius_m < 0) {
-    throw InvalidArgument("RenderOptions.radius_m = " + Num(radius_m) + ": must be >= 0 (0: from the trajectory)");
+    throw InvalidArgument("RenderOptions.radius_m = " + Num(radius_m) +
+                          ": must be >= 0 (0: from the trajectory)");
   }
-  if (!std::isfinite(thickness_m)) throw InvalidArgument("RenderOptions.thickness_m: must be finite");
+  if (!std::isfinite(thickness_m))
+    throw InvalidArgument("RenderOptions.thickness_m: must be finite");
   CheckFraction("background", background, 0, 1);
   CheckFraction("disc_level", disc_level, 0, 1);
   CheckFraction("noise_sigma", noise_sigma, 0, 1);
   CheckFraction("texture", texture, 0, 1);
-  if (!gradient.empty() && (gradient.size() != 2 || !std::isfinite(gradient[0]) || !std::isfinite(gradient[1]))) {
+  if (!gradient.empty() &&
+      (gradient.size() != 2 || !std::isfinite(gradient[0]) || !std::isfinite(gradient[1]))) {
     throw InvalidArgument("RenderOptions.gradient: must be two finite numbers gx gy");
   }
   if (bit_depth != 8 && bit_depth != 16) {
-    throw InvalidArgument("RenderOptions.bit_depth = " + std::to_string(bit_depth) + ": must be 8 or 16");
+    throw InvalidArgument("RenderOptions.bit_depth = " + std::to_string(bit_depth) +
+                          ": must be 8 or 16");
   }
   if (bit_depth == 16 && kind == OutKind::kVideo) {
-    throw InvalidArgument("RenderOptions.bit_depth = 16: only image sequences (PNG/TIFF) carry 16 bit");
+    throw InvalidArgument(
+        "RenderOptions.bit_depth = 16: only image sequences (PNG/TIFF) carry 16 bit");
   }
 }
 
@@ -322,7 +332,9 @@ RenderSummary RunRender(const RenderOptions& o) {
     for (const Seed& sd : seeds) t_end = std::max(t_end, sd.t.back());
     frames = static_cast<long>(std::floor((t_end - o.t0_s) * o.fps + 1e-9)) + 1;
   }
-  if (frames > 1000000) throw InvalidArgument("RenderOptions.frames: " + std::to_string(frames) + " frames is more than 1e6");
+  if (frames > 1000000)
+    throw InvalidArgument("RenderOptions.frames: " + std::to_string(frames) +
+                          " frames is more than 1e6");
   const std::set<long> dropped(o.drop_frames.begin(), o.drop_frames.end());
   const double full = o.bit_depth == 16 ? 65535.0 : 255.0;
   const double stored_fps = o.container_fps > 0 ? o.container_fps : o.fps;
@@ -330,7 +342,8 @@ RenderSummary RunRender(const RenderOptions& o) {
 
   const fs::path out_dir = fs::path(o.output).parent_path();
   if (!out_dir.empty()) EnsureDirectory(out_dir.string());
-  if (!fs::path(truth_path).parent_path().empty()) EnsureDirectory(fs::path(truth_path).parent_path().string());
+  if (!fs::path(truth_path).parent_path().empty())
+    EnsureDirectory(fs::path(truth_path).parent_path().string());
 
   // Outputs go to temporary names and are renamed when every frame is written.
   std::string tmp_video, tmp_dir;
@@ -349,11 +362,14 @@ RenderSummary RunRender(const RenderOptions& o) {
     tmp_video = TempSibling(o.output, "render");
     cleanup.file = tmp_video;
     const int fourcc = o.codec == "raw" ? 0 : cv::VideoWriter::fourcc('F', 'F', 'V', '1');
-    if (!writer.open(tmp_video, cv::CAP_FFMPEG, fourcc, stored_fps, cv::Size(o.width, o.height), false)) {
+    if (!writer.open(tmp_video, cv::CAP_FFMPEG, fourcc, stored_fps, cv::Size(o.width, o.height),
+                     false)) {
       throw InputError(o.output, 0, "cannot open a " + o.codec + " video writer (FFmpeg backend)");
     }
   } else {
-    tmp_dir = ((out_dir.empty() ? fs::path(".") : out_dir) / (".render-" + std::to_string(getpid()))).string();
+    tmp_dir =
+        ((out_dir.empty() ? fs::path(".") : out_dir) / (".render-" + std::to_string(getpid())))
+            .string();
     cleanup.dir = tmp_dir;
     std::error_code ec;
     fs::remove_all(tmp_dir, ec);
@@ -361,8 +377,9 @@ RenderSummary RunRender(const RenderOptions& o) {
   }
 
   TrackTable truth;
-  truth.columns = {"frame", "t_s", "seed", "x_m", "y_m", "x_px", "y_px", "centroid_x_px",
-                   "centroid_y_px", "semi_major_px", "semi_minor_px", "angle_deg", "visible"};
+  truth.columns = {"frame",         "t_s",       "seed",          "x_m",           "y_m",
+                   "x_px",          "y_px",      "centroid_x_px", "centroid_y_px", "semi_major_px",
+                   "semi_minor_px", "angle_deg", "visible"};
   truth.metadata = {{"format", "discflight-render-truth 1"},
                     {"tool", "discsim render"},
                     {"version", DISC_VERSION},
@@ -426,8 +443,8 @@ RenderSummary RunRender(const RenderOptions& o) {
       double ang = std::atan2(ol.uy, ol.ux) * 180.0 / kPi;
       if (ang < 0) ang += 180.0;
       if (ang >= 180.0) ang -= 180.0;
-      truth.rows.push_back({static_cast<double>(f), tf, static_cast<double>(k + 1), x, y, ol.cx, ol.cy,
-                            cx, cy, ol.r, ol.half_band + ol.r * ol.face, ang,
+      truth.rows.push_back({static_cast<double>(f), tf, static_cast<double>(k + 1), x, y, ol.cx,
+                            ol.cy, cx, cy, ol.r, ol.half_band + ol.r * ol.face, ang,
                             (!drop && inside) ? 1.0 : 0.0});
       if (drop || box.area() <= 0) continue;
       cv::Mat cov = cv::Mat::zeros(box.size(), CV_32F);
@@ -446,7 +463,8 @@ RenderSummary RunRender(const RenderOptions& o) {
     if (kind == OutKind::kVideo) {
       writer.write(out);
     } else {
-      std::snprintf(name, sizeof name, fs::path(o.output).filename().string().c_str(), static_cast<int>(f));
+      std::snprintf(name, sizeof name, fs::path(o.output).filename().string().c_str(),
+                    static_cast<int>(f));
       const std::string file = (fs::path(tmp_dir) / name).string();
       if (!cv::imwrite(file, out)) throw InputError(file, 0, "cannot write image");
     }

@@ -18,7 +18,7 @@ struct RenderOptions {
   // Output: a video (.mkv or .avi, written by FFmpeg with `codec`) or an image-sequence printf
   // pattern ending .png, .tif or .tiff ("frames/f_%05d.png", frame index from 0).
   std::string output;
-  std::string truth;           // ground-truth CSV; default OUTPUT_STEM.truth.csv (sequence: DIR/truth.csv)
+  std::string truth;  // ground-truth CSV; default OUTPUT_STEM.truth.csv (sequence: DIR/truth.csv)
   std::string codec = "ffv1";  // video only: ffv1 (lossless) or raw (uncompressed)
   int width = 512, height = 256;
   double scale_m_per_px = 2e-4;

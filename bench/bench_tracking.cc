@@ -6,11 +6,10 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
-#include <vector>
-
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
+#include <sstream>
+#include <vector>
 
 #include "apps/common/track_csv.h"
 #include "apps/disctrack.h"
@@ -22,7 +21,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-double Seconds(Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); }
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
 
 void WriteSeed(const std::string& path, double x0, double y0, double vx, double vy, double t_end) {
   disc::TrackTable t;
@@ -57,7 +58,8 @@ int main(int argc, char** argv) {
   WriteSeed((dir / "s2.csv").string(), 0.01, 0.05, 1.0, 0.2, t_end);
   WriteSeed((dir / "s3.csv").string(), 0.02, 0.01, 0.6, 1.6, t_end);
   disc::RenderOptions ro;
-  ro.trajectories = {(dir / "s1.csv").string(), (dir / "s2.csv").string(), (dir / "s3.csv").string()};
+  ro.trajectories = {(dir / "s1.csv").string(), (dir / "s2.csv").string(),
+                     (dir / "s3.csv").string()};
   ro.width = 1024, ro.height = 512;
   ro.scale_m_per_px = 2e-4;
   ro.origin_px = {20, 480};
@@ -68,7 +70,8 @@ int main(int argc, char** argv) {
   ro.noise_sigma = 0.01;
   ro.supersample = 4;
   const char* names[] = {"raw", "ffv1"};
-  std::cout << "bench_tracking: " << frames << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds\n";
+  std::cout << "bench_tracking: " << frames
+            << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds\n";
   for (const char* codec : names) {
     ro.codec = codec;
     ro.output = (dir / (std::string(codec) + ".mkv")).string();
@@ -80,8 +83,8 @@ int main(int argc, char** argv) {
     long n = 0;
     DecodeOnly(ro.output, &n);  // warm the page cache
     const double dec = DecodeOnly(ro.output, &n);
-    std::cout << "  " << codec << ": decode only (OpenCV FFmpeg to BGR) " << n / dec << " frames/s ("
-              << 1e3 * dec / n << " ms/frame)\n";
+    std::cout << "  " << codec << ": decode only (OpenCV FFmpeg to BGR) " << n / dec
+              << " frames/s (" << 1e3 * dec / n << " ms/frame)\n";
     double dec_packets = 0;
     {
       auto src = disc::FrameSource::Open(ro.output, true);
@@ -91,8 +94,8 @@ int main(int argc, char** argv) {
         const auto t0 = Clock::now();
         while (src->Read(&f)) ++m;
         dec_packets = Seconds(t0);
-        std::cout << "  " << codec << ": decode only (raw packets, disctrack's reader) " << m / dec_packets
-                  << " frames/s (" << 1e3 * dec_packets / m << " ms/frame)\n";
+        std::cout << "  " << codec << ": decode only (raw packets, disctrack's reader) "
+                  << m / dec_packets << " frames/s (" << 1e3 * dec_packets / m << " ms/frame)\n";
       }
     }
     struct Variant {
@@ -119,9 +122,10 @@ int main(int argc, char** argv) {
       const double read = v.fast && dec_packets > 0 ? dec_packets : dec;
       std::cout << "  " << codec << " disctrack " << v.name << ": decode+detect+link "
                 << r.frames / r.tracking_s << " frames/s (" << 1e3 * r.tracking_s / r.frames
-                << " ms/frame; detection+linking " << 1e3 * r.detect_link_s / r.frames << " ms/frame = "
-                << 100 * r.detect_link_s / read << " % of that reader's decode time); background scan "
-                << r.background_s << " s; end to end " << r.frames / total << " frames/s; " << r.tracks
+                << " ms/frame; detection+linking " << 1e3 * r.detect_link_s / r.frames
+                << " ms/frame = " << 100 * r.detect_link_s / read
+                << " % of that reader's decode time); background scan " << r.background_s
+                << " s; end to end " << r.frames / total << " frames/s; " << r.tracks
                 << " tracks\n";
     }
   }

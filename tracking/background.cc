@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <vector>
-
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "tracking/error.h"
 
@@ -41,7 +40,8 @@ void BackgroundOptions::Validate() const {
                               ": must be >= 0");
   }
   if (span < 0) {
-    throw TrackingOptionError("BackgroundOptions.span = " + std::to_string(span) + ": must be >= 0");
+    throw TrackingOptionError("BackgroundOptions.span = " + std::to_string(span) +
+                              ": must be >= 0");
   }
   if (last_frame >= 0 && last_frame < first_frame) {
     throw TrackingOptionError("BackgroundOptions.last_frame = " + std::to_string(last_frame) +

@@ -2,9 +2,8 @@
 // sampled evenly over the analysed frame range, and the noise level of a frame about it.
 #pragma once
 
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "tracking/frame_source.h"
 
@@ -23,7 +22,7 @@ struct Background {
   cv::Mat image;           // CV_32FC1, grey levels of the source's scale
   double noise_sigma = 0;  // robust standard deviation of one frame's noise (grey levels)
   int frames_used = 0;
-  long frames_in_range = 0;  // frames of the range that the scan saw (all of them unless span)
+  long frames_in_range = 0;      // frames of the range that the scan saw (all of them unless span)
   std::vector<cv::Mat> samples;  // the grey frames of the median (source depth), in frame order
 };
 

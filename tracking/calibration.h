@@ -7,8 +7,8 @@
 namespace disc {
 
 struct Calibration {
-  double scale_m_per_px = 0;     // > 0
-  cv::Point2d origin_px{0, 0};   // pixel of the lab origin
+  double scale_m_per_px = 0;    // > 0
+  cv::Point2d origin_px{0, 0};  // pixel of the lab origin
   // Direction of lab +x in the image, counter-clockwise from image right as seen with y up.
   double rotation_rad = 0;
 

@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <string>
-
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "tracking/background.h"
 #include "tracking/error.h"
@@ -14,7 +13,9 @@ namespace {
 
 constexpr double kRadToDeg = 57.295779513082320876798;
 
-cv::Rect Grow(const cv::Rect& r, int by) { return {r.x - by, r.y - by, r.width + 2 * by, r.height + 2 * by}; }
+cv::Rect Grow(const cv::Rect& r, int by) {
+  return {r.x - by, r.y - by, r.width + 2 * by, r.height + 2 * by};
+}
 
 }  // namespace
 
@@ -36,8 +37,8 @@ void DetectorOptions::Validate() const {
                               ": must be in [0, 20]");
   }
   if (acquire_stride < 1 || acquire_stride > 16) {
-    throw TrackingOptionError("DetectorOptions.acquire_stride = " +
-                              std::to_string(acquire_stride) + ": must be in [1, 16]");
+    throw TrackingOptionError("DetectorOptions.acquire_stride = " + std::to_string(acquire_stride) +
+                              ": must be in [1, 16]");
   }
 }
 
@@ -81,12 +82,14 @@ void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
     // Integer luma for BGR (weights of cv::COLOR_BGR2GRAY in 1/256): cheap enough for every frame.
     if (bright) {
       for (int i = 0; i < n; ++i, p += C * s) {
-        const int v = one ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
+        const int v =
+            one ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
         h[i] = v > hi[i];
       }
     } else {
       for (int i = 0; i < n; ++i, p += C * s) {
-        const int v = one ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
+        const int v =
+            one ? static_cast<int>(p[0]) : (29 * p[0] + 150 * p[1] + 77 * p[2] + 128) >> 8;
         h[i] = v < lo[i];
       }
     }
@@ -105,11 +108,16 @@ std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
                                         const std::vector<cv::Rect>& exclude) const {
   cv::Mat hits(grid_lo_.size(), CV_8U);  // every grid point is written
   const int depth = frame.depth(), ch = frame.channels();
-  if (depth == CV_8U && ch == 1) AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
-  else if (depth == CV_8U && ch == 3) AcquireGrid<unsigned char, 3>(frame, &hits, exclude);
-  else if (depth == CV_16U && ch == 1) AcquireGrid<unsigned short, 1>(frame, &hits, exclude);
-  else if (depth == CV_16U && ch == 3) AcquireGrid<unsigned short, 3>(frame, &hits, exclude);
-  else throw TrackingOptionError("Detector: unsupported frame type");
+  if (depth == CV_8U && ch == 1)
+    AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
+  else if (depth == CV_8U && ch == 3)
+    AcquireGrid<unsigned char, 3>(frame, &hits, exclude);
+  else if (depth == CV_16U && ch == 1)
+    AcquireGrid<unsigned short, 1>(frame, &hits, exclude);
+  else if (depth == CV_16U && ch == 3)
+    AcquireGrid<unsigned short, 3>(frame, &hits, exclude);
+  else
+    throw TrackingOptionError("Detector: unsupported frame type");
   std::vector<cv::Rect> windows;
   if (cv::countNonZero(hits) == 0) return windows;
   // Few points in general (new seeds, noise): cluster them directly instead of labelling the grid.
@@ -175,7 +183,8 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
     cv::Mat own = labels(grown) == c;
     cv::Mat region_mask;
     if (m > 0) {
-      cv::dilate(own, region_mask, cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
+      cv::dilate(own, region_mask,
+                 cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
       region_mask &= (labels(grown) == 0) | own;
     } else {
       region_mask = own;
@@ -244,7 +253,8 @@ void AddUnique(const std::vector<Detection>& in, std::vector<Detection>* out) {
 }
 }  // namespace
 
-std::vector<Detection> Detector::DetectFrame(const cv::Mat& frame, const std::vector<cv::Rect>& windows,
+std::vector<Detection> Detector::DetectFrame(const cv::Mat& frame,
+                                             const std::vector<cv::Rect>& windows,
                                              bool acquire) const {
   std::vector<Detection> dets;
   for (const cv::Rect& w : windows) AddUnique(DetectGrowing(frame, w), &dets);

@@ -3,9 +3,8 @@
 // ellipse of the blob's second moments.
 #pragma once
 
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace disc {
 
@@ -13,11 +12,11 @@ enum class Polarity { kBright, kDark };
 
 struct DetectorOptions {
   Polarity polarity = Polarity::kBright;
-  double threshold = 0;   // grey levels above (bright) / below (dark) the background; > 0
-  int min_area_px = 3;    // components smaller or larger are ignored
+  double threshold = 0;  // grey levels above (bright) / below (dark) the background; > 0
+  int min_area_px = 3;   // components smaller or larger are ignored
   int max_area_px = 100000;
-  int margin_px = 2;      // the centroid sums over the component grown by this many pixels,
-                          // so the faint anti-aliased rim is not cut off by the threshold
+  int margin_px = 2;       // the centroid sums over the component grown by this many pixels,
+                           // so the faint anti-aliased rim is not cut off by the threshold
   int acquire_stride = 2;  // grid step of the full-frame acquisition search (seeds must span
                            // at least this many pixels)
   bool grey_bgr = false;   // BGR frames of a grey video: acquisition reads one channel

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -56,7 +55,8 @@ class VideoFileSource : public FrameSource {
     if (first.channels() == 3) {
       std::vector<cv::Mat> ch;
       cv::split(first, ch);
-      info_.grey_bgr = cv::countNonZero(ch[0] != ch[1]) == 0 && cv::countNonZero(ch[1] != ch[2]) == 0;
+      info_.grey_bgr =
+          cv::countNonZero(ch[0] != ch[1]) == 0 && cv::countNonZero(ch[1] != ch[2]) == 0;
     }
     if (raw_fast_path && info_.grey_bgr && info_.depth == CV_8U && TryRawPackets(first)) {
       info_.channels = 1;

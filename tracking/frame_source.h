@@ -4,19 +4,18 @@
 #pragma once
 
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 namespace disc {
 
 struct FrameSourceInfo {
   std::string path;
   bool is_sequence = false;
-  cv::Size size;            // every frame has this size (checked on each read)
-  int depth = CV_8U;        // CV_8U or CV_16U
-  int channels = 1;         // 1 or 3 (FFmpeg delivers BGR even for grey video)
+  cv::Size size;             // every frame has this size (checked on each read)
+  int depth = CV_8U;         // CV_8U or CV_16U
+  int channels = 1;          // 1 or 3 (FFmpeg delivers BGR even for grey video)
   double container_fps = 0;  // rate stored in the container; 0 when there is none
   bool grey_bgr = false;     // 3 channels that are equal in frame 0 (grey video decoded as BGR)
   bool raw_packets = false;  // frames are the container's packets (uncompressed 8-bit grey)

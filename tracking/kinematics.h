@@ -10,7 +10,7 @@
 namespace disc {
 
 struct KinematicsOptions {
-  int window = 0;      // points per fit window (>= 5); 0: automatic (n / 4, at least 9)
+  int window = 0;  // points per fit window (>= 5); 0: automatic (n / 4, at least 9)
   double g_m_s2 = 9.81;
   void Validate() const;  // throws TrackingOptionError
 };
@@ -22,8 +22,8 @@ struct Estimate {
 
 struct Kinematics {
   int points = 0;
-  int window = 0;    // points per window used
-  int windows = 0;   // independent (non-overlapping) windows
+  int window = 0;                                     // points per window used
+  int windows = 0;                                    // independent (non-overlapping) windows
   double launch_speed_m_s = 0, launch_angle_deg = 0;  // at the first point
   double launch_vx_m_s = 0, launch_vy_m_s = 0;
   Estimate k_d_per_m, k_m_per_m;

@@ -45,21 +45,24 @@ double PolyPredict(const std::vector<double>& s, const std::vector<double>& v, i
 
 void LinkerOptions::Validate() const {
   if (!(gate_px > 0)) {
-    throw TrackingOptionError("LinkerOptions.gate_px = " + std::to_string(gate_px) + ": must be > 0");
+    throw TrackingOptionError("LinkerOptions.gate_px = " + std::to_string(gate_px) +
+                              ": must be > 0");
   }
   if (!(max_step_px > 0)) {
     throw TrackingOptionError("LinkerOptions.max_step_px = " + std::to_string(max_step_px) +
                               ": must be > 0");
   }
   if (max_gap < 0) {
-    throw TrackingOptionError("LinkerOptions.max_gap = " + std::to_string(max_gap) + ": must be >= 0");
+    throw TrackingOptionError("LinkerOptions.max_gap = " + std::to_string(max_gap) +
+                              ": must be >= 0");
   }
   if (min_length < 2) {
     throw TrackingOptionError("LinkerOptions.min_length = " + std::to_string(min_length) +
                               ": must be >= 2");
   }
   if (history < 3) {
-    throw TrackingOptionError("LinkerOptions.history = " + std::to_string(history) + ": must be >= 3");
+    throw TrackingOptionError("LinkerOptions.history = " + std::to_string(history) +
+                              ": must be >= 3");
   }
 }
 
@@ -72,7 +75,8 @@ bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) co
   const auto& pts = t.track.points;
   if (pts.empty()) return false;
   const long gap = frame - t.last_frame;  // >= 1
-  const std::size_t n = std::min<std::size_t>(pts.size(), static_cast<std::size_t>(options_.history));
+  const std::size_t n =
+      std::min<std::size_t>(pts.size(), static_cast<std::size_t>(options_.history));
   if (n == 1) {  // unknown velocity: anywhere within the largest step
     *p = {pts.back().det.x_px, pts.back().det.y_px};
     *gate = options_.max_step_px * static_cast<double>(gap);
@@ -107,8 +111,10 @@ std::vector<cv::Rect> Linker::SearchWindows(long frame) const {
     double gate;
     if (!Predict(t, frame, &p, &gate)) continue;
     const double half = gate + 2.0 * BlobRadius(t) + 3.0;
-    const int x0 = static_cast<int>(std::floor(p.x - half)), y0 = static_cast<int>(std::floor(p.y - half));
-    const int x1 = static_cast<int>(std::ceil(p.x + half)), y1 = static_cast<int>(std::ceil(p.y + half));
+    const int x0 = static_cast<int>(std::floor(p.x - half)),
+              y0 = static_cast<int>(std::floor(p.y - half));
+    const int x1 = static_cast<int>(std::ceil(p.x + half)),
+              y1 = static_cast<int>(std::ceil(p.y + half));
     cv::Rect r(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
     r &= region_;
     if (r.area() > 0) out.push_back(r);
@@ -148,7 +154,8 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
     for (std::size_t a = 0; a < who.size() && !merged[j]; ++a) {
       for (std::size_t b = a + 1; b < who.size(); ++b) {
         if (options_of[who[a]] > 1 || options_of[who[b]] > 1) continue;
-        const double sep = std::hypot(pred[who[a]].x - pred[who[b]].x, pred[who[a]].y - pred[who[b]].y);
+        const double sep =
+            std::hypot(pred[who[a]].x - pred[who[b]].x, pred[who[a]].y - pred[who[b]].y);
         const double reach = BlobRadius(live_[who[a]]) + BlobRadius(live_[who[b]]) + 2.0;
         if (sep < reach) {
           merged[j] = true;
@@ -197,7 +204,8 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
     // limit): look back past up to three of them.
     std::size_t k = before, skipped = 0;
     while (k > 0 && skipped < 3 && !(pts[k - 1].det.area_px > 1.2 * child)) --k, ++skipped;
-    for (; k > 0 && pts[k - 1].det.area_px > 1.2 * child; --k) pts[k - 1].det.quality |= kQualityMerged;
+    for (; k > 0 && pts[k - 1].det.area_px > 1.2 * child; --k)
+      pts[k - 1].det.quality |= kQualityMerged;
   }
   // New tracks from detections that no track gates.
   for (std::size_t j = 0; j < nd; ++j) {
@@ -215,7 +223,8 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
     double g;
     // A tentative track (fewer than three points: no acceleration yet) may miss one frame only;
     // its wide gate would otherwise sweep up other seeds' blobs.
-    const long allowed = t.track.points.size() < 3 ? std::min(1, options_.max_gap) : options_.max_gap;
+    const long allowed =
+        t.track.points.size() < 3 ? std::min(1, options_.max_gap) : options_.max_gap;
     bool end = frame - t.last_frame > allowed;
     if (!end && t.track.points.size() >= 2 && Predict(t, frame + 1, &p, &g)) {
       const double r = BlobRadius(t);

@@ -3,21 +3,20 @@
 // is given to neither), tracks that leave the frame ended, short fragments dropped.
 #pragma once
 
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "tracking/detector.h"
 
 namespace disc {
 
 struct LinkerOptions {
-  double gate_px = 4;        // gate radius around a constant-acceleration prediction (>= 3 points)
-  double max_step_px = 40;   // largest displacement per frame when a track has one point
-  int max_gap = 8;           // missed frames bridged; a longer gap ends the track
-  int min_length = 5;        // tracks with fewer points are dropped
-  int history = 8;           // points used for the prediction
-  void Validate() const;     // throws TrackingOptionError
+  double gate_px = 4;       // gate radius around a constant-acceleration prediction (>= 3 points)
+  double max_step_px = 40;  // largest displacement per frame when a track has one point
+  int max_gap = 8;          // missed frames bridged; a longer gap ends the track
+  int min_length = 5;       // tracks with fewer points are dropped
+  int history = 8;          // points used for the prediction
+  void Validate() const;    // throws TrackingOptionError
 };
 
 struct TrackPoint {

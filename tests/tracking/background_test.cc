@@ -3,9 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 #include "test_util.h"
 #include "tracking/error.h"
@@ -41,10 +40,12 @@ TEST(Background, MedianMatchesBruteForce) {
       for (int y = 0; y < 9; ++y) {
         for (int x = 0; x < 11; ++x) {
           std::vector<double> v;
-          for (const cv::Mat& f : frames) v.push_back(depth == CV_8U ? f.at<unsigned char>(y, x) : f.at<unsigned short>(y, x));
+          for (const cv::Mat& f : frames)
+            v.push_back(depth == CV_8U ? f.at<unsigned char>(y, x) : f.at<unsigned short>(y, x));
           std::sort(v.begin(), v.end());
           const double med = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-          ASSERT_EQ(bg.image.at<float>(y, x), static_cast<float>(med)) << "n " << n << " at " << x << "," << y;
+          ASSERT_EQ(bg.image.at<float>(y, x), static_cast<float>(med))
+              << "n " << n << " at " << x << "," << y;
         }
       }
     }

@@ -5,9 +5,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "apps/render.h"
 #include "test_util.h"
@@ -48,8 +47,10 @@ struct Case {
 TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
   TempDir dir;
   // A valid small video to pair with bad options, and a video with nothing in it.
-  WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.004 + 0.8 * t; *y = 0.01; });
+  WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.004 + 0.8 * t;
+    *y = 0.01;
+  });
   RenderOptions o;
   o.trajectories = {dir / "traj.csv"};
   o.output = dir / "good.mkv";
@@ -75,11 +76,13 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
   }
   const std::string good = dir / "good.mkv";
   const std::vector<Case> cases = {
-      {"missing file", "--fps 2000 --scale 2e-4", dir / "missing.mkv", 1, "missing.mkv: no such file"},
+      {"missing file", "--fps 2000 --scale 2e-4", dir / "missing.mkv", 1,
+       "missing.mkv: no such file"},
       {"corrupt video", "--fps 2000 --scale 2e-4", dir / "corrupt.mkv", 1, "corrupt.mkv: "},
       {"empty file", "--fps 2000 --scale 2e-4", dir / "zero.mkv", 1, "zero.mkv: file is empty"},
       {"empty folder", "--fps 2000 --scale 2e-4", dir / "nothing", 1, "empty sequence"},
-      {"frames of different sizes", "--fps 2000 --scale 2e-4", dir / "sizes", 1, "frames of different sizes"},
+      {"frames of different sizes", "--fps 2000 --scale 2e-4", dir / "sizes", 1,
+       "frames of different sizes"},
       {"no seed", "--fps 2000 --scale 2e-4", dir / "empty_scene.mkv", 1, "no seed found"},
       {"negative scale", "--fps 2000 --scale -1", good, 1, "--scale = -1"},
       {"zero scale", "--fps 2000 --scale 0", good, 1, "--scale"},
@@ -90,12 +93,15 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
        "calibration distance = -2"},
       {"roi outside", "--fps 2000 --scale 2e-4 --roi 100 0 64 64", good, 1, "--roi"},
       {"sequence without fps", "--scale 2e-4", dir / "sizes", 1, "--fps"},
-      {"bad polarity", "--fps 2000 --scale 2e-4 --polarity sideways", good, 1, "--polarity = sideways"},
-      {"frame range", "--fps 2000 --scale 2e-4 --first-frame 10 --last-frame 5", good, 1, "--last-frame = 5"},
-      {"range past the end", "--fps 2000 --scale 2e-4 --first-frame 5000", good, 1, "no frame in the range"},
+      {"bad polarity", "--fps 2000 --scale 2e-4 --polarity sideways", good, 1,
+       "--polarity = sideways"},
+      {"frame range", "--fps 2000 --scale 2e-4 --first-frame 10 --last-frame 5", good, 1,
+       "--last-frame = 5"},
+      {"range past the end", "--fps 2000 --scale 2e-4 --first-frame 5000", good, 1,
+       "no frame in the range"},
       {"unknown option", "--fps 2000 --scale 2e-4 --frobnicate", good, 2, "frobnicate"},
-      {"scale and points", "--fps 2000 --scale 2e-4 --calib-points 0 0 1 1 --calib-distance 1", good, 2,
-       "excludes"},
+      {"scale and points", "--fps 2000 --scale 2e-4 --calib-points 0 0 1 1 --calib-distance 1",
+       good, 2, "excludes"},
       {"not a number", "--fps fast --scale 2e-4", good, 2, "fast"},
   };
   for (const Case& c : cases) {
@@ -110,15 +116,18 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
     std::filesystem::remove_all(out);
   }
   // The good video passes with the same command shape, so the table tests what it says.
-  const ExeRun ok = Disctrack(dir, "'" + good + "' --out '" + (dir / "out") + "' --fps 2000 --scale 2e-4");
+  const ExeRun ok =
+      Disctrack(dir, "'" + good + "' --out '" + (dir / "out") + "' --fps 2000 --scale 2e-4");
   EXPECT_EQ(ok.code, 0) << ok.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "out/track_001.csv"));
 }
 
 TEST(BadInput, AFailedRunKeepsThePreviousGoodOutput) {
   TempDir dir;
-  WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.004 + 0.8 * t; *y = 0.01; });
+  WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.004 + 0.8 * t;
+    *y = 0.01;
+  });
   RenderOptions o;
   o.trajectories = {dir / "traj.csv"};
   o.output = dir / "good.mkv";
@@ -128,9 +137,13 @@ TEST(BadInput, AFailedRunKeepsThePreviousGoodOutput) {
   o.radius_m = 6e-4;
   RunRender(o);
   const std::string out = dir / "out";
-  ASSERT_EQ(Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out + "' --fps 2000 --scale 2e-4").code, 0);
+  ASSERT_EQ(
+      Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out + "' --fps 2000 --scale 2e-4")
+          .code,
+      0);
   const auto before = std::filesystem::file_size(out + "/track_001.csv");
-  const ExeRun bad = Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out + "' --fps 2000 --scale 2e-4 --threshold 1e6");
+  const ExeRun bad = Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out +
+                                        "' --fps 2000 --scale 2e-4 --threshold 1e6");
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.err.find("no seed found"), std::string::npos) << bad.err;
   EXPECT_EQ(std::filesystem::file_size(out + "/track_001.csv"), before);

@@ -42,7 +42,10 @@ std::vector<TrackTable> ReadTracks(const std::string& dir) {
 RenderOptions ModerateFlight(const TempDir& dir, const std::string& output) {
   // From before frame 0 to after the last frame, so every exposure is complete.
   WriteTrajectory(dir / "traj.csv", -0.002, 0.062, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.004 + 0.8 * t; *y = 0.008 + 0.3 * t - 4.9 * t * t; },
+                  [](double t, double* x, double* y) {
+                    *x = 0.004 + 0.8 * t;
+                    *y = 0.008 + 0.3 * t - 4.9 * t * t;
+                  },
                   {0.3, 0.2, std::sqrt(1 - 0.13)});
   RenderOptions o;
   o.trajectories = {dir / "traj.csv"};
@@ -76,7 +79,8 @@ TEST(Disctrack, CentroidRmsAtModerateNoise) {
   TempDir dir;
   RunRender(ModerateFlight(dir, dir / "flight.mkv"));
   std::ostringstream out, err;
-  const DisctrackResult r = RunDisctrack(TrackOptions(dir / "flight.mkv", dir / "tracks"), out, err);
+  const DisctrackResult r =
+      RunDisctrack(TrackOptions(dir / "flight.mkv", dir / "tracks"), out, err);
   ASSERT_EQ(r.tracks, 1) << out.str() << err.str();
   const auto tracks = ReadTracks(dir / "tracks");
   ASSERT_EQ(tracks.size(), 1u);
@@ -108,9 +112,9 @@ namespace {
 TEST(Disctrack, DragCoefficientOfARenderedFlight) {
   TempDir dir;
   FlightSpec spec = Preset("ruellia");
-  spec.model.disc.radius_m = 2e-3;     // 4 px at 0.5 mm/px
+  spec.model.disc.radius_m = 2e-3;  // 4 px at 0.5 mm/px
   spec.model.disc.thickness_m = 5e-4;
-  spec.model.disc.mass_kg = 4e-7;      // k_D about 0.9 /m: drag comparable to gravity
+  spec.model.disc.mass_kg = 4e-7;  // k_D about 0.9 /m: drag comparable to gravity
   spec.launch.speed_m_s = 3.0;
   spec.launch.beta_rad = 25 * kDegToRad;
   spec.launch.height_m = 0;
@@ -168,9 +172,10 @@ TEST(Disctrack, DragCoefficientOfARenderedFlight) {
   ko.window = 60;
   const Kinematics k_truth = EstimateKinematics(tt, tx, ty, ko);
   const Kinematics k_track = EstimateKinematics(mt, mx, my, ko);
-  std::cout << "k_D tracked " << k_track.k_d_per_m.value << " +- " << k_track.k_d_per_m.se << ", from truth "
-            << k_truth.k_d_per_m.value << ", model force " << k_model << " (1/m); error "
-            << 100 * (k_track.k_d_per_m.value / k_truth.k_d_per_m.value - 1) << " %\n";
+  std::cout << "k_D tracked " << k_track.k_d_per_m.value << " +- " << k_track.k_d_per_m.se
+            << ", from truth " << k_truth.k_d_per_m.value << ", model force " << k_model
+            << " (1/m); error " << 100 * (k_track.k_d_per_m.value / k_truth.k_d_per_m.value - 1)
+            << " %\n";
   EXPECT_GE(tt.size(), 230u);
   EXPECT_NEAR(k_track.k_d_per_m.value / k_truth.k_d_per_m.value, 1.0, 0.02);
   EXPECT_NEAR(k_truth.k_d_per_m.value / k_model, 1.0, 0.02);
@@ -184,10 +189,14 @@ TEST(Disctrack, DragCoefficientOfARenderedFlight) {
 
 TEST(Disctrack, TwoSeedsWhosePathsCross) {
   TempDir dir;
-  WriteTrajectory(dir / "a.csv", 0, 0.05, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.006 + 1.0 * t; *y = 0.006 + 0.4 * t; });
-  WriteTrajectory(dir / "b.csv", 0, 0.05, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.006 + 1.0 * t; *y = 0.026 - 0.4 * t; });
+  WriteTrajectory(dir / "a.csv", 0, 0.05, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.006 + 1.0 * t;
+    *y = 0.006 + 0.4 * t;
+  });
+  WriteTrajectory(dir / "b.csv", 0, 0.05, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.006 + 1.0 * t;
+    *y = 0.026 - 0.4 * t;
+  });
   RenderOptions o;
   o.trajectories = {dir / "a.csv", dir / "b.csv"};
   o.output = dir / "cross.mkv";
@@ -286,7 +295,8 @@ TEST(Disctrack, WrongContainerRateAndFpsOverride) {
   EXPECT_EQ(err.str(), "");
   EXPECT_NE(out.str().find("\"fps_source\": \"--fps\""), std::string::npos);
   // Launch speed hypot(0.8, 0.3) m/s with the right rate.
-  EXPECT_NEAR(std::stod(out.str().substr(out.str().find("\"launch_speed_m_s\"") + 20)), std::hypot(0.8, 0.3), 0.01);
+  EXPECT_NEAR(std::stod(out.str().substr(out.str().find("\"launch_speed_m_s\"") + 20)),
+              std::hypot(0.8, 0.3), 0.01);
   // Without --fps the container's rate is used, recorded and warned about.
   t.fps = 0;
   t.out_dir = dir / "tracks_container";
@@ -395,10 +405,14 @@ namespace {
 // gets its own clean track once they separate.
 TEST(Disctrack, SeedsLaunchedTogetherSplit) {
   TempDir dir;
-  WriteTrajectory(dir / "a.csv", -0.001, 0.05, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.004 + 1.0 * t; *y = 0.01 + 0.30 * t; });
-  WriteTrajectory(dir / "b.csv", -0.001, 0.05, 0.0005,
-                  [](double t, double* x, double* y) { *x = 0.004 + 1.0 * t; *y = 0.01 - 0.05 * t; });
+  WriteTrajectory(dir / "a.csv", -0.001, 0.05, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.004 + 1.0 * t;
+    *y = 0.01 + 0.30 * t;
+  });
+  WriteTrajectory(dir / "b.csv", -0.001, 0.05, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.004 + 1.0 * t;
+    *y = 0.01 - 0.05 * t;
+  });
   RenderOptions o;
   o.trajectories = {dir / "a.csv", dir / "b.csv"};
   o.output = dir / "split.mkv";
@@ -443,7 +457,6 @@ TEST(Disctrack, SeedsLaunchedTogetherSplit) {
     EXPECT_LT(worst, 0.3) << k;
   }
 }
-
 
 }  // namespace
 }  // namespace disc

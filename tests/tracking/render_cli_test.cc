@@ -24,13 +24,25 @@ std::vector<std::string> Args(std::vector<std::string> in) {
 
 TEST(RenderCli, ParsesOptionsAndRendersInItsCallback) {
   TempDir dir;
-  WriteTrajectory(dir / "t.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) { *x = 0.004 + t; *y = 0.004; });
+  WriteTrajectory(dir / "t.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) {
+    *x = 0.004 + t;
+    *y = 0.004;
+  });
   CLI::App app{"discsim"};
   CLI::App* sub = AddRenderCommand(app);
   const std::string seq = dir / "f_%03d.png";
-  app.parse(Args({"render", dir / "t.csv", "-o", seq, "--origin", "0", "30", "--scale", "2e-4", "--fps", "1000",
-                  "--height", "32", "--width", "64", "--noise", "0", "--bits", "16", "--seed", "5",
-                  "--drop-frames", "2,3"}));
+  app.parse(Args({"render",   dir / "t.csv",
+                  "-o",       seq,
+                  "--origin", "0",
+                  "30",       "--scale",
+                  "2e-4",     "--fps",
+                  "1000",     "--height",
+                  "32",       "--width",
+                  "64",       "--noise",
+                  "0",        "--bits",
+                  "16",       "--seed",
+                  "5",        "--drop-frames",
+                  "2,3"}));
   EXPECT_TRUE(sub->parsed());
   EXPECT_TRUE(std::filesystem::exists(dir / "f_010.png"));
   EXPECT_FALSE(std::filesystem::exists(dir / "f_011.png"));
@@ -43,11 +55,15 @@ TEST(RenderCli, ParsesOptionsAndRendersInItsCallback) {
 
 TEST(RenderCli, ErrorsPropagateOutOfParse) {
   TempDir dir;
-  WriteTrajectory(dir / "t.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) { *x = t; *y = 0; });
+  WriteTrajectory(dir / "t.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) {
+    *x = t;
+    *y = 0;
+  });
   CLI::App app{"discsim"};
   AddRenderCommand(app);
   // The callback runs inside app.parse(): the main's catch must surround it.
-  EXPECT_THROW(app.parse(Args({"render", dir / "t.csv", "-o", dir / "v.avi", "--fps", "5000"})), InvalidArgument);
+  EXPECT_THROW(app.parse(Args({"render", dir / "t.csv", "-o", dir / "v.avi", "--fps", "5000"})),
+               InvalidArgument);
   CLI::App app2{"discsim"};
   AddRenderCommand(app2);
   EXPECT_THROW(app2.parse(Args({"render", dir / "nope.csv", "-o", dir / "v.mkv"})), InputError);

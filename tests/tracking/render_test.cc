@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -24,7 +23,8 @@ void Moments(const cv::Mat& img, double bg, double* cx, double* cy, double* majo
   double s0 = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
   for (int y = 0; y < img.rows; ++y) {
     for (int x = 0; x < img.cols; ++x) {
-      const double w = (img.depth() == CV_16U ? img.at<unsigned short>(y, x) : img.at<unsigned char>(y, x)) - bg;
+      const double w =
+          (img.depth() == CV_16U ? img.at<unsigned short>(y, x) : img.at<unsigned char>(y, x)) - bg;
       s0 += w, sx += w * x, sy += w * y, sxx += w * x * x, syy += w * y * y, sxy += w * x * y;
     }
   }
@@ -41,8 +41,13 @@ TEST(Render, NoiseFreeImageMatchesTruth) {
   TempDir dir;
   // A tilted disc moving on a parabola, 16-bit so quantisation does not matter.
   const std::vector<double> n = {0.5, 0.3, std::sqrt(1 - 0.25 - 0.09)};
-  WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.001,
-                  [](double t, double* x, double* y) { *x = 0.01 + 1.0 * t; *y = 0.01 + 0.5 * t - 4.9 * t * t; }, n);
+  WriteTrajectory(
+      dir / "traj.csv", 0, 0.02, 0.001,
+      [](double t, double* x, double* y) {
+        *x = 0.01 + 1.0 * t;
+        *y = 0.01 + 0.5 * t - 4.9 * t * t;
+      },
+      n);
   RenderOptions o;
   o.trajectories = {dir / "traj.csv"};
   o.output = dir / "f_%03d.png";
@@ -62,8 +67,9 @@ TEST(Render, NoiseFreeImageMatchesTruth) {
   const auto truth = ReadTruth(dir / "truth.csv", 1);
   ASSERT_EQ(truth.size(), 21u);
   for (long f : {0L, 7L, 20L}) {
-    const cv::Mat img = cv::imread(dir / ("f_" + std::string(f < 10 ? "00" : "0") + std::to_string(f) + ".png"),
-                                   cv::IMREAD_ANYDEPTH);
+    const cv::Mat img =
+        cv::imread(dir / ("f_" + std::string(f < 10 ? "00" : "0") + std::to_string(f) + ".png"),
+                   cv::IMREAD_ANYDEPTH);
     ASSERT_EQ(img.depth(), CV_16U);
     double cx, cy, a, b, ang;
     Moments(img, std::round(0.1 * 65535), &cx, &cy, &a, &b, &ang);
@@ -82,8 +88,10 @@ TEST(Render, NoiseFreeImageMatchesTruth) {
 
 TEST(Render, MotionBlurCentroidIsTheExposureMean) {
   TempDir dir;
-  WriteTrajectory(dir / "traj.csv", 0, 0.01, 0.001,
-                  [](double t, double* x, double* y) { *x = 0.004 + 2.0 * t; *y = 0.01; });
+  WriteTrajectory(dir / "traj.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) {
+    *x = 0.004 + 2.0 * t;
+    *y = 0.01;
+  });
   RenderOptions o;
   o.trajectories = {dir / "traj.csv"};
   o.output = dir / "v.mkv";
@@ -116,7 +124,10 @@ TEST(Render, MotionBlurCentroidIsTheExposureMean) {
 
 TEST(Render, RejectsBadOptionsAndLeavesNothing) {
   TempDir dir;
-  WriteTrajectory(dir / "traj.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) { *x = t; *y = 0; });
+  WriteTrajectory(dir / "traj.csv", 0, 0.01, 0.001, [](double t, double* x, double* y) {
+    *x = t;
+    *y = 0;
+  });
   RenderOptions o;
   o.trajectories = {dir / "traj.csv"};
   o.output = dir / "v.avi";
@@ -135,7 +146,8 @@ TEST(Render, RejectsBadOptionsAndLeavesNothing) {
   o.exposure_s = 1.0;  // longer than a frame
   EXPECT_THROW(RunRender(o), InvalidArgument);
   int files = 0;
-  for (const auto& e : std::filesystem::directory_iterator(dir.path())) files += e.path().filename() != "traj.csv";
+  for (const auto& e : std::filesystem::directory_iterator(dir.path()))
+    files += e.path().filename() != "traj.csv";
   EXPECT_EQ(files, 0);
 }
 

@@ -71,12 +71,11 @@ inline std::map<long, TruthRow> ReadTruth(const std::string& path, int seed) {
   auto col = [&](const char* c) { return t.Column(c); };
   for (const auto& r : t.rows) {
     if (std::lround(r[col("seed")]) != seed) continue;
-    out[std::lround(r[col("frame")])] = {r[col("t_s")],           r[col("x_m")],
-                                         r[col("y_m")],           r[col("x_px")],
-                                         r[col("y_px")],          r[col("centroid_x_px")],
-                                         r[col("centroid_y_px")], r[col("semi_major_px")],
-                                         r[col("semi_minor_px")], r[col("angle_deg")],
-                                         r[col("visible")] > 0.5};
+    out[std::lround(r[col("frame")])] = {
+        r[col("t_s")],           r[col("x_m")],           r[col("y_m")],
+        r[col("x_px")],          r[col("y_px")],          r[col("centroid_x_px")],
+        r[col("centroid_y_px")], r[col("semi_major_px")], r[col("semi_minor_px")],
+        r[col("angle_deg")],     r[col("visible")] > 0.5};
   }
   return out;
 }
