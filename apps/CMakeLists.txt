@@ -4,6 +4,7 @@ add_library(disc_app_common
   common/track_csv.cc
   common/coefficients_json.cc
   common/plot.cc
+  fit_plots.cc
 )
 target_include_directories(disc_app_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_app_common PUBLIC disc_model nlohmann_json::nlohmann_json)

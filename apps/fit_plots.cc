@@ -1,0 +1,144 @@
+#include "apps/fit_plots.h"
+
+#include <cmath>
+#include <filesystem>
+#include <ostream>
+#include <sstream>
+
+#include "model/error.h"
+
+namespace disc {
+namespace {
+
+std::string F(double v) { return std::isfinite(v) ? FormatDouble(v) : "NaN"; }
+
+std::string Round(double v, int digits) {
+  std::ostringstream os;
+  os.precision(digits);
+  os << v;
+  return os.str();
+}
+
+std::string CoefficientLine(const nlohmann::json& fit) {
+  std::string s;
+  for (const char* k : {"C_D", "C_M", "e"}) {
+    const auto& c = fit.at("coefficients").at(k);
+    s += std::string(s.empty() ? "" : ", ") + k + " " + Round(c.at("value").get<double>(), 4);
+    if (c.contains("stderr") && c.at("stderr").is_number()) {
+      s += " ± " + Round(c.at("stderr").get<double>(), 2);
+    } else if (!c.value("fitted", false)) {
+      s += " (fixed)";
+    } else {
+      s += " (not identifiable)";
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<TrackTable>& residuals,
+                                 const std::string& prefix, const PlotOptions& opt,
+                                 std::ostream& log) {
+  if (residuals.empty()) throw InvalidArgument("--plot: no tracks to draw");
+  FigureWriter fw(prefix, opt);
+  const std::string coef = CoefficientLine(fit);
+  const std::string model = fit.value("model", std::string("?"));
+  // One data file with a block per track (gnuplot `index`), for the paths and the residuals.
+  std::ostringstream d;
+  d << "# one block per track (gnuplot index i): t_s x_obs_m y_obs_m x_pred_m y_pred_m "
+       "x_res_mm y_res_mm [z_obs_m z_pred_m z_res_mm]\n";
+  std::vector<std::string> names;
+  bool three_d = false;
+  for (std::size_t i = 0; i < residuals.size(); ++i) {
+    const TrackTable& t = residuals[i];
+    const bool z = t.HasColumn("z_obs_m");
+    three_d = three_d || z;
+    const auto ts = t.Values("t_s"), xo = t.Values("x_obs_m"), yo = t.Values("y_obs_m"),
+               xp = t.Values("x_pred_m"), yp = t.Values("y_pred_m"), xr = t.Values("x_res_m"),
+               yr = t.Values("y_res_m");
+    std::vector<double> zo, zp, zr;
+    if (z) {
+      zo = t.Values("z_obs_m");
+      zp = t.Values("z_pred_m");
+      zr = t.Values("z_res_m");
+    }
+    std::string name = std::filesystem::path(t.Meta("source", "track " + std::to_string(i + 1)))
+                           .filename()
+                           .string();
+    names.push_back(name);
+    d << "# track " << i + 1 << ": " << name << "\n";
+    for (std::size_t k = 0; k < ts.size(); ++k) {
+      d << F(ts[k]) << ' ' << F(xo[k]) << ' ' << F(yo[k]) << ' ' << F(xp[k]) << ' ' << F(yp[k])
+        << ' ' << F(1e3 * xr[k]) << ' ' << F(1e3 * yr[k]);
+      if (z) d << ' ' << F(zo[k]) << ' ' << F(zp[k]) << ' ' << F(1e3 * zr[k]);
+      d << '\n';
+    }
+    d << "\n\n";
+  }
+  const std::string data = d.str();
+  const std::string head = "set grid\nset key outside right top box opaque noenhanced\n";
+  std::string paths = "set title " + GnuplotText("Observed (points) and fitted (lines) paths, model " +
+                                                  model + "\n" + coef) +
+                      " noenhanced\n" + head + "set xlabel 'x (m)'\nset ylabel 'y (m)'\nplot ";
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const std::string idx = std::to_string(i), lc = "lc " + std::to_string(i + 1);
+    paths += std::string(i ? ", " : "") + "@DATA@ index " + idx + " using 2:3 with points pt 7 ps 0.6 " +
+             lc + " title " + GnuplotQuote(names[i] + " observed") + ", @DATA@ index " + idx +
+             " using 4:5 with lines lw 2 " + lc + " title " + GnuplotQuote(names[i] + " fitted");
+  }
+  fw.Write("paths", data, paths + "\n");
+  const int panels = three_d ? 3 : 2;
+  std::string res = "set multiplot layout " + std::to_string(panels) + ",1 title " +
+                    GnuplotText("Residuals (fitted - observed) over time\n" + coef) +
+                    " noenhanced\n" + head + "set xlabel 't (s)'\n";
+  const char* axis[3] = {"x", "y", "z"};
+  const int col[3] = {6, 7, 10};
+  for (int a = 0; a < panels; ++a) {
+    res += "set ylabel '" + std::string(axis[a]) + " residual (mm)'\nplot ";
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      res += std::string(i ? ", " : "") + "@DATA@ index " + std::to_string(i) + " using 1:" +
+             std::to_string(col[a]) + " with linespoints pt 7 ps 0.4 lc " + std::to_string(i + 1) +
+             " title " + GnuplotQuote(names[i]);
+    }
+    res += "\n";
+  }
+  fw.Write("residuals", data, res + "unset multiplot\n");
+  // Correlation of the fitted shared coefficients.
+  if (fit.contains("correlation") && fit.at("correlation").contains("matrix") &&
+      !fit.at("correlation").at("parameters").empty()) {
+    const auto& names_j = fit.at("correlation").at("parameters");
+    const auto& m = fit.at("correlation").at("matrix");
+    std::ostringstream c;
+    c << "# row col correlation  (parameters:";
+    for (const auto& n : names_j) c << ' ' << n.get<std::string>();
+    c << ")\n";
+    const std::size_t n = names_j.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = 0; j < n; ++j) {
+        c << i << ' ' << j << ' ' << F(m.at(i).at(j).is_number() ? m.at(i).at(j).get<double>() : NAN) << '\n';
+      }
+      c << '\n';
+    }
+    std::string tics;
+    for (std::size_t i = 0; i < n; ++i) {
+      tics += std::string(i ? ", " : "") + GnuplotQuote(names_j.at(i).get<std::string>()) + " " +
+              std::to_string(i);
+    }
+    std::string body = "set title " + GnuplotText("Correlation of the fitted coefficients\n" + coef) +
+                       " noenhanced\nset xtics (" + tics + ")\nset ytics (" + tics +
+                       ")\nset xrange [-0.5:" + std::to_string(n - 0.5) + "]\nset yrange [" +
+                       std::to_string(n - 0.5) + ":-0.5]\nset cbrange [-1:1]\nset cblabel "
+                       "'correlation'\nset palette defined (-1 '#2166ac', 0 'white', 1 '#b2182b')\n"
+                       "set size ratio -1\nunset key\n"
+                       "plot @DATA@ using 1:2:3 with image, @DATA@ using 1:2:(sprintf('%.3f', $3)) "
+                       "with labels font 'Sans,14'\n";
+    fw.Write("correlation", c.str(), body);
+  } else {
+    log << "discfit: note: no fitted coefficients with a covariance: correlation figure skipped\n";
+  }
+  if (!fw.gnuplot()) log << "discfit: warning: " << fw.MissingGnuplotNote() << "\n";
+  return fw.all_files();
+}
+
+}  // namespace disc
