@@ -678,6 +678,11 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
         q.orient.resize(1);
         q.spin.resize(1);
         InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
+        if (s == 1 && o.phi0_given) {
+          // A given phi0 is the backspin-side start; the opposite sense is -n = n(-alpha, phi +
+          // pi).
+          q.orient[0] = {-q.orient[0][0], q.orient[0][1] + kPi};
+        }
         const Outcome out = RunSolve(one, o, &q, su, pre, nullptr);
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;

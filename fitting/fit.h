@@ -67,7 +67,9 @@ struct FitOptions {
   OrientationMode orientation = OrientationMode::kAuto;
   SpinSense spin_sense = SpinSense::kBackspin;
   double alpha0_rad = 0.0;  // fixed value, or start (0.1° used when fitting from exactly 0)
-  bool phi0_given = false;  // false: phi0 from the spin sense (270° backspin, 90° topspin)
+  // false: phi0 from the spin sense (270° backspin, 90° topspin). With kBoth a given phi0 starts
+  // the first fit and its opposite, n(-alpha0, phi0 + 180°) = -n, the second.
+  bool phi0_given = false;
   double phi0_rad = 270.0 * kDegToRad;
   bool fit_spin = false;  // fit each track's spin rate
   // Robust loss per observed point, on the norm of its position residual, applied by iteratively
