@@ -1,5 +1,7 @@
 #include "apps/disctrack.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -9,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 #include <ostream>
 #include <regex>
 #include <sstream>
@@ -133,6 +136,54 @@ std::vector<unsigned char> QaPicture(const Background& bg, double full_scale,
   return png;
 }
 
+// Second pass over the range: each frame with every track's trail and current point, to a
+// temporary file beside `path` (renamed by the caller).
+void WriteQaVideo(FrameSource& src, const std::vector<Track>& tracks, long first, long frames,
+                  double full_scale, double fps, const std::string& tmp_path) {
+  cv::VideoWriter w;
+  if (!w.open(tmp_path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
+              std::min(fps, 1000.0), src.info().size, true)) {
+    throw TrackingError(tmp_path + ": cannot open an FFV1 video writer for --qa-video");
+  }
+  const cv::Scalar colors[] = {{0, 0, 255},   {0, 200, 0},   {255, 80, 0},  {0, 200, 255},
+                               {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {128, 0, 255}};
+  src.Rewind();
+  for (long i = 0; i < first; ++i) src.Skip();
+  cv::Mat frame, grey8, img;
+  std::vector<std::size_t> next(tracks.size(), 0);
+  for (long f = first; f < first + frames && src.Read(&frame); ++f) {
+    frame.convertTo(grey8, CV_8U, 255.0 / full_scale);
+    if (grey8.channels() == 1) {
+      cv::cvtColor(grey8, img, cv::COLOR_GRAY2BGR);
+    } else {
+      img = grey8;
+    }
+    for (std::size_t k = 0; k < tracks.size(); ++k) {
+      const auto& pts = tracks[k].points;
+      while (next[k] < pts.size() && pts[next[k]].frame <= f) ++next[k];
+      if (next[k] == 0 || pts.front().frame > f) continue;
+      const cv::Scalar c = colors[(tracks[k].id - 1) % 8];
+      std::vector<cv::Point> trail;
+      for (std::size_t i = 0; i < next[k]; ++i) {
+        trail.emplace_back(static_cast<int>(std::lround(pts[i].det.x_px)),
+                           static_cast<int>(std::lround(pts[i].det.y_px)));
+      }
+      cv::polylines(img, trail, false, c, 1, cv::LINE_AA);
+      if (pts[next[k] - 1].frame == f) {
+        cv::circle(img, trail.back(),
+                   static_cast<int>(std::max(3.0, pts[next[k] - 1].det.semi_major_px + 2)), c, 1,
+                   cv::LINE_AA);
+        cv::putText(img, std::to_string(tracks[k].id), trail.back() + cv::Point(6, -6),
+                    cv::FONT_HERSHEY_SIMPLEX, 0.45, c, 1, cv::LINE_AA);
+      }
+    }
+    cv::putText(img, "frame " + std::to_string(f), {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                {255, 255, 255}, 1, cv::LINE_AA);
+    w.write(img);
+  }
+  w.release();
+}
+
 nlohmann::json NumOrNull(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
@@ -213,6 +264,10 @@ void DisctrackOptions::Validate() const {
     bad("--fit-window", std::to_string(fit_window), "must be 0 or >= 5");
   if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) bad("--g", Num(g_m_s2), "must be >= 0");
   if (!(std::isfinite(rho_kg_m3) && rho_kg_m3 > 0)) bad("--rho", Num(rho_kg_m3), "must be > 0");
+  if (!qa_video.empty()) {
+    const std::string ext = fs::path(qa_video).extension().string();
+    if (ext != ".mkv" && ext != ".avi") bad("--qa-video", qa_video, "must end in .mkv or .avi");
+  }
   const int given = (mass_kg != 0) + (radius_m != 0) + (thickness_m != 0);
   if (given != 0 && given != 3) {
     bad("--mass/--radius/--thickness", Num(mass_kg) + "/" + Num(radius_m) + "/" + Num(thickness_m),
@@ -502,6 +557,25 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   std::vector<unsigned char> png;
   if (o.qa) png = QaPicture(bg, full_scale, tracks, all_dets, cal, roi);
 
+  // The annotated video goes to a temporary file first (the slow part that can still fail).
+  std::string qa_video_tmp;
+  struct RemoveOnExit {
+    std::string path;
+    ~RemoveOnExit() {
+      std::error_code ec;
+      if (!path.empty()) fs::remove(path, ec);
+    }
+  } qa_video_guard;
+  if (!o.qa_video.empty()) {
+    const fs::path vp(o.qa_video);
+    if (!vp.parent_path().empty()) EnsureDirectory(vp.parent_path().string());
+    qa_video_tmp = (vp.parent_path() / ("." + vp.stem().string() + ".tmp-" +
+                                        std::to_string(getpid()) + vp.extension().string()))
+                       .string();
+    qa_video_guard.path = qa_video_tmp;
+    WriteQaVideo(*src, tracks, o.first_frame, frames, full_scale, fps, qa_video_tmp);
+  }
+
   // Write: every track file atomically, then remove stale tracks of an earlier run.
   EnsureDirectory(o.out_dir);
   for (const auto& [name, tt] : tables) {
@@ -513,6 +587,13 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     const std::string qa_path = (fs::path(o.out_dir) / "qa.png").string();
     WriteFileAtomically(qa_path, std::string(png.begin(), png.end()));
     result.files.push_back(qa_path);
+  }
+  if (!o.qa_video.empty()) {
+    std::error_code ec;
+    fs::rename(qa_video_tmp, o.qa_video, ec);
+    if (ec) throw TrackingError(o.qa_video + ": cannot rename the finished video: " + ec.message());
+    qa_video_guard.path.clear();
+    result.files.push_back(o.qa_video);
   }
   const std::regex track_re("track_[0-9]{3,}\\.csv");
   std::error_code ec;

@@ -39,6 +39,8 @@ struct DisctrackOptions {
   double mass_kg = 0, radius_m = 0, thickness_m = 0;  // all three > 0: C_D and C_M too
   bool json = false;
   bool qa = true;  // write OUT_DIR/qa.png
+  std::string
+      qa_video;  // optional annotated video (.mkv or .avi, FFV1): every frame with the tracks
   std::string command_line;
   void Validate() const;  // throws TrackingOptionError naming the option
 };

@@ -96,6 +96,8 @@ int main(int argc, char** argv) {
   app.add_option("--radius", o.radius_m, "Seed radius r (m); C uses the edge-on area 2 r d");
   app.add_option("--thickness", o.thickness_m, "Seed thickness d (m)");
   app.add_flag("--json", o.json, "Print one JSON object instead of the text summary");
+  app.add_option("--qa-video", o.qa_video,
+                 "Also write an annotated video (FFV1 .mkv/.avi) of every frame");
   bool no_qa = false;
   app.add_flag("--no-qa", no_qa, "Do not write OUT/qa.png");
 

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <opencv2/videoio.hpp>
 #include <set>
 #include <sstream>
 
@@ -393,6 +394,16 @@ TEST(Disctrack, FrameRangeRotationAndFirstDetectionOrigin) {
   EXPECT_NEAR(last[2], -(last[5] - rows.front()[5]) * 2e-4, 1e-12);
   EXPECT_NEAR(last[3], -(last[4] - rows.front()[4]) * 2e-4, 1e-12);
   EXPECT_NE(tracks[0].Meta("origin_source").find("first detection"), std::string::npos);
+  // The annotated video has one frame per analysed frame.
+  t.qa_video = dir / "qa/annotated.mkv";
+  t.out_dir = dir / "tracks_video";
+  RunDisctrack(t, out, err);
+  cv::VideoCapture cap(t.qa_video, cv::CAP_FFMPEG);
+  ASSERT_TRUE(cap.isOpened());
+  cv::Mat f;
+  int n = 0;
+  while (cap.read(f)) ++n;
+  EXPECT_EQ(n, 61);
 }
 
 }  // namespace
