@@ -2,6 +2,15 @@
 // (uncompressed, as high-speed cameras store it) and as FFV1: decoding alone, and decoding plus
 // detection plus linking (RunDisctrack's tracking pass; the background scan is reported apart).
 // Run pinned to one core for the figures:  taskset -c 0 bench_tracking [frames] [dir]
+//
+// Measured 2026-12-13 on the shared 2-core build machine (load 3-4 from other builds, so +-40 %),
+// 1000 frames, one core:
+//   raw  decode only: OpenCV FFmpeg->BGR 0.60-1.15 ms/frame; raw packets 0.08-0.13 ms/frame
+//   raw  disctrack pass 0.23-0.33 ms/frame (detection+linking 0.12-0.19 ms/frame); end to end
+//        incl. background scan 1275-1910 frames/s; with --no-fast-raw 570-970 frames/s, detection+
+//        linking 18-21 % of the BGR decode time
+//   ffv1 decode only 10-18 ms/frame; detection+linking 1-2 % of it; end to end 36-50 frames/s (the
+//        background scan decodes the video once more), 63-89 frames/s with --background-span 100
 #include <chrono>
 #include <cmath>
 #include <filesystem>
