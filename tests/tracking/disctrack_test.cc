@@ -234,7 +234,10 @@ TEST(Disctrack, TwoSeedsWhosePathsCross) {
     EXPECT_GE(mine->rows.back()[0], 99);
     EXPECT_GE(mine->rows.size(), 85u);
     int n = 0;
-    EXPECT_LE(CentroidRms(*mine, truth, &n, 2), 0.2);
+    const double rms = CentroidRms(*mine, truth, &n, 2);
+    std::cout << "crossing seed " << seed << ": " << mine->rows.size() << " points, RMS " << rms
+              << " px (unmerged points)\n";
+    EXPECT_LE(rms, 0.2);
   }
 }
 
@@ -252,7 +255,10 @@ TEST(Disctrack, MissedFramesAreBridged) {
   for (long f : {30L, 31L, 32L, 33L, 60L}) EXPECT_EQ(frames.count(f), 0u) << f;
   for (long f : {0L, 29L, 34L, 59L, 61L, 120L}) EXPECT_EQ(frames.count(f), 1u) << f;
   int n = 0;
-  EXPECT_LE(CentroidRms(tracks[0], ReadTruth(dir / "gaps.truth.csv", 1), &n, -1), 0.05);
+  const double rms = CentroidRms(tracks[0], ReadTruth(dir / "gaps.truth.csv", 1), &n, -1);
+  std::cout << "missed frames: one track of " << tracks[0].rows.size() << " points, RMS " << rms
+            << " px\n";
+  EXPECT_LE(rms, 0.05);
 }
 
 TEST(Disctrack, SixteenBitPngSequence) {
@@ -271,7 +277,9 @@ TEST(Disctrack, SixteenBitPngSequence) {
   ASSERT_TRUE(ParseFiniteDouble(tracks[0].Meta("threshold"), &thr));
   EXPECT_GT(thr, 255);  // the 16-bit scale was kept, not reduced to 8 bit
   int n = 0;
-  EXPECT_LE(CentroidRms(tracks[0], ReadTruth(dir / "seq/truth.csv", 1), &n, -1), 0.05);
+  const double rms = CentroidRms(tracks[0], ReadTruth(dir / "seq/truth.csv", 1), &n, -1);
+  std::cout << "16-bit PNG sequence: RMS " << rms << " px over " << n << " frames\n";
+  EXPECT_LE(rms, 0.05);
   EXPECT_GE(n, 58);
   // The printf-pattern form reads the same frames.
   t.input = dir / "seq/f_%05d.png";
