@@ -72,8 +72,13 @@ CLI::App* AddRenderCommand(CLI::App& app) {
   sub->callback([o]() {
     const RenderSummary s = RunRender(*o);
     std::cout << "discsim render: " << s.frames << " frames, " << s.seeds << " seed(s) -> "
-              << s.output << " (container " << s.container_fps << " frames/s); truth " << s.truth
-              << "\n";
+              << s.output << " (container " << s.container_fps << " frames/s";
+    const std::string& out = s.output;
+    if (s.container_fps > 1000 && out.size() > 4 && out.compare(out.size() - 4, 4, ".mkv") == 0) {
+      std::cout
+          << "; Matroska keeps millisecond timestamps, so readers report 1000: track with --fps";
+    }
+    std::cout << "); truth " << s.truth << "\n";
   });
   return sub;
 }
