@@ -28,6 +28,24 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
+# The measured data shared with the project (../shared/data beside the checkout); read from
+# there by tests, never copied into the repository. Tests that need it skip, saying so, when
+# it cannot be found.
+set(DISC_SHARED_DATA_DIR "" CACHE PATH "Folder holding ruellia_seed_track_2000fps.csv")
+if(NOT DISC_SHARED_DATA_DIR)
+  foreach(candidate "${PROJECT_SOURCE_DIR}/../shared/data" "/work/shared/data")
+    if(EXISTS "${candidate}/ruellia_seed_track_2000fps.csv")
+      get_filename_component(DISC_SHARED_DATA_DIR "${candidate}" ABSOLUTE)
+      break()
+    endif()
+  endforeach()
+endif()
+if(DISC_SHARED_DATA_DIR)
+  message(STATUS "Shared measured data: ${DISC_SHARED_DATA_DIR}")
+else()
+  message(WARNING "Shared measured data not found (../shared/data): real-data tests will skip")
+endif()
+
 set(DISC_VERSION ${PROJECT_VERSION})
 add_compile_definitions(DISC_VERSION="${PROJECT_VERSION}")
 

@@ -53,7 +53,9 @@ TEST(TrackCsv, BadInputNamesFileAndLine) {
 }
 
 TEST(TrackCsv, ReadsTheRealSeedTrack) {
-  const TrackTable t = ReadTrackCsv("/work/shared/data/ruellia_seed_track_2000fps.csv");
+  if (std::string(DISC_SHARED_DATA_DIR).empty()) GTEST_SKIP() << "shared data not found";
+  const TrackTable t =
+      ReadTrackCsv(std::string(DISC_SHARED_DATA_DIR) + "/ruellia_seed_track_2000fps.csv");
   ValidateTrack(t, 10);
   EXPECT_EQ(t.rows.size(), 119u);  // 121 lines: one metadata line, the header
   EXPECT_EQ(t.columns.size(), 3u);
