@@ -8,7 +8,7 @@ target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_app_c
                       GTest::gtest_main)
 add_dependencies(fitting_tests discfit make_sample_tracks)
 target_compile_definitions(fitting_tests PRIVATE
-  DISC_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  DISC_SHARED_DATA_DIR="${DISC_SHARED_DATA_DIR}"
   DISC_SAMPLE_TRACKS_DIR="${PROJECT_SOURCE_DIR}/sample_tracks"
   DISCFIT_EXE="$<TARGET_FILE:discfit>"
   MAKE_SAMPLE_TRACKS_EXE="$<TARGET_FILE:make_sample_tracks>")
