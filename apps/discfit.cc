@@ -410,6 +410,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
           << "  " << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)")
           << "\n";
       if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
+      if (!t.start_note.empty()) out << "      start: " << t.start_note << "\n";
       if (t.spin_source == "fitted") {
         out << "      spin fitted: " << Fmt(t.spin_hz, 5) << " +- "
             << (t.spin_stderr_hz >= 0 ? Fmt(t.spin_stderr_hz, 3) : std::string("?")) << " Hz\n";
@@ -488,6 +489,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                {"ballistic", BallisticJson(t.ballistic)}};
     if (t.spin_stderr_hz >= 0) tj["spin_stderr_hz"] = t.spin_stderr_hz;
     if (!t.spin_sense_note.empty()) tj["spin_sense_note"] = t.spin_sense_note;
+    if (!t.start_note.empty()) tj["start_note"] = t.start_note;
     if (!res_paths.empty()) tj["residuals_csv"] = res_paths[i];
     tracks_json.push_back(tj);
   }

@@ -135,6 +135,7 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
   const std::size_t w = std::clamp<std::size_t>(n / 2, 9, 61);
   const std::size_t stride = std::max<std::size_t>(1, w / 4);
   std::vector<double> kd, km, speeds;
+  double phi_c = 0, phi_s = 0, phi_w = 0;
   const Eigen::Vector3d g(0, -air.g_m_s2, 0);
   for (std::size_t i0 = 0; i0 + w <= n; i0 += stride) {
     const double tc = 0.5 * (t_s[i0] + t_s[i0 + w - 1]);
@@ -156,6 +157,15 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
     const Eigen::Vector3d m_dir = axis.cross(u);
     double a_perp = perp.norm();
     if (perp.dot(m_dir) < 0) a_perp = -a_perp;
+    if (perp.norm() > 0) {
+      const Eigen::Vector3d n_est = u.cross(perp).normalized();
+      double alpha_w = 0, phi = 0;
+      AnglesFromNormal(v, n_est, &alpha_w, &phi);
+      const double w_perp = perp.norm();
+      phi_c += w_perp * std::cos(phi);
+      phi_s += w_perp * std::sin(phi);
+      phi_w += w_perp;
+    }
     kd.push_back(a_par / (speed * speed));
     km.push_back(a_perp / (speed * speed));
     speeds.push_back(speed);
@@ -176,6 +186,11 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
   const double area = 2.0 * disc.radius_m * disc.thickness_m;
   b.c_d = 2.0 * disc.mass_kg * b.k_d_per_m / (air.rho_kg_m3 * area);
   b.c_m = 2.0 * disc.mass_kg * b.k_m_per_m / (air.rho_kg_m3 * area);
+  if (phi_w > 0 && std::hypot(phi_c, phi_s) > 0.5 * phi_w) {
+    b.phi_valid = true;
+    b.phi_magnus_rad = std::atan2(phi_s, phi_c);
+    if (b.phi_magnus_rad < 0) b.phi_magnus_rad += 2.0 * kPi;
+  }
   b.valid = std::isfinite(b.c_d) && std::isfinite(b.c_m);
   if (!b.valid) b.note = "non-finite ballistic estimate";
   return b;

@@ -39,6 +39,11 @@ struct BallisticEstimate {
   int windows = 0;
   double noise_m = 0;  // robust residual scale of the position fits (tracking-noise estimate)
   Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();  // at t_s[0]
+  // Spin-axis azimuth suggested by the direction of the acceleration across the velocity, read
+  // as Magnus force with C_M > 0 (n ~ v × a_perp, MODEL.md §14.2 at alpha 0), in the V-aligned
+  // axes at v0 (MODEL.md §14.1). Valid when the windows agree (circular mean resultant > 0.5).
+  bool phi_valid = false;
+  double phi_magnus_rad = 0;
 };
 
 // `spin_axis_sign`: +1 for backspin, -1 for topspin: k_M is counted positive along n × v with n

@@ -651,7 +651,58 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     InitTrackParams(tracks[i], ball[i], o, setup[i], &p.x0[i], &p.orient[i], &p.spin[i]);
   }
 
-  std::vector<std::string> sense_notes(nt), spin_notes(nt);
+  std::vector<std::string> sense_notes(nt), spin_notes(nt), start_notes(nt);
+  // Orientation start of tracks whose orientation is fitted (MODEL.md §14.7: flights are
+  // sensitive to it, and a start far from the truth can end in a local minimum). Each track is
+  // first fitted alone from the default start (e held); when its residual scale
+  // stays above twice the tracking-noise estimate, a multi-start over phi0 (the default + 90,
+  // 180, 270 degrees, and the azimuth of the cross-velocity acceleration) and alpha0 (start,
+  // 20 degrees) keeps the best.
+  std::vector<double> phi_override(nt, std::nan(""));
+  for (std::size_t i = 0; i < nt; ++i) {
+    if (!setup[i].orientation_fitted || o.phi0_given) continue;
+    const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
+    auto prefit = [&](double alpha, double phi, Params* q) {
+      q->c_d = res.start.c_d;
+      q->c_m = res.start.c_m;
+      q->e = res.start.e;
+      q->x0 = {p.x0[i]};
+      q->orient = {{alpha, phi}};
+      q->spin = {p.spin[i]};
+      const Outcome out =
+          RunSolve({tracks[i]}, o, q, {setup[i]}, {free[0], free[1], false}, nullptr);
+      return std::isfinite(out.summary.final_cost) ? out.summary.final_cost : HUGE_VAL;
+    };
+    Params best;
+    const double cost0 = prefit(p.orient[i][0], p.orient[i][1], &best);
+    const double sigma0 = std::sqrt(2.0 * cost0 / std::max(m - 8.0, 1.0));
+    if (!(ball[i].noise_m > 0) || sigma0 <= 2.0 * ball[i].noise_m) continue;
+    double best_cost = cost0;
+    std::vector<double> phis;
+    for (int k = 1; k < 4; ++k) phis.push_back(p.orient[i][1] + k * kPi / 2);
+    if (ball[i].phi_valid) phis.push_back(ball[i].phi_magnus_rad);
+    for (double alpha : {p.orient[i][0], 20.0 * kDegToRad}) {
+      for (double phi : phis) {
+        Params q;
+        const double c = prefit(alpha, phi, &q);
+        if (c < best_cost) {
+          best_cost = c;
+          best = q;
+        }
+      }
+      phis.push_back(p.orient[i][1]);  // the default phi0 with the second alpha0
+    }
+    if (best_cost < cost0) {
+      start_notes[i] = "multi-start: the default start left residuals of " + Num(sigma0) +
+                       " m (tracking noise " + Num(ball[i].noise_m) +
+                       " m); started from alpha0 = " + Num(best.orient[0][0] / kDegToRad) +
+                       " deg, phi0 = " + Num(best.orient[0][1] / kDegToRad) + " deg (cost " +
+                       Num(best_cost) + " against " + Num(cost0) + ")";
+      phi_override[i] = best.orient[0][1];
+      p.x0[i] = best.x0[0];
+      p.orient[i] = best.orient[0];
+    }
+  }
   if (o.spin_sense == SpinSense::kBoth) {
     // Try both spin senses (MODEL.md §14.7). First each track alone; a track is decided when the
     // two fits differ by more than 9 in chi^2 (2 delta-cost / sigma^2). The undecided tracks then
@@ -678,7 +729,9 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
         q.orient.resize(1);
         q.spin.resize(1);
         InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
-        if (s == 1 && o.phi0_given) {
+        const bool override = !std::isnan(phi_override[i]);
+        if (override) q.orient[0] = p.orient[i];
+        if (s == 1 && (o.phi0_given || override)) {
           // A given phi0 is the backspin-side start; the opposite sense is -n = n(-alpha, phi +
           // pi).
           q.orient[0] = {-q.orient[0][0], q.orient[0][1] + kPi};
@@ -1075,6 +1128,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     }
     tf.spin_sense = setup[i].sense;
     tf.spin_sense_note = sense_notes[i];
+    tf.start_note = start_notes[i];
     tf.t0_s = t.t_s.front();
     tf.t_s = t.t_s;
     tf.observed = t.r_m;
@@ -1108,6 +1162,13 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     tf.rms_residual_m = std::sqrt(s2 / t.t_s.size());
     tf.n_downweighted = t.t_s.size() - n_in;
     tf.rms_inlier_residual_m = n_in ? std::sqrt(s2_in / n_in) : 0.0;
+    const double per_coord = tf.rms_inlier_residual_m / std::sqrt(static_cast<double>(tf.dims));
+    if (tf.ballistic.noise_m > 0 && per_coord > 2.0 * tf.ballistic.noise_m) {
+      res.notes.push_back("track " + t.name + ": residuals (" + Num(per_coord) +
+                          " m per coordinate) exceed twice the tracking-noise estimate (" +
+                          Num(tf.ballistic.noise_m) +
+                          " m): a local minimum, a model misfit or correlated tracking errors");
+    }
     sum2 += s2;
     npts += t.t_s.size();
     res.tracks.push_back(std::move(tf));

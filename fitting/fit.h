@@ -112,6 +112,7 @@ struct TrackFit {
   double spin_stderr_hz = -1;
   SpinSense spin_sense = SpinSense::kBackspin;  // the sense used (never kBoth)
   std::string spin_sense_note;                  // how it was chosen when tried both ways
+  std::string start_note;  // how the orientation start was chosen, when not the default
   double t0_s = 0;
   std::vector<double> t_s;
   std::vector<Eigen::Vector3d> observed, predicted;  // z = 0 for 2-D tracks

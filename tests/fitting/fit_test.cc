@@ -169,6 +169,31 @@ TEST(Fit, SpinRateFittedFromPrecession) {
   EXPECT_EQ(tf.spin_source, "fitted");
 }
 
+// A sidespin-like launch (phi0 = 200°) far from the backspin default start, over a whole
+// second of flight: the default start ends in a local minimum (alpha0 39°, C_M -0.10, residuals
+// 14x the noise, measured); the multi-start finds the truth.
+TEST(Fit, MultiStartEscapesTheLocalMinimumOfAFarOrientation) {
+  FlightSpec spec = SeedSpec(10.0, 40.0, 0.1, 200.0);
+  SyntheticTrackOptions so;
+  so.seed = 5;
+  so.has_z = true;
+  so.duration_s = 1.0;  // a whole flight, as discsim fly --trajectory writes it, plus noise
+  so.fps = 500;
+  so.noise_m = 1e-3;
+  const Track t = MakeSyntheticTrack(spec, so, "sidespin");
+  const FitResult r = FitTracks({t}, SeedOptions());
+  ASSERT_TRUE(r.converged);
+  std::printf("multi-start: %s\n", r.tracks[0].start_note.c_str());
+  EXPECT_NE(r.tracks[0].start_note.find("multi-start"), std::string::npos);
+  EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
+  EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
+  EXPECT_NEAR(r.residual_sigma_m, 1e-3, 0.15e-3);
+  // A whole second at up to 40° angle of attack determines e as well.
+  ASSERT_TRUE(r.e.identifiable) << r.e.note;
+  EXPECT_NEAR(r.e.value, kTrueE, 3 * r.e.std_error);
+  EXPECT_NEAR(std::remainder(r.tracks[0].phi0_rad / kDegToRad - 200.0, 360.0), 0.0, 5.0);
+}
+
 TEST(Fit, ThreeDTrackFitsOrientation) {
   const Track t = Synthetic(SeedSpec(12.0, 42.0, 3.0, 260.0), 11, true);
   const FitResult r = FitTracks({t}, SeedOptions());
