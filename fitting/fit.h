@@ -15,6 +15,20 @@
 // singular only when n is parallel to v0). phi0 near 270° is backspin, near 90° topspin; the spin
 // sense is the sign of n, which a video does not show.
 //
+// A 2-D track is taken as a flight in the camera plane: z0 = vz0 = 0 and, by default, the
+// orientation fixed at alpha0 = 0 with the spin axis normal to the plane (backspin or topspin);
+// out-of-plane motion is not observed and not modelled then.
+//
+// Procedure: ballistic estimates give the start (r0, v0 and, for fitted coefficients, C_D and
+// C_M); orientation-fitted tracks whose single-track fit from the default start leaves residuals
+// above twice the tracking-noise estimate get a multi-start over (alpha0, phi0); with
+// SpinSense::kBoth each track is fitted both ways and decided when delta chi^2 > 9, the rest
+// jointly; then the fit with e held (stage 1), a check whether e is determined there, and the full
+// fit. A fitted coefficient that has no effect on the predictions, lies in a null direction of the
+// column-scaled Jacobian, or has a relative standard error above max_relative_stderr is reported
+// not identifiable (with the reason) and held at its given value, and the rest is refitted.
+// The robust loss acts per point, by iteratively reweighted least squares.
+//
 // No Ceres type appears here: the solver can be swapped without touching callers.
 #pragma once
 
