@@ -193,6 +193,7 @@ std::string Slurp(const std::string& path) {
 
 TEST_F(DiscfitTest, CliSucceedsOnTheRealTrack) {
   const std::string real = std::string(DISC_SHARED_DATA_DIR) + "/ruellia_seed_track_2000fps.csv";
+  if (!std::ifstream(real)) GTEST_SKIP() << "shared measured data not found: " << real;
   const std::string cmd = std::string(DISCFIT_EXE) + " " + real + " -o " + P("real.json") +
                           " --loss huber --loss-scale 0.0005 >" + P("out.txt") + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(P("out.txt"));

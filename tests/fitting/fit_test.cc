@@ -344,8 +344,11 @@ TEST(Fit, BadOptionsAndTracksThrow) {
 
 // ------------------------------------------------------------------ the real measured track
 
+const std::string kRealTrack =
+    std::string(DISC_SHARED_DATA_DIR) + "/ruellia_seed_track_2000fps.csv";
+
 Track ReadRealTrack() {
-  const std::string path = std::string(DISC_SHARED_DATA_DIR) + "/ruellia_seed_track_2000fps.csv";
+  const std::string& path = kRealTrack;
   std::ifstream in(path);
   EXPECT_TRUE(in) << path;
   Track t;
@@ -367,6 +370,7 @@ Track ReadRealTrack() {
 // Its first samples are noisy (the seed leaving the fruit; the t = 0 point is 23 mm off any
 // smooth flight), so the fit uses the Huber loss at 0.5 mm.
 TEST(FitRealTrack, ConvergesFromAutomaticStartWithResidualsAtTrackingNoise) {
+  if (!std::ifstream(kRealTrack)) GTEST_SKIP() << "shared measured data not found: " << kRealTrack;
   const Track t = ReadRealTrack();
   ASSERT_EQ(t.t_s.size(), 119u);
   FitOptions o;
