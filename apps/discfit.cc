@@ -1,5 +1,7 @@
 #include "apps/discfit.h"
 
+#include "apps/fit_plots.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -266,6 +268,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       morph_given == 0   ? "preset " + o.preset + ": assumed, not measured with the tracks"
       : morph_given == 3 ? std::string("options")
                          : "options, the rest from preset " + o.preset;
+  if (!o.plot_prefix.empty()) o.plot.Validate();  // bad figure options stop before the fit
   fo.disc.Validate();  // an impossible morphology stops here, before anything is read or written
   fo.air.Validate();
   fo.fit_c_d = fo.fit_c_m = fo.fit_e = false;
@@ -537,42 +540,55 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                          {"time_utc", UtcNow()}};
   cf.extra = extra;
 
+  // Per-track residual tables: written as CSVs on request and drawn by --plot.
+  std::vector<TrackTable> residual_tables;
+  for (std::size_t i = 0; i < r.tracks.size(); ++i) {
+    const TrackFit& t = r.tracks[i];
+    TrackTable tab;
+    tab.SetMeta("tool", std::string("discfit ") + DISC_VERSION);
+    tab.SetMeta("source", t.name);
+    tab.SetMeta("model", FormulationName(fo.formulation));
+    tab.SetMeta("C_D", FormatDouble(r.c_d.value));
+    tab.SetMeta("C_M", FormatDouble(r.c_m.value));
+    tab.SetMeta("e", FormatDouble(r.e.value));
+    tab.SetMeta("rms_residual_m", FormatDouble(t.rms_residual_m));
+    tab.SetMeta("converged", r.converged ? "true" : "false");
+    const int d = t.dims;
+    const char* axes[3] = {"x", "y", "z"};
+    tab.columns.push_back("t_s");
+    for (const char* kind : {"obs", "pred", "res"}) {
+      for (int k = 0; k < d; ++k) tab.columns.push_back(std::string(axes[k]) + "_" + kind + "_m");
+    }
+    tab.columns.push_back("res_m");
+    const bool weighted = fo.loss != LossKind::kNone;
+    if (weighted) tab.columns.push_back("weight");
+    for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+      std::vector<double> row = {t.t_s[k]};
+      for (int a = 0; a < d; ++a) row.push_back(t.observed[k][a]);
+      for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a]);
+      for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a] - t.observed[k][a]);
+      row.push_back((t.predicted[k] - t.observed[k]).norm());
+      if (weighted) row.push_back(t.weight[k]);
+      tab.rows.push_back(row);
+    }
+    residual_tables.push_back(std::move(tab));
+  }
   if (!res_paths.empty()) {
     EnsureDirectory(o.residuals_dir);
-    for (std::size_t i = 0; i < r.tracks.size(); ++i) {
-      const TrackFit& t = r.tracks[i];
-      TrackTable tab;
-      tab.SetMeta("tool", std::string("discfit ") + DISC_VERSION);
-      tab.SetMeta("source", t.name);
-      tab.SetMeta("model", FormulationName(fo.formulation));
-      tab.SetMeta("C_D", FormatDouble(r.c_d.value));
-      tab.SetMeta("C_M", FormatDouble(r.c_m.value));
-      tab.SetMeta("e", FormatDouble(r.e.value));
-      tab.SetMeta("rms_residual_m", FormatDouble(t.rms_residual_m));
-      tab.SetMeta("converged", r.converged ? "true" : "false");
-      const int d = t.dims;
-      const char* axes[3] = {"x", "y", "z"};
-      tab.columns.push_back("t_s");
-      for (const char* kind : {"obs", "pred", "res"}) {
-        for (int k = 0; k < d; ++k) tab.columns.push_back(std::string(axes[k]) + "_" + kind + "_m");
-      }
-      tab.columns.push_back("res_m");
-      const bool weighted = fo.loss != LossKind::kNone;
-      if (weighted) tab.columns.push_back("weight");
-      for (std::size_t k = 0; k < t.t_s.size(); ++k) {
-        std::vector<double> row = {t.t_s[k]};
-        for (int a = 0; a < d; ++a) row.push_back(t.observed[k][a]);
-        for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a]);
-        for (int a = 0; a < d; ++a) row.push_back(t.predicted[k][a] - t.observed[k][a]);
-        row.push_back((t.predicted[k] - t.observed[k]).norm());
-        if (weighted) row.push_back(t.weight[k]);
-        tab.rows.push_back(row);
-      }
-      WriteTrackCsv(res_paths[i], tab);
+    for (std::size_t i = 0; i < residual_tables.size(); ++i) {
+      WriteTrackCsv(res_paths[i], residual_tables[i]);
     }
   }
   WriteCoefficientFile(o.output, cf);
   if (!o.quiet) out << "wrote " << o.output << "\n";
+  if (!o.plot_prefix.empty()) {
+    for (const std::string& f : PlotFit(ToJson(cf), residual_tables, o.plot_prefix, o.plot, err)) {
+      if (!o.quiet && f.size() > 4 && f.substr(f.size() - 3) != ".gp" &&
+          f.substr(f.size() - 4) != ".dat") {
+        out << "figure " << f << "\n";
+      }
+    }
+  }
   return 0;  // converged, or unconverged and kept on request
 }
 

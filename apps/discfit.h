@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/common/plot.h"
 #include "fitting/fit.h"
 
 namespace disc {
@@ -15,6 +16,8 @@ struct DiscfitOptions {
   std::vector<std::string> tracks;  // track CSV paths
   std::string output;               // coefficient JSON (required)
   std::string residuals_dir;        // per-track residual CSVs; empty: none
+  std::string plot_prefix;          // figures: paths, residuals, correlation (issue 4)
+  PlotOptions plot;
   // Input mapping: logical name -> source column, "t=time,x=x,y=y[,z=z]"; empty: t_s,x_m,y_m(,z_m).
   std::string columns;
   std::string units;          // "LENGTH[,TIME]", LENGTH in m|cm|mm, TIME in s|ms; empty: m,s

@@ -20,6 +20,11 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--residuals-dir", o.residuals_dir,
                  "write per-track residual CSVs (t, observed, predicted, residual) here");
+  app.add_option("--plot", o.plot_prefix,
+                 "draw figures PREFIX_paths/_residuals/_correlation.png (+ .dat data, .gp script)");
+  app.add_option("--plot-format", o.plot.format, "png, svg or pdf")->capture_default_str();
+  app.add_option("--plot-width", o.plot.width_px, "figure width (px)")->capture_default_str();
+  app.add_option("--plot-height", o.plot.height_px, "figure height (px)")->capture_default_str();
   app.add_option("--columns", o.columns,
                  "column mapping, e.g. t=time,x=x,y=y[,z=z] (default t_s,x_m,y_m[,z_m])");
   app.add_option("--units", o.units, "units of mapped columns: LENGTH[,TIME], m|cm|mm and s|ms");
@@ -37,8 +42,8 @@ int main(int argc, char** argv) {
       app.add_option("--spin-hz", spin, "spin rate of tracks without '# spin_hz:' metadata, Hz");
   auto* o_rho = app.add_option("--rho", rho, "air density, kg/m^3");
   app.add_option("--fit", o.fit, "coefficients to fit: any of C_D,C_M,e or none (rest fixed)");
-  auto* o_cd = app.add_option("--c-d", c_d, "C_D start (fitted) or value (fixed)");
-  auto* o_cm = app.add_option("--c-m", c_m, "C_M start (fitted) or value (fixed)");
+  auto* o_cd = app.add_option("--c-d,--cd", c_d, "C_D start (fitted) or value (fixed)");
+  auto* o_cm = app.add_option("--c-m,--cm", c_m, "C_M start (fitted) or value (fixed)");
   auto* o_e = app.add_option("--e", e_value, "e start (fitted) or value (fixed), 0 < e <= 1");
   bool no_ballistic = false;
   app.add_flag("--no-ballistic-start", no_ballistic,

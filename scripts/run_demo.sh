@@ -33,7 +33,8 @@ $B/disctrack "$OUT/video.mkv" --fps 2000 --scale 6e-4 --origin 40 600 --out "$OU
 echo "== 4. discfit (launch orientation fitted per track; Huber loss against tracking outliers"
 echo "   where two seeds' images touch)"
 $B/discfit "$OUT"/tracks/track_*.csv --preset ruellia --spin-hz 1040 -o "$OUT/fit.json" \
-    --orientation fit --loss huber --loss-scale 1e-4 --residuals-dir "$OUT/residuals"
+    --orientation fit --loss huber --loss-scale 1e-4 --residuals-dir "$OUT/residuals" \
+    --plot "$OUT/figures/fit"
 
 echo "== 5. dispersal range from 1 m, V0 10 m/s, beta0 40 deg, backspin"
 LAUNCH=(--preset ruellia --model vector --height 1 --speed 10 --beta-deg 40 --phi-deg 270 --json)

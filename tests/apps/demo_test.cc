@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <sstream>
 
 #include "apps/common/coefficients_json.h"
 #include "apps/common/plot.h"
@@ -36,7 +37,7 @@ TEST(Demo, PipelineRecoversTheCoefficientsAndDrawsEveryFigure) {
   EXPECT_TRUE(std::filesystem::exists(out / "video.mkv"));
   EXPECT_TRUE(std::filesystem::exists(out / "tracks" / "qa.png"));
   if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed: figures not drawn";
-  for (const char* name : {"flight_side", "flight_top", "flight_3d", "flight_accel",
+  for (const char* name : {"fit_paths", "fit_residuals", "fit_correlation", "flight_side", "flight_top", "flight_3d", "flight_accel",
                            "flight_angles", "sweep_range_map_spin500_h1",
                            "sweep_range_map_spin1000_h1", "sweep_range_map_spin1500_h1",
                            "sweep_best_phi", "sweep_range_vs_phi"}) {
@@ -45,6 +46,27 @@ TEST(Demo, PipelineRecoversTheCoefficientsAndDrawsEveryFigure) {
     EXPECT_TRUE(std::filesystem::exists(out / "figures" / (std::string(name) + ".gp"))) << name;
     EXPECT_TRUE(std::filesystem::exists(out / "figures" / (std::string(name) + ".dat"))) << name;
   }
+  // The fit figures' data: observed and fitted positions of every tracked point, and residuals
+  // (in mm) that are their difference.
+  std::ifstream in(out / "figures" / "fit_paths.dat");
+  std::string line;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    double t, xo, yo, xp, yp, xr, yr;
+    ASSERT_TRUE(ss >> t >> xo >> yo >> xp >> yp >> xr >> yr) << line;
+    EXPECT_NEAR(xr, 1e3 * (xp - xo), 1e-9);
+    EXPECT_NEAR(yr, 1e3 * (yp - yo), 1e-9);
+    ++rows;
+  }
+  int tracked = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out / "residuals")) {
+    std::ifstream r(e.path());
+    while (std::getline(r, line)) tracked += !line.empty() && line[0] != '#' && line[0] != 't';
+  }
+  EXPECT_EQ(rows, tracked);
+  EXPECT_GT(rows, 100);
 }
 
 }  // namespace
