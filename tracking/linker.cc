@@ -6,39 +6,26 @@
 #include <tuple>
 
 #include "tracking/error.h"
+#include "tracking/kinematics.h"
 
 namespace disc {
 namespace {
 
-// Least-squares polynomial (degree 0..2) through (s_i, v_i); returns its value at s.
+// Least-squares polynomial (degree 0..2) through (s_i, v_i); returns its value at s. A
+// degenerate set (too few distinct s) predicts the last value.
 double PolyPredict(const std::vector<double>& s, const std::vector<double>& v, int degree,
                    double at) {
-  const int m = degree + 1;
-  double a[3][4] = {};
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    double pw[3] = {1, s[i], s[i] * s[i]};
-    for (int r = 0; r < m; ++r) {
-      for (int c = 0; c < m; ++c) a[r][c] += pw[r] * pw[c];
-      a[r][m] += pw[r] * v[i];
+  try {
+    const std::vector<double> c = PolyFit(s, v, 0.0, degree);  // tracking/kinematics.h
+    double out = 0, p = 1;
+    for (double ci : c) {
+      out += ci * p;
+      p *= at;
     }
+    return out;
+  } catch (const TrackingOptionError&) {
+    return v.back();
   }
-  // Gauss-Jordan with partial pivoting on the small normal equations.
-  for (int c = 0; c < m; ++c) {
-    int piv = c;
-    for (int r = c + 1; r < m; ++r) {
-      if (std::fabs(a[r][c]) > std::fabs(a[piv][c])) piv = r;
-    }
-    for (int k = 0; k <= m; ++k) std::swap(a[c][k], a[piv][k]);
-    if (std::fabs(a[c][c]) < 1e-12) return v.back();
-    for (int r = 0; r < m; ++r) {
-      if (r == c) continue;
-      const double f = a[r][c] / a[c][c];
-      for (int k = c; k <= m; ++k) a[r][k] -= f * a[c][k];
-    }
-  }
-  double pw[3] = {1, at, at * at}, out = 0;
-  for (int r = 0; r < m; ++r) out += a[r][m] / a[r][r] * pw[r];
-  return out;
 }
 
 }  // namespace
