@@ -131,6 +131,23 @@ TEST(Figures, SweepMapsHoldTheSweepRanges) {
   EXPECT_EQ(testing::Slurp(dir / "again_best_phi.dat"), testing::Slurp(dir / "p_best_phi.dat"));
 }
 
+TEST(Figures, SvgAndPdfOnRequest) {
+  if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed";
+  const auto dir = testing::TempDir();
+  for (const char* fmt : {"svg", "pdf"}) {
+    const auto r = testing::Run(kExe + " fly --preset coaster --plot " + (dir / fmt).string() +
+                                    " --plot-format " + fmt, dir);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string pic = testing::Slurp(dir / (std::string(fmt) + "_side." + fmt));
+    if (std::string(fmt) == "svg") {
+      EXPECT_NE(pic.find("<svg"), std::string::npos);
+      EXPECT_NE(pic.find("width=\"1200\""), std::string::npos);
+    } else {
+      EXPECT_EQ(pic.substr(0, 5), "%PDF-");
+    }
+  }
+}
+
 TEST(Figures, BadPlotOptionsAreRefused) {
   const auto dir = testing::TempDir();
   auto r = testing::Run(kExe + " fly --plot " + (dir / "x").string() + " --plot-format jpg", dir);
