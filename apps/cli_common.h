@@ -4,9 +4,9 @@
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <fstream>
-#include <vector>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "model/error.h"
 
@@ -42,8 +42,9 @@ inline void ApplyConfigFile(CLI::App* sub, const std::string& path) {
     }
     CLI::Option* opt = sub->get_option_no_throw("--" + item.name);
     if (opt == nullptr || item.name == "config") {
-      throw InputError(path, 0, "unknown key '" + item.name + "' (keys are the long options of " +
-                                    sub->get_name() + ")");
+      throw InputError(
+          path, 0,
+          "unknown key '" + item.name + "' (keys are the long options of " + sub->get_name() + ")");
     }
     if (opt->count() > 0) continue;  // the command line wins
     try {

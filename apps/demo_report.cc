@@ -36,7 +36,8 @@ double Arg(const char* s, const char* what) {
 
 int main(int argc, char** argv) {
   if (argc != 7) {
-    std::fprintf(stderr, "usage: demo_report FIT.json C_D C_M E TRUE_FLIGHT.json FITTED_FLIGHT.json\n");
+    std::fprintf(stderr,
+                 "usage: demo_report FIT.json C_D C_M E TRUE_FLIGHT.json FITTED_FLIGHT.json\n");
     return 2;
   }
   try {
@@ -52,8 +53,8 @@ int main(int argc, char** argv) {
         std::printf("%-5s %10.4f %12.4f %12s %22s  fixed (%s)\n", names[i], truth[i], c.value, "-",
                     "-", c.note.c_str());
       } else if (!c.identifiable || c.std_error < 0) {
-        std::printf("%-5s %10.4f %12.4f %12s %22s  %s\n", names[i], truth[i],
-                    c.value, "-", "-", c.note.c_str());
+        std::printf("%-5s %10.4f %12.4f %12s %22s  %s\n", names[i], truth[i], c.value, "-", "-",
+                    c.note.c_str());
       } else {
         const double lo = c.value - 1.96 * c.std_error, hi = c.value + 1.96 * c.std_error;
         char interval[64];
@@ -64,7 +65,8 @@ int main(int argc, char** argv) {
     }
     const nlohmann::json a = ReadJson(argv[5]), b = ReadJson(argv[6]);
     const double ra = a.at("range_m").get<double>(), rb = b.at("range_m").get<double>();
-    std::printf("\npredicted dispersal range (%s):\n", a.at("parameters").at("model").get<std::string>().c_str());
+    std::printf("\npredicted dispersal range (%s):\n",
+                a.at("parameters").at("model").get<std::string>().c_str());
     std::printf("  with the true coefficients      %8.3f m  (flight time %.3f s)\n", ra,
                 a.at("flight_time_s").get<double>());
     std::printf("  with the fitted coefficients    %8.3f m  (flight time %.3f s)\n", rb,

@@ -1,7 +1,5 @@
 #include "apps/discfit.h"
 
-#include "apps/fit_plots.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +13,7 @@
 #include "apps/common/atomic_file.h"
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
+#include "apps/fit_plots.h"
 #include "model/error.h"
 
 namespace disc {

@@ -15,8 +15,8 @@ namespace disc {
 
 const std::vector<std::string>& OverrideNames() {
   static const std::vector<std::string> names = {
-      "phi-deg", "beta-deg", "alpha-deg", "azimuth-deg", "speed", "height", "spin-hz", "mass",
-      "radius",  "thickness", "cd",       "cm",          "e",     "rho",    "g"};
+      "phi-deg", "beta-deg",  "alpha-deg", "azimuth-deg", "speed", "height", "spin-hz", "mass",
+      "radius",  "thickness", "cd",        "cm",          "e",     "rho",    "g"};
   return names;
 }
 
@@ -33,22 +33,38 @@ FlightSpec BuildSpec(const SimSetup& s) {
     if (!std::isfinite(v)) {
       throw InvalidArgument("--" + name + " = " + std::to_string(v) + ": must be a finite number");
     }
-    if (name == "phi-deg") spec.launch.phi0_rad = v * kDegToRad;
-    else if (name == "beta-deg") spec.launch.beta_rad = v * kDegToRad;
-    else if (name == "alpha-deg") spec.launch.alpha0_rad = v * kDegToRad;
-    else if (name == "azimuth-deg") spec.launch.azimuth_rad = v * kDegToRad;
-    else if (name == "speed") spec.launch.speed_m_s = v;
-    else if (name == "height") spec.launch.height_m = v;
-    else if (name == "spin-hz") spec.model.disc.spin_hz = v;
-    else if (name == "mass") spec.model.disc.mass_kg = v;
-    else if (name == "radius") spec.model.disc.radius_m = v;
-    else if (name == "thickness") spec.model.disc.thickness_m = v;
-    else if (name == "cd") spec.model.coef.c_d = v;
-    else if (name == "cm") spec.model.coef.c_m = v;
-    else if (name == "e") spec.model.coef.e = v;
-    else if (name == "rho") spec.model.air.rho_kg_m3 = v;
-    else if (name == "g") spec.model.air.g_m_s2 = v;
-    else throw InvalidArgument("unknown parameter --" + name);
+    if (name == "phi-deg")
+      spec.launch.phi0_rad = v * kDegToRad;
+    else if (name == "beta-deg")
+      spec.launch.beta_rad = v * kDegToRad;
+    else if (name == "alpha-deg")
+      spec.launch.alpha0_rad = v * kDegToRad;
+    else if (name == "azimuth-deg")
+      spec.launch.azimuth_rad = v * kDegToRad;
+    else if (name == "speed")
+      spec.launch.speed_m_s = v;
+    else if (name == "height")
+      spec.launch.height_m = v;
+    else if (name == "spin-hz")
+      spec.model.disc.spin_hz = v;
+    else if (name == "mass")
+      spec.model.disc.mass_kg = v;
+    else if (name == "radius")
+      spec.model.disc.radius_m = v;
+    else if (name == "thickness")
+      spec.model.disc.thickness_m = v;
+    else if (name == "cd")
+      spec.model.coef.c_d = v;
+    else if (name == "cm")
+      spec.model.coef.c_m = v;
+    else if (name == "e")
+      spec.model.coef.e = v;
+    else if (name == "rho")
+      spec.model.air.rho_kg_m3 = v;
+    else if (name == "g")
+      spec.model.air.g_m_s2 = v;
+    else
+      throw InvalidArgument("unknown parameter --" + name);
   }
   if (!s.normal.empty()) {
     if (s.normal.size() != 3) throw InvalidArgument("--normal: expected three numbers nx ny nz");
@@ -75,8 +91,8 @@ std::string Num(double v) { return FormatDouble(v); }
 }  // namespace
 
 std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,
-                                                                const FlightSpec& spec,
-                                                                const IntegratorOptions& io) {
+                                                               const FlightSpec& spec,
+                                                               const IntegratorOptions& io) {
   const auto& d = spec.model.disc;
   const auto& c = spec.model.coef;
   const auto& a = spec.model.air;
@@ -117,15 +133,33 @@ namespace {
 
 TrackTable TrajectoryTable(const FlightResult& r) {
   TrackTable t;
-  t.columns = {"t_s",       "x_m",       "y_m",       "z_m",       "vx_m_s",    "vy_m_s",
-               "vz_m_s",    "nx",        "ny",        "nz",        "alpha_deg", "phi_deg",
-               "lift_x_N",  "lift_y_N",  "lift_z_N",  "drag_x_N",  "drag_y_N",  "drag_z_N",
+  t.columns = {"t_s",        "x_m",        "y_m",        "z_m",        "vx_m_s",    "vy_m_s",
+               "vz_m_s",     "nx",         "ny",         "nz",         "alpha_deg", "phi_deg",
+               "lift_x_N",   "lift_y_N",   "lift_z_N",   "drag_x_N",   "drag_y_N",  "drag_z_N",
                "magnus_x_N", "magnus_y_N", "magnus_z_N", "gravity_y_N"};
   for (const Sample& s : r.trajectory) {
-    t.rows.push_back({s.t_s, s.r.x(), s.r.y(), s.r.z(), s.v.x(), s.v.y(), s.v.z(), s.n.x(),
-                      s.n.y(), s.n.z(), s.alpha_rad / kDegToRad, s.phi_rad / kDegToRad,
-                      s.lift.x(), s.lift.y(), s.lift.z(), s.drag.x(), s.drag.y(), s.drag.z(),
-                      s.magnus.x(), s.magnus.y(), s.magnus.z(), s.gravity.y()});
+    t.rows.push_back({s.t_s,
+                      s.r.x(),
+                      s.r.y(),
+                      s.r.z(),
+                      s.v.x(),
+                      s.v.y(),
+                      s.v.z(),
+                      s.n.x(),
+                      s.n.y(),
+                      s.n.z(),
+                      s.alpha_rad / kDegToRad,
+                      s.phi_rad / kDegToRad,
+                      s.lift.x(),
+                      s.lift.y(),
+                      s.lift.z(),
+                      s.drag.x(),
+                      s.drag.y(),
+                      s.drag.z(),
+                      s.magnus.x(),
+                      s.magnus.y(),
+                      s.magnus.z(),
+                      s.gravity.y()});
   }
   return t;
 }
@@ -169,8 +203,8 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     t.metadata.emplace_back("landed", r.landed ? "yes" : "no");
     t.metadata.emplace_back("flight_time_s", Num(r.flight_time_s));
     t.metadata.emplace_back("range_m", Num(r.range_m));
-    t.metadata.emplace_back("sampling", o.times_s.empty() ? "every " + Num(o.dt_s) + " s"
-                                                          : "at --times");
+    t.metadata.emplace_back("sampling",
+                            o.times_s.empty() ? "every " + Num(o.dt_s) + " s" : "at --times");
     WriteTrackCsv(o.trajectory_csv, t);
   }
   std::vector<std::string> figures;
@@ -179,9 +213,9 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     std::ostringstream title;
     auto r6 = [](double v) { return Num(std::round(v * 1e6) / 1e6); };
     title << "model " << FormulationName(spec.formulation) << ", preset " << o.setup.preset
-          << ", phi0 " << r6(l.phi0_rad / kDegToRad) << " deg, beta0 "
-          << r6(l.beta_rad / kDegToRad) << " deg, spin " << r6(spec.model.disc.spin_hz)
-          << " Hz, V0 " << r6(l.speed_m_s) << " m/s, h " << r6(l.height_m) << " m";
+          << ", phi0 " << r6(l.phi0_rad / kDegToRad) << " deg, beta0 " << r6(l.beta_rad / kDegToRad)
+          << " deg, spin " << r6(spec.model.disc.spin_hz) << " Hz, V0 " << r6(l.speed_m_s)
+          << " m/s, h " << r6(l.height_m) << " m";
     figures = PlotFlight(r, spec.model.disc.mass_kg, title.str(), o.plot_prefix, o.plot, err);
   }
   if (o.json) {
@@ -222,8 +256,8 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     out << "  downrange     " << r.downrange_m << " m\n";
     out << "  lateral       " << r.lateral_m << " m\n";
     out << "  apex          " << r.apex_height_m << " m at t = " << r.apex_time_s << " s\n";
-    out << "  landing speed " << r.landing_velocity.norm() << " m/s  (vy "
-        << r.landing_velocity.y() << " m/s)\n";
+    out << "  landing speed " << r.landing_velocity.norm() << " m/s  (vy " << r.landing_velocity.y()
+        << " m/s)\n";
     out << "  landing alpha " << std::setprecision(2) << r.landing_alpha_rad / kDegToRad
         << " deg, phi " << r.landing_phi_rad / kDegToRad << " deg\n";
     out << "  cost          " << r.steps << " steps, " << r.rhs_evals << " RHS evaluations\n";
@@ -233,8 +267,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
       }
     }
     if (want_traj) {
-      out << "  trajectory    " << o.trajectory_csv << " (" << r.trajectory.size()
-          << " samples)\n";
+      out << "  trajectory    " << o.trajectory_csv << " (" << r.trajectory.size() << " samples)\n";
     }
   }
   if (!r.landed) err << "discsim fly: warning: " << r.status << "\n";

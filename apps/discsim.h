@@ -31,24 +31,24 @@ struct SimSetup {
   long max_steps = 200000;
 };
 
-FlightSpec BuildSpec(const SimSetup& s);                // throws InvalidArgument / InputError
+FlightSpec BuildSpec(const SimSetup& s);               // throws InvalidArgument / InputError
 IntegratorOptions BuildIntegrator(const SimSetup& s);  // throws InvalidArgument
 // Every effective parameter as (key, value) text, for file metadata and JSON.
 std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,
-                                                                const FlightSpec& spec,
-                                                                const IntegratorOptions& io);
+                                                               const FlightSpec& spec,
+                                                               const IntegratorOptions& io);
 // The names accepted in SimSetup::overrides.
 const std::vector<std::string>& OverrideNames();
 
 struct FlyOptions {
   SimSetup setup;
   bool json = false;
-  std::string trajectory_csv;  // write the sampled trajectory here (track CSV format)
-  double dt_s = 0.001;         // trajectory sample interval
+  std::string trajectory_csv;   // write the sampled trajectory here (track CSV format)
+  double dt_s = 0.001;          // trajectory sample interval
   std::vector<double> times_s;  // explicit sample times instead of dt_s (ascending)
-  std::string plot_prefix;     // figures PREFIX_side.png, ... (issue 4)
+  std::string plot_prefix;      // figures PREFIX_side.png, ... (issue 4)
   PlotOptions plot;
-  std::string command_line;    // recorded in outputs
+  std::string command_line;  // recorded in outputs
 };
 // Prints a summary (or JSON) on `out`. Returns the exit code: 0 landed or not landed within
 // t_max, 1 when the integration failed (message on `err`).

@@ -135,7 +135,9 @@ int main(int argc, char** argv) {
 
   disc::MergeOptions merge;
   CLI::App* merge_cmd = app.add_subcommand("merge", "Join the shards of a sweep into one file");
-  merge_cmd->add_option("shards", merge.inputs, "Shard files")->required()->check(CLI::ExistingFile);
+  merge_cmd->add_option("shards", merge.inputs, "Shard files")
+      ->required()
+      ->check(CLI::ExistingFile);
   merge_cmd->add_option("-o,--out", merge.out, "Output CSV")->capture_default_str();
 
 #ifdef DISC_HAVE_RENDER

@@ -37,7 +37,8 @@ std::string CoefficientLine(const nlohmann::json& fit) {
 
 }  // namespace
 
-std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<TrackTable>& residuals,
+std::vector<std::string> PlotFit(const nlohmann::json& fit,
+                                 const std::vector<TrackTable>& residuals,
                                  const std::string& prefix, const PlotOptions& opt,
                                  std::ostream& log) {
   if (residuals.empty()) throw InvalidArgument("--plot: no tracks to draw");
@@ -78,13 +79,15 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<Tr
   }
   const std::string data = d.str();
   const std::string head = "set grid\nset key outside right top box opaque noenhanced\n";
-  std::string paths = "set title " + GnuplotText("Observed (points) and fitted (lines) paths, model " +
-                                                  model + "\n" + coef) +
-                      " noenhanced\n" + head + "set xlabel 'x (m)'\nset ylabel 'y (m)'\nplot ";
+  std::string paths =
+      "set title " +
+      GnuplotText("Observed (points) and fitted (lines) paths, model " + model + "\n" + coef) +
+      " noenhanced\n" + head + "set xlabel 'x (m)'\nset ylabel 'y (m)'\nplot ";
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::string idx = std::to_string(i), lc = "lc " + std::to_string(i + 1);
-    paths += std::string(i ? ", " : "") + "@DATA@ index " + idx + " using 2:3 with points pt 7 ps 0.6 " +
-             lc + " title " + GnuplotQuote(names[i] + " observed") + ", @DATA@ index " + idx +
+    paths += std::string(i ? ", " : "") + "@DATA@ index " + idx +
+             " using 2:3 with points pt 7 ps 0.6 " + lc + " title " +
+             GnuplotQuote(names[i] + " observed") + ", @DATA@ index " + idx +
              " using 4:5 with lines lw 2 " + lc + " title " + GnuplotQuote(names[i] + " fitted");
   }
   fw.Write("paths", data, paths + "\n");
@@ -97,9 +100,9 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<Tr
   for (int a = 0; a < panels; ++a) {
     res += "set ylabel '" + std::string(axis[a]) + " residual (mm)'\nplot ";
     for (std::size_t i = 0; i < names.size(); ++i) {
-      res += std::string(i ? ", " : "") + "@DATA@ index " + std::to_string(i) + " using 1:" +
-             std::to_string(col[a]) + " with linespoints pt 7 ps 0.4 lc " + std::to_string(i + 1) +
-             " title " + GnuplotQuote(names[i]);
+      res += std::string(i ? ", " : "") + "@DATA@ index " + std::to_string(i) +
+             " using 1:" + std::to_string(col[a]) + " with linespoints pt 7 ps 0.4 lc " +
+             std::to_string(i + 1) + " title " + GnuplotQuote(names[i]);
     }
     res += "\n";
   }
@@ -116,7 +119,8 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<Tr
     const std::size_t n = names_j.size();
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = 0; j < n; ++j) {
-        c << i << ' ' << j << ' ' << F(m.at(i).at(j).is_number() ? m.at(i).at(j).get<double>() : NAN) << '\n';
+        c << i << ' ' << j << ' '
+          << F(m.at(i).at(j).is_number() ? m.at(i).at(j).get<double>() : NAN) << '\n';
       }
       c << '\n';
     }
@@ -125,10 +129,12 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<Tr
       tics += std::string(i ? ", " : "") + GnuplotQuote(names_j.at(i).get<std::string>()) + " " +
               std::to_string(i);
     }
-    std::string body = "set title " + GnuplotText("Correlation of the fitted coefficients\n" + coef) +
+    std::string body = "set title " +
+                       GnuplotText("Correlation of the fitted coefficients\n" + coef) +
                        " noenhanced\nset xtics (" + tics + ")\nset ytics (" + tics +
                        ")\nset xrange [-0.5:" + std::to_string(n - 0.5) + "]\nset yrange [" +
-                       std::to_string(n - 0.5) + ":-0.5]\nset cbrange [-1:1]\nset cblabel "
+                       std::to_string(n - 0.5) +
+                       ":-0.5]\nset cbrange [-1:1]\nset cblabel "
                        "'correlation'\nset palette defined (-1 '#2166ac', 0 'white', 1 '#b2182b')\n"
                        "set size ratio -1\nunset key\n"
                        "plot @DATA@ using 1:2:3 with image, @DATA@ using 1:2:(sprintf('%.3f', $3)) "

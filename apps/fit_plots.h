@@ -15,7 +15,8 @@ namespace disc {
 // `fit`: the coefficient JSON as discfit writes it (uses coefficients, tracks[].file and
 // correlation); `residuals`: one table per track with t_s, x_obs_m, y_obs_m[, z_obs_m],
 // x_pred_m, ..., x_res_m, ... (the residual CSV columns). Returns the files written.
-std::vector<std::string> PlotFit(const nlohmann::json& fit, const std::vector<TrackTable>& residuals,
+std::vector<std::string> PlotFit(const nlohmann::json& fit,
+                                 const std::vector<TrackTable>& residuals,
                                  const std::string& prefix, const PlotOptions& opt,
                                  std::ostream& log);
 

@@ -15,7 +15,6 @@ namespace {
 
 std::string F(double v) { return std::isfinite(v) ? FormatDouble(v) : "NaN"; }
 
-
 std::string Common(const std::string& title) {
   return "set title " + GnuplotText(title) +
          " noenhanced\nset grid\nset key outside right top box opaque\n"
@@ -24,9 +23,9 @@ std::string Common(const std::string& title) {
 
 }  // namespace
 
-std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg,
-                                    const std::string& title, const std::string& prefix,
-                                    const PlotOptions& opt, std::ostream& log) {
+std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg, const std::string& title,
+                                    const std::string& prefix, const PlotOptions& opt,
+                                    std::ostream& log) {
   if (r.trajectory.size() < 2) throw InvalidArgument("--plot: the flight has no trajectory");
   FigureWriter fw(prefix, opt);
   std::ostringstream d;
@@ -42,9 +41,10 @@ std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg,
       << ' ' << F(s.phi_rad * 180 / kPi) << '\n';
   }
   const std::string data = d.str();
-  const std::string land = r.landed ? "landed after " + FormatDouble(std::round(r.flight_time_s * 1e4) / 1e4) +
-                                          " s, range " + FormatDouble(std::round(r.range_m * 1e4) / 1e4) + " m"
-                                    : "did not land: " + r.status;
+  const std::string land =
+      r.landed ? "landed after " + FormatDouble(std::round(r.flight_time_s * 1e4) / 1e4) +
+                     " s, range " + FormatDouble(std::round(r.range_m * 1e4) / 1e4) + " m"
+               : "did not land: " + r.status;
   fw.Write("side", data,
            Common("Side view\n" + title + "\n" + land) +
                "set xlabel 'downrange x (m)'\nset ylabel 'height y (m)'\n"
@@ -74,7 +74,8 @@ std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg,
   acc += "unset multiplot\n";
   fw.Write("accel", data, acc);
   fw.Write("angles", data,
-           "set multiplot layout 2,1 title " + GnuplotText("Orientation of the spin axis\n" + title) +
+           "set multiplot layout 2,1 title " +
+               GnuplotText("Orientation of the spin axis\n" + title) +
                " noenhanced\nset grid\nset xlabel 't (s)'\nset key off\n"
                "set ylabel 'alpha (deg)'\nplot @DATA@ using 1:17 w l lw 2 lc rgb '#9467bd'\n"
                "set ylabel 'phi (deg)'\nplot @DATA@ using 1:18 w l lw 2 lc rgb '#8c564b'\n"
@@ -100,13 +101,14 @@ SweepData LoadSweep(const std::string& path) {
   SweepData s;
   s.model = t.Meta("model");
   s.preset = t.Meta("preset");
-  s.coefficients = "C_D " + t.Meta("c_d", "?") + ", C_M " + t.Meta("c_m", "?") + ", e " +
-                   t.Meta("e", "?");
+  s.coefficients =
+      "C_D " + t.Meta("c_d", "?") + ", C_M " + t.Meta("c_m", "?") + ", e " + t.Meta("e", "?");
   std::set<double> h, p, w, b, v;
   const int ih = t.Column("height_m"), ip = t.Column("phi0_deg"), iw = t.Column("spin_hz"),
             ib = t.Column("beta0_deg"), iv = t.Column("speed_m_s"), il = t.Column("landed"),
             ir = t.Column("range_m");
-  if (std::min({ih, ip, iw, ib, iv, il, ir}) < 0) throw InputError(path, 0, "missing sweep columns");
+  if (std::min({ih, ip, iw, ib, iv, il, ir}) < 0)
+    throw InputError(path, 0, "missing sweep columns");
   for (const auto& row : t.rows) {
     h.insert(row[ih]);
     p.insert(row[ip]);
@@ -152,13 +154,14 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
       d << "# phi0_deg beta0_deg range_m  (spin " << F(w) << " Hz, height " << F(h_map)
         << " m, speed " << F(speed) << " m/s)\n";
       for (double p : s.phis) {
-        for (double b : s.betas) d << F(p) << ' ' << F(b) << ' ' << F(Get(s, h_map, p, w, b, speed)) << '\n';
+        for (double b : s.betas)
+          d << F(p) << ' ' << F(b) << ' ' << F(Get(s, h_map, p, w, b, speed)) << '\n';
         d << '\n';
       }
       const std::string name = "range_map_spin" + FormatDouble(w) + "_h" + FormatDouble(h_map);
       fw.Write(name, d.str(),
-               Common("Range over launch orientation and angle: spin " + F(w) + " Hz, h = " +
-                      F(h_map) + " m (" + who + ")") +
+               Common("Range over launch orientation and angle: spin " + F(w) +
+                      " Hz, h = " + F(h_map) + " m (" + who + ")") +
                    "set xlabel 'phi_0 (deg)'\nset ylabel 'beta_0 (deg)'\n"
                    "set cblabel 'range (m)'\nset view map\nset pm3d map interpolate 0,0\n"
                    "set autoscale fix\n"
@@ -192,15 +195,17 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
     }
     std::string body = Common("Range-maximising phi0, h = " + F(h_best) + " m (" + who + ")");
     if (s.betas.size() >= 2 && s.spins.size() >= 2) {
-      body += "set xlabel 'beta_0 (deg)'\nset ylabel 'spin (Hz)'\nset cblabel 'best phi_0 (deg)'\n"
-              "set view map\nset pm3d map\nset autoscale fix\nset contour base\n"
-              "set cntrparam levels 8\nset cntrlabel onecolor\n"
-              "set palette rgb 30,31,32\nset key off\n"
-              "splot @DATA@ using 1:2:3 with pm3d notitle, @DATA@ using 1:2:3 with lines "
-              "lc rgb 'black' nosurface notitle\n";
+      body +=
+          "set xlabel 'beta_0 (deg)'\nset ylabel 'spin (Hz)'\nset cblabel 'best phi_0 (deg)'\n"
+          "set view map\nset pm3d map\nset autoscale fix\nset contour base\n"
+          "set cntrparam levels 8\nset cntrlabel onecolor\n"
+          "set palette rgb 30,31,32\nset key off\n"
+          "splot @DATA@ using 1:2:3 with pm3d notitle, @DATA@ using 1:2:3 with lines "
+          "lc rgb 'black' nosurface notitle\n";
     } else {
-      body += "set xlabel 'beta_0 (deg)'\nset ylabel 'best phi_0 (deg)'\n"
-              "plot @DATA@ using 1:3 with linespoints lw 2 title 'best phi_0'\n";
+      body +=
+          "set xlabel 'beta_0 (deg)'\nset ylabel 'best phi_0 (deg)'\n"
+          "plot @DATA@ using 1:3 with linespoints lw 2 title 'best phi_0'\n";
     }
     fw.Write("best_phi", d.str(), body);
   }

@@ -51,10 +51,9 @@ struct Grid {
   }
 };
 
-const char* const kColumns[] = {"index",  "phi0_deg", "beta0_deg",  "spin_hz",
-                                "height_m", "speed_m_s", "landed",   "flight_time_s",
-                                "range_m",  "downrange_m", "lateral_m", "apex_height_m",
-                                "status"};
+const char* const kColumns[] = {
+    "index",         "phi0_deg", "beta0_deg",   "spin_hz",   "height_m",      "speed_m_s", "landed",
+    "flight_time_s", "range_m",  "downrange_m", "lateral_m", "apex_height_m", "status"};
 constexpr int kNumColumns = 13;
 
 Grid MakeGrid(const SweepOptions& o, const FlightSpec& base) {
@@ -178,8 +177,12 @@ std::string Duration(double s) {
 class Progress {
  public:
   Progress(long total, bool enabled, std::ostream& err)
-      : total_(total), enabled_(enabled), tty_(isatty(2)), err_(err),
-        start_(std::chrono::steady_clock::now()), last_(start_) {}
+      : total_(total),
+        enabled_(enabled),
+        tty_(isatty(2)),
+        err_(err),
+        start_(std::chrono::steady_clock::now()),
+        last_(start_) {}
   void Update(long done, bool final = false) {
     if (!enabled_) return;
     const auto now = std::chrono::steady_clock::now();
@@ -212,8 +215,7 @@ class Progress {
 // Writes the finished sweep: rows sorted by index, atomically; then the best-phi summary.
 void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vector<double>> rows,
             std::ostream& out) {
-  std::sort(rows.begin(), rows.end(),
-            [](const auto& a, const auto& b) { return a[0] < b[0]; });
+  std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a[0] < b[0]; });
   {
     AtomicFile f(out_path);
     for (const auto& kv : meta) f.stream() << "# " << kv.first << ": " << kv.second << "\n";
@@ -248,8 +250,9 @@ void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vect
   for (const auto& [key, v] : best) {
     const auto [spin, h, speed, beta] = key;
     f.stream() << FormatDouble(beta) << "," << FormatDouble(spin) << "," << FormatDouble(h) << ","
-               << FormatDouble(speed) << "," << (std::isnan(v.second) ? "nan" : FormatDouble(v.second))
-               << "," << FormatDouble(v.first) << "," << failures[key] << "\n";
+               << FormatDouble(speed) << ","
+               << (std::isnan(v.second) ? "nan" : FormatDouble(v.second)) << ","
+               << FormatDouble(v.first) << "," << failures[key] << "\n";
     if (v.first > top) {
       top = v.first;
       top_phi = v.second;
@@ -302,8 +305,10 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   }
   Meta identity = IdentityMeta(grid, fixed);
   identity.emplace_back("shard", std::to_string(shard_k) + "/" + std::to_string(shard_n));
-  Meta meta = {{"format", "discflight-sweep 1"}, {"tool", "discsim sweep"},
-               {"version", DISC_VERSION}, {"command", o.command_line}};
+  Meta meta = {{"format", "discflight-sweep 1"},
+               {"tool", "discsim sweep"},
+               {"version", DISC_VERSION},
+               {"command", o.command_line}};
   for (const auto& kv : identity) meta.push_back(kv);
 
   // Indices of this shard.
@@ -315,7 +320,8 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<std::vector<double>> rows;
   const bool have_partial = std::filesystem::exists(partial);
   if (have_partial && !o.resume) {
-    throw InvalidArgument(partial + " exists from an interrupted run: rerun with --resume to "
+    throw InvalidArgument(partial +
+                          " exists from an interrupted run: rerun with --resume to "
                           "finish it, or delete it to start over");
   }
   if (o.resume && have_partial) {
@@ -323,9 +329,10 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
     const TrackTable t = ReadTrackCsv(partial);
     const std::string diff = FirstDifference(identity, t);
     if (!diff.empty()) {
-      throw InputError(partial, 0, "cannot resume: '" + diff + "' differs from this run (file: '" +
-                                       t.Meta(diff, "<missing>") + "', now: '" +
-                                       MetaValue(identity, diff) + "')");
+      throw InputError(partial, 0,
+                       "cannot resume: '" + diff + "' differs from this run (file: '" +
+                           t.Meta(diff, "<missing>") + "', now: '" + MetaValue(identity, diff) +
+                           "')");
     }
     if (static_cast<int>(t.columns.size()) != kNumColumns) {
       throw InputError(partial, 0, "cannot resume: unexpected columns");
@@ -360,8 +367,8 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   std::ofstream pf(partial, std::ios::app);
   if (!pf) throw InputError(partial, 0, "cannot open sweep output for appending");
 
-  const int nthreads = o.threads > 0 ? o.threads
-                                     : std::max(1u, std::thread::hardware_concurrency());
+  const int nthreads =
+      o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::atomic<long> next{0};
   std::mutex mu;
   long done_count = static_cast<long>(rows.size());
@@ -399,9 +406,19 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
           s.launch.speed_m_s = v[4];
           const FlightResult r = Simulate(s, io);
           const double status = r.landed ? 0 : (r.status.rfind("no landing", 0) == 0 ? 1 : 2);
-          std::vector<double> row = {static_cast<double>(idx), v[1], v[3], v[2], v[0], v[4],
-                                     r.landed ? 1.0 : 0.0, r.flight_time_s, r.range_m,
-                                     r.downrange_m, r.lateral_m, r.apex_height_m, status};
+          std::vector<double> row = {static_cast<double>(idx),
+                                     v[1],
+                                     v[3],
+                                     v[2],
+                                     v[0],
+                                     v[4],
+                                     r.landed ? 1.0 : 0.0,
+                                     r.flight_time_s,
+                                     r.range_m,
+                                     r.downrange_m,
+                                     r.lateral_m,
+                                     r.apex_height_m,
+                                     status};
           buffer += RowText(row);
           local.push_back(std::move(row));
         }
@@ -461,16 +478,17 @@ int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream&) {
     for (const auto& kv : first.metadata) {
       if (per_run.count(kv.first)) continue;
       if (t.Meta(kv.first, "<missing>") != kv.second) {
-        throw InputError(t.source, 0, "does not belong to the sweep of " + first.source + ": '" +
-                                          kv.first + "' differs");
+        throw InputError(
+            t.source, 0,
+            "does not belong to the sweep of " + first.source + ": '" + kv.first + "' differs");
       }
     }
     long k, n;
     ParseShard(t.Meta("shard", "1/1"), &k, &n);
     if (n != n_shards) throw InputError(t.source, 0, "shard count differs from " + first.source);
     if (!shards_seen.insert(k).second) {
-      throw InputError(t.source, 0, "shard " + std::to_string(k) + "/" + std::to_string(n) +
-                                        " given twice");
+      throw InputError(t.source, 0,
+                       "shard " + std::to_string(k) + "/" + std::to_string(n) + " given twice");
     }
     if (static_cast<int>(t.columns.size()) != kNumColumns) {
       throw InputError(t.source, 0, "unexpected columns");
@@ -478,12 +496,13 @@ int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream&) {
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
       const long idx = static_cast<long>(t.rows[i][0]);
       if (idx < 0 || idx >= grid_size) {
-        throw InputError(t.source, t.row_lines[i], "index " + std::to_string(idx) + " off the grid");
+        throw InputError(t.source, t.row_lines[i],
+                         "index " + std::to_string(idx) + " off the grid");
       }
       auto [it, fresh] = owner.emplace(idx, t.source);
       if (!fresh) {
-        throw InputError(t.source, t.row_lines[i], "flight " + std::to_string(idx) +
-                                                       " is also in " + it->second);
+        throw InputError(t.source, t.row_lines[i],
+                         "flight " + std::to_string(idx) + " is also in " + it->second);
       }
       rows.push_back(t.rows[i]);
     }
@@ -508,8 +527,8 @@ int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream&) {
   for (const auto& kv : first.metadata) {
     if (kv.first == "shard") {
       meta.emplace_back("shard", "1/1");
-      meta.emplace_back("merged_from", std::to_string(tables.size()) + " shards of " +
-                                           std::to_string(n_shards));
+      meta.emplace_back("merged_from",
+                        std::to_string(tables.size()) + " shards of " + std::to_string(n_shards));
     } else if (kv.first == "tool") {
       meta.emplace_back("tool", "discsim sweep (merged by discsim merge)");
     } else {

@@ -28,9 +28,12 @@ int main(int argc, char** argv) {
   double rtol = 1e-6;  // the discsim sweep default
   int threads = static_cast<int>(std::thread::hardware_concurrency());
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--quick")) quick = true;
-    else if (!std::strcmp(argv[i], "--rtol") && i + 1 < argc) rtol = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "--quick"))
+      quick = true;
+    else if (!std::strcmp(argv[i], "--rtol") && i + 1 < argc)
+      rtol = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr, "usage: bench_model [--quick] [--rtol R] [--threads N]\n");
       return 2;
@@ -95,9 +98,10 @@ int main(int argc, char** argv) {
       sum_diff += d;
       ++compared;
     }
-    std::printf("  accuracy (Table 4.4 sample of %d, thesis model): |range rk45 - range cvode@1e-12| "
-                "max %.2e m, mean %.2e m  (target <= 1e-3 m)\n",
-                compared, max_diff, sum_diff / std::max(1, compared));
+    std::printf(
+        "  accuracy (Table 4.4 sample of %d, thesis model): |range rk45 - range cvode@1e-12| "
+        "max %.2e m, mean %.2e m  (target <= 1e-3 m)\n",
+        compared, max_diff, sum_diff / std::max(1, compared));
   }
 
   // 3. The whole Table 4.4 sweep (281,853 flights) through discsim sweep's own code path.
@@ -119,8 +123,8 @@ int main(int argc, char** argv) {
   const auto t0 = Clock::now();
   const int rc = RunSweep(so, out, err);
   const double el = Seconds(t0);
-  std::printf("  Table 4.4 sweep%s: rc %d, %.1f s wall on %d threads\n%s", quick ? " (quick subset)" : "",
-              rc, el, threads, out.str().c_str());
+  std::printf("  Table 4.4 sweep%s: rc %d, %.1f s wall on %d threads\n%s",
+              quick ? " (quick subset)" : "", rc, el, threads, out.str().c_str());
   std::filesystem::remove_all(dir);
   return rc;
 }

@@ -67,9 +67,8 @@ void ErrHandler(int, const char* module, const char* function, char* msg, void* 
 void Check(int flag, const char* what, const UserData& ud) {
   if (flag < 0) {
     if (ud.error) std::rethrow_exception(ud.error);
-    throw IntegrationError(std::string("CVODE ") + what + " failed (flag " +
-                           std::to_string(flag) + ")" +
-                           (ud.last_message.empty() ? "" : ": " + ud.last_message));
+    throw IntegrationError(std::string("CVODE ") + what + " failed (flag " + std::to_string(flag) +
+                           ")" + (ud.last_message.empty() ? "" : ": " + ud.last_message));
   }
 }
 
@@ -111,8 +110,8 @@ CvodeStats RunCvode(int n, const double* y0, int y_index, int vy_index,
   }
   double t = 0;
   while (t < opt.t_max_s) {
-    const double tout = next < sample_times.size() ? std::min(sample_times[next], opt.t_max_s)
-                                                   : opt.t_max_s;
+    const double tout =
+        next < sample_times.size() ? std::min(sample_times[next], opt.t_max_s) : opt.t_max_s;
     long used = 0;
     CVodeGetNumSteps(h.mem, &used);
     Check(CVodeSetMaxNumSteps(h.mem, std::max(1L, opt.max_steps - used)), "SetMaxNumSteps", ud);

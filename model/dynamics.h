@@ -35,9 +35,15 @@ struct ModelConstants {
 
 template <typename T = double>
 ModelConstants<T> MakeConstants(const ModelParams& p) {
-  return {T(p.disc.mass_kg), T(p.disc.radius_m), T(p.disc.thickness_m),
+  return {T(p.disc.mass_kg),
+          T(p.disc.radius_m),
+          T(p.disc.thickness_m),
           T(2.0 * kPi * p.disc.spin_hz),  // MODEL.md §3: Hz times 2π
-          T(p.coef.c_d), T(p.coef.c_m), T(p.coef.e), T(p.air.rho_kg_m3), T(p.air.g_m_s2)};
+          T(p.coef.c_d),
+          T(p.coef.c_m),
+          T(p.coef.e),
+          T(p.air.rho_kg_m3),
+          T(p.air.g_m_s2)};
 }
 
 // Aerodynamic forces (N) and the orientation rates at one state.
@@ -64,8 +70,8 @@ struct ThesisRhs {
   bool atan2_revision = false;  // false: saved code (eqs. 2.17-2.19); true: earlier revision
 
   ForceBreakdown<T> Forces(const State& s) const {
-    using std::atan2;
     using std::abs;
+    using std::atan2;
     using std::cos;
     using std::sin;
     using std::sqrt;
@@ -110,7 +116,8 @@ struct ThesisRhs {
     f.lift = c * (v * v.dot(l) - l * v2);
     // MODEL.md §5, drag with induced drag and frontal area.
     const T c_eff = k.c_d + T(kPi * kPi) * sa * sa / k.e;
-    const T area = T(kPi) * k.radius * k.radius * abs(sa) + T(2.0) * k.thickness * k.radius * abs(ca);
+    const T area =
+        T(kPi) * k.radius * k.radius * abs(sa) + T(2.0) * k.thickness * k.radius * abs(ca);
     f.drag = T(-0.5) * k.rho * c_eff * area * V * v;
     // MODEL.md §5, Magnus: saved lx, lz and the stale mu_y, in both revisions.
     const Vec3T<T> mu(sx, vy / V * sa - H / V * ca * cp, sz);
@@ -186,8 +193,8 @@ struct VectorRhs {
     if (dn) {
       const T L = T(0.5) * k.mass * R * R * k.omega;
       // τ/|L| = (π³R³ρ/16) V² sin2α (n × û)/|L|, cross product with the stored n (|n| conserved).
-      *dn = (T(kPi * kPi * kPi / 16.0) * R * R * R * k.rho * v2 * T(2.0) * sa * ca / L) *
-            n.cross(u);
+      *dn =
+          (T(kPi * kPi * kPi / 16.0) * R * R * R * k.rho * v2 * T(2.0) * sa * ca / L) * n.cross(u);
     }
     return f;
   }

@@ -41,9 +41,12 @@ Formulation ParseFormulation(const std::string& name) {
 
 std::string FormulationName(Formulation f) {
   switch (f) {
-    case Formulation::kThesis: return "thesis";
-    case Formulation::kThesisAtan2: return "thesis-atan2";
-    case Formulation::kVector: return "vector";
+    case Formulation::kThesis:
+      return "thesis";
+    case Formulation::kThesisAtan2:
+      return "thesis-atan2";
+    case Formulation::kVector:
+      return "vector";
   }
   return "?";
 }
@@ -144,8 +147,8 @@ Eigen::Vector3d NormalFromAngles(const Eigen::Vector3d& v, double alpha, double 
   return std::sin(alpha) * e1 + std::cos(alpha) * (std::cos(phi) * e2 + std::sin(phi) * e3);
 }
 
-void AnglesFromNormal(const Eigen::Vector3d& v, const Eigen::Vector3d& n, double* alpha, double* phi,
-                      const Eigen::Vector3d& heading) {
+void AnglesFromNormal(const Eigen::Vector3d& v, const Eigen::Vector3d& n, double* alpha,
+                      double* phi, const Eigen::Vector3d& heading) {
   Eigen::Vector3d e1, e2, e3;
   VAlignedAxes(v, heading, &e1, &e2, &e3);
   const Eigen::Vector3d u = n.normalized();

@@ -12,7 +12,7 @@ constexpr double kDegToRad = 2.0 * kPi / 360.0;  // MODEL.md §2: degrees times 
 
 // The three formulations of MODEL.md §1 and §14.
 enum class Formulation {
-  kThesis,       // saved notebook code: L direction of eqs. 2.17-2.19 (batch sweeps, Figs 4.31-4.34)
+  kThesis,  // saved notebook code: L direction of eqs. 2.17-2.19 (batch sweeps, Figs 4.31-4.34)
   kThesisAtan2,  // earlier revision: lift L direction from atan2 angles (Table 4.2)
   kVector,       // frame-free form of MODEL.md §14 (state r, v, n); the default
 };
@@ -50,7 +50,7 @@ struct LaunchParams {
   double height_m = 1.0;
   double alpha0_rad = 0.1 * kDegToRad;
   double phi0_rad = 270.0 * kDegToRad;
-  bool use_normal = false;                 // when true, `normal` (lab frame) gives n(0)
+  bool use_normal = false;  // when true, `normal` (lab frame) gives n(0)
   Eigen::Vector3d normal = Eigen::Vector3d(0, 0, 1);
   void Validate() const;
 };
@@ -84,7 +84,7 @@ std::vector<std::string> PresetNames();
 Eigen::Vector3d NormalFromAngles(const Eigen::Vector3d& v, double alpha, double phi,
                                  const Eigen::Vector3d& heading = Eigen::Vector3d::UnitX());
 // Inverse of NormalFromAngles: geometric (alpha, phi) of n at velocity v, phi in [0, 2π).
-void AnglesFromNormal(const Eigen::Vector3d& v, const Eigen::Vector3d& n, double* alpha, double* phi,
-                      const Eigen::Vector3d& heading = Eigen::Vector3d::UnitX());
+void AnglesFromNormal(const Eigen::Vector3d& v, const Eigen::Vector3d& n, double* alpha,
+                      double* phi, const Eigen::Vector3d& heading = Eigen::Vector3d::UnitX());
 
 }  // namespace disc

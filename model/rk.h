@@ -17,8 +17,8 @@ namespace disc {
 struct RkOptions {
   double rtol = 1e-8;
   double atol = 1e-10;
-  double h_initial = 0.0;  // 0 = automatic
-  double h_max = 0.0;      // 0 = unlimited
+  double h_initial = 0.0;   // 0 = automatic
+  double h_max = 0.0;       // 0 = unlimited
   long max_steps = 200000;  // step budget (accepted + rejected)
 };
 
@@ -62,24 +62,27 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
   constexpr double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
   constexpr double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561,
                    a54 = -212.0 / 729;
-  constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
-                   a64 = 49.0 / 176, a65 = -5103.0 / 18656;
-  constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192,
-                   a75 = -2187.0 / 6784, a76 = 11.0 / 84;
-  constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920,
-                   e5 = -17253.0 / 339200, e6 = 22.0 / 525, e7 = -1.0 / 40;
+  constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
+                   a65 = -5103.0 / 18656;
+  constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784,
+                   a76 = 11.0 / 84;
+  constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
+                   e6 = 22.0 / 525, e7 = -1.0 / 40;
   constexpr double d1 = -12715105075.0 / 11282082432, d3 = 87487479700.0 / 32700410799,
                    d4 = -10690763975.0 / 1880347072, d5 = 701980252875.0 / 199316789632,
                    d6 = -1453857185.0 / 822651844, d7 = 69997945.0 / 29380423;
-  (void)c2; (void)c3; (void)c4; (void)c5;  // autonomous system: stage times unused
+  (void)c2;
+  (void)c3;
+  (void)c4;
+  (void)c5;  // autonomous system: stage times unused
 
   RkStats local;
   RkStats& st = stats ? *stats : local;
   auto norm = [&](const Vec& err, const Vec& ya, const Vec& yb) {
     double s = 0;
     for (int i = 0; i < N; ++i) {
-      const double sk = opt.atol + opt.rtol * std::max(std::abs(ScalarOf(ya[i])),
-                                                       std::abs(ScalarOf(yb[i])));
+      const double sk =
+          opt.atol + opt.rtol * std::max(std::abs(ScalarOf(ya[i])), std::abs(ScalarOf(yb[i])));
       const double q = ScalarOf(err[i]) / sk;
       s += q * q;
     }
@@ -126,23 +129,21 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
     }
     if (t + h > t_end) h = t_end - t;
     if (!(h > 1e-14 * std::max(1.0, std::abs(t)))) {
-      throw IntegrationError("step size collapsed to " + std::to_string(h) + " at t = " +
-                             std::to_string(t) + " s");
+      throw IntegrationError("step size collapsed to " + std::to_string(h) +
+                             " at t = " + std::to_string(t) + " s");
     }
     const T hh(h);
     const Vec k2 = f(Vec(y + hh * (T(a21) * k1)));
     const Vec k3 = f(Vec(y + hh * (T(a31) * k1 + T(a32) * k2)));
     const Vec k4 = f(Vec(y + hh * (T(a41) * k1 + T(a42) * k2 + T(a43) * k3)));
     const Vec k5 = f(Vec(y + hh * (T(a51) * k1 + T(a52) * k2 + T(a53) * k3 + T(a54) * k4)));
-    const Vec ys =
-        y + hh * (T(a61) * k1 + T(a62) * k2 + T(a63) * k3 + T(a64) * k4 + T(a65) * k5);
+    const Vec ys = y + hh * (T(a61) * k1 + T(a62) * k2 + T(a63) * k3 + T(a64) * k4 + T(a65) * k5);
     const Vec k6 = f(ys);
-    const Vec ynew =
-        y + hh * (T(a71) * k1 + T(a73) * k3 + T(a74) * k4 + T(a75) * k5 + T(a76) * k6);
+    const Vec ynew = y + hh * (T(a71) * k1 + T(a73) * k3 + T(a74) * k4 + T(a75) * k5 + T(a76) * k6);
     const Vec k7 = f(ynew);
     st.rhs_evals += 6;
-    const Vec err = hh * (T(e1) * k1 + T(e3) * k3 + T(e4) * k4 + T(e5) * k5 + T(e6) * k6 +
-                          T(e7) * k7);
+    const Vec err =
+        hh * (T(e1) * k1 + T(e3) * k3 + T(e4) * k4 + T(e5) * k5 + T(e6) * k6 + T(e7) * k7);
     double en = norm(err, y, ynew);
     if (!std::isfinite(en)) en = 1e10;  // treat as a rejected step, shrink
     if (en <= 1.0) {
@@ -157,8 +158,7 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
       seg.r2 = ynew - y;
       seg.r3 = hh * k1 - seg.r2;
       seg.r4 = seg.r2 - hh * k7 - seg.r3;
-      seg.r5 = hh * (T(d1) * k1 + T(d3) * k3 + T(d4) * k4 + T(d5) * k5 + T(d6) * k6 +
-                     T(d7) * k7);
+      seg.r5 = hh * (T(d1) * k1 + T(d3) * k3 + T(d4) * k4 + T(d5) * k5 + T(d6) * k6 + T(d7) * k7);
       ++st.steps;
       t += h;
       y = ynew;

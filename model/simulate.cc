@@ -23,8 +23,8 @@ std::string IntegratorName(IntegratorKind k) {
 
 void IntegratorOptions::Validate() const {
   auto bad = [](const char* f, double v, const char* rule) {
-    throw InvalidArgument(std::string("IntegratorOptions.") + f + " = " + std::to_string(v) +
-                          ": " + rule);
+    throw InvalidArgument(std::string("IntegratorOptions.") + f + " = " + std::to_string(v) + ": " +
+                          rule);
   };
   if (!(std::isfinite(rtol) && rtol > 0 && rtol < 1)) bad("rtol", rtol, "must lie in (0, 1)");
   if (!(std::isfinite(atol) && atol > 0)) bad("atol", atol, "must be > 0");
@@ -73,8 +73,10 @@ class FlightRecorder {
  public:
   using State = typename Rhs::State;
   FlightRecorder(const Rhs& rhs, const FlightSpec& spec, FlightResult* out)
-      : rhs_(rhs), spec_(spec), out_(out), rot_(Eigen::AngleAxisd(spec.launch.azimuth_rad,
-                                                                   Eigen::Vector3d::UnitY())) {}
+      : rhs_(rhs),
+        spec_(spec),
+        out_(out),
+        rot_(Eigen::AngleAxisd(spec.launch.azimuth_rad, Eigen::Vector3d::UnitY())) {}
 
   Sample MakeSample(double t, const State& s) const {
     const Layout lay = LayoutOf<Rhs>();
@@ -199,8 +201,8 @@ void RunRk(const Rhs& rhs, const FlightSpec& spec, const IntegratorOptions& opt,
     }
     return true;
   };
-  const double t_end = IntegrateDopri5<double, Rhs::kSize>(rhs, 0.0, s0, opt.t_max_s, ro,
-                                                            observer, &st);
+  const double t_end =
+      IntegrateDopri5<double, Rhs::kSize>(rhs, 0.0, s0, opt.t_max_s, ro, observer, &st);
   out->steps = st.steps;
   out->rhs_evals = st.rhs_evals;
   if (!out->landed) out->flight_time_s = t_end;

@@ -10,3 +10,17 @@ foreach(module model apps tracking fitting)
     add_subdirectory(${module})
   endif()
 endforeach()
+
+# Formatting (STYLE.md: Google-based .clang-format, checked with clang-format 14).
+find_program(CLANG_FORMAT_EXE NAMES clang-format-14 clang-format)
+if(CLANG_FORMAT_EXE)
+  file(GLOB_RECURSE DISC_FORMATTED_SOURCES CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/model/*.h ${PROJECT_SOURCE_DIR}/model/*.cc
+       ${PROJECT_SOURCE_DIR}/tracking/*.h ${PROJECT_SOURCE_DIR}/tracking/*.cc
+       ${PROJECT_SOURCE_DIR}/fitting/*.h ${PROJECT_SOURCE_DIR}/fitting/*.cc
+       ${PROJECT_SOURCE_DIR}/apps/*.h ${PROJECT_SOURCE_DIR}/apps/*.cc
+       ${PROJECT_SOURCE_DIR}/tests/*.h ${PROJECT_SOURCE_DIR}/tests/*.cc
+       ${PROJECT_SOURCE_DIR}/bench/*.cc ${PROJECT_SOURCE_DIR}/sample_tracks/*.cc)
+  add_test(NAME format.clang_format
+           COMMAND ${CLANG_FORMAT_EXE} --dry-run --Werror ${DISC_FORMATTED_SOURCES})
+endif()

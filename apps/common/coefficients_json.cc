@@ -39,7 +39,8 @@ CoefficientEntry EntryFromJson(const json& c, const std::string& name, const std
   if (!c.is_object()) throw InputError(path, 0, "member " + where + " must be an object");
   CoefficientEntry e;
   e.value = Number(c, "value", where, path);
-  if (c.contains("stderr") && !c.at("stderr").is_null()) e.std_error = Number(c, "stderr", where, path);
+  if (c.contains("stderr") && !c.at("stderr").is_null())
+    e.std_error = Number(c, "stderr", where, path);
   if (!c.contains("fitted") || !c.at("fitted").is_boolean()) {
     throw InputError(path, 0, "member " + where + ".fitted must be true or false");
   }
@@ -57,11 +58,13 @@ nlohmann::json ToJson(const CoefficientFile& f) {
   json j = f.extra.is_object() ? f.extra : json::object();
   j["format"] = "discflight-coefficients";
   j["format_version"] = 1;
-  j["coefficients"] = {{"C_D", EntryToJson(f.c_d)}, {"C_M", EntryToJson(f.c_m)},
-                       {"e", EntryToJson(f.e)}};
+  j["coefficients"] = {
+      {"C_D", EntryToJson(f.c_d)}, {"C_M", EntryToJson(f.c_m)}, {"e", EntryToJson(f.e)}};
   if (f.has_disc) {
-    j["disc"] = {{"mass_kg", f.disc.mass_kg}, {"radius_m", f.disc.radius_m},
-                 {"thickness_m", f.disc.thickness_m}, {"spin_hz", f.disc.spin_hz}};
+    j["disc"] = {{"mass_kg", f.disc.mass_kg},
+                 {"radius_m", f.disc.radius_m},
+                 {"thickness_m", f.disc.thickness_m},
+                 {"spin_hz", f.disc.spin_hz}};
   }
   if (f.has_air) j["air"] = {{"rho_kg_m3", f.air.rho_kg_m3}, {"g_m_s2", f.air.g_m_s2}};
   j["model"] = f.model;
@@ -100,8 +103,8 @@ CoefficientFile FromJson(const nlohmann::json& j, const std::string& path) {
     f.converged = j.at("converged").get<bool>();
   }
   f.extra = j;
-  for (const char* k : {"format", "format_version", "coefficients", "disc", "air", "model",
-                        "converged"}) {
+  for (const char* k :
+       {"format", "format_version", "coefficients", "disc", "air", "model", "converged"}) {
     f.extra.erase(k);
   }
   return f;

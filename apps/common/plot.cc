@@ -30,9 +30,12 @@ std::string GnuplotQuote(const std::string& s) {
 std::string GnuplotText(const std::string& s) {
   std::string q = "\"";
   for (char c : s) {
-    if (c == '\n') q += "\\n";
-    else if (c == '"' || c == '\\') q += std::string("\\") + c;
-    else q += c;
+    if (c == '\n')
+      q += "\\n";
+    else if (c == '"' || c == '\\')
+      q += std::string("\\") + c;
+    else
+      q += c;
   }
   return q + "\"";
 }
@@ -50,8 +53,8 @@ FigureWriter::FigureWriter(const std::string& prefix, const PlotOptions& opt) : 
 std::string FigureWriter::MissingGnuplotNote() const {
   if (gnuplot_) return "";
   return "gnuplot is not installed: wrote the data and scripts only; install it with "
-         "`sudo apt-get install gnuplot-nox` and run `cd " + dir_ + " && gnuplot " + base_ +
-         "_*.gp`";
+         "`sudo apt-get install gnuplot-nox` and run `cd " +
+         dir_ + " && gnuplot " + base_ + "_*.gp`";
 }
 
 std::string FigureWriter::Write(const std::string& name, const std::string& data,

@@ -120,14 +120,16 @@ TrackTable ReadTrackCsv(std::istream& in, const std::string& name) {
     }
     const std::vector<std::string> f = SplitComma(s);
     if (f.size() != t.columns.size()) {
-      throw InputError(name, ln, "expected " + std::to_string(t.columns.size()) +
-                                     " fields, got " + std::to_string(f.size()));
+      throw InputError(name, ln,
+                       "expected " + std::to_string(t.columns.size()) + " fields, got " +
+                           std::to_string(f.size()));
     }
     std::vector<double> row(f.size());
     for (std::size_t j = 0; j < f.size(); ++j) {
       if (!ParseFiniteDouble(f[j], &row[j])) {
-        throw InputError(name, ln, "column " + t.columns[j] + ": expected a finite number, got \"" +
-                                       f[j] + "\"");
+        throw InputError(
+            name, ln,
+            "column " + t.columns[j] + ": expected a finite number, got \"" + f[j] + "\"");
       }
     }
     t.rows.push_back(std::move(row));
@@ -149,15 +151,16 @@ void ValidateTrack(const TrackTable& t, std::size_t min_points) {
     if (!t.HasColumn(c)) throw InputError(t.source, 0, std::string("missing column ") + c);
   }
   if (t.rows.size() < min_points) {
-    throw InputError(t.source, 0, "too few points: " + std::to_string(t.rows.size()) +
-                                      " (need at least " + std::to_string(min_points) + ")");
+    throw InputError(t.source, 0,
+                     "too few points: " + std::to_string(t.rows.size()) + " (need at least " +
+                         std::to_string(min_points) + ")");
   }
   const int ct = t.Column("t_s");
   for (std::size_t i = 1; i < t.rows.size(); ++i) {
     if (!(t.rows[i][ct] > t.rows[i - 1][ct])) {
       throw InputError(t.source, t.row_lines.empty() ? 0 : t.row_lines[i],
-                       "t_s must increase strictly (" + FormatDouble(t.rows[i][ct]) +
-                           " after " + FormatDouble(t.rows[i - 1][ct]) + ")");
+                       "t_s must increase strictly (" + FormatDouble(t.rows[i][ct]) + " after " +
+                           FormatDouble(t.rows[i - 1][ct]) + ")");
     }
   }
 }

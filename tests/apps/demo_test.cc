@@ -24,7 +24,8 @@ bool IsPng(const std::filesystem::path& p, unsigned want_w, unsigned want_h) {
 TEST(Demo, PipelineRecoversTheCoefficientsAndDrawsEveryFigure) {
   const auto dir = testing::TempDir();
   const auto out = dir / "demo";
-  const auto r = testing::Run(std::string(DEMO_SCRIPT) + " " + DEMO_BIN_DIR + " " + out.string(), dir);
+  const auto r =
+      testing::Run(std::string(DEMO_SCRIPT) + " " + DEMO_BIN_DIR + " " + out.string(), dir);
   ASSERT_EQ(r.exit_code, 0) << r.out << "\n" << r.err;
   // The fit: C_D and C_M within their 95 % intervals of the truth (0.301, 0.035) and close.
   const CoefficientFile f = ReadCoefficientFile((out / "fit.json").string());
@@ -37,10 +38,10 @@ TEST(Demo, PipelineRecoversTheCoefficientsAndDrawsEveryFigure) {
   EXPECT_TRUE(std::filesystem::exists(out / "video.mkv"));
   EXPECT_TRUE(std::filesystem::exists(out / "tracks" / "qa.png"));
   if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed: figures not drawn";
-  for (const char* name : {"fit_paths", "fit_residuals", "fit_correlation", "flight_side", "flight_top", "flight_3d", "flight_accel",
-                           "flight_angles", "sweep_range_map_spin500_h1",
-                           "sweep_range_map_spin1000_h1", "sweep_range_map_spin1500_h1",
-                           "sweep_best_phi", "sweep_range_vs_phi"}) {
+  for (const char* name : {"fit_paths", "fit_residuals", "fit_correlation", "flight_side",
+                           "flight_top", "flight_3d", "flight_accel", "flight_angles",
+                           "sweep_range_map_spin500_h1", "sweep_range_map_spin1000_h1",
+                           "sweep_range_map_spin1500_h1", "sweep_best_phi", "sweep_range_vs_phi"}) {
     const auto png = out / "figures" / (std::string(name) + ".png");
     EXPECT_TRUE(IsPng(png, 1200, 800)) << png;
     EXPECT_TRUE(std::filesystem::exists(out / "figures" / (std::string(name) + ".gp"))) << name;
@@ -62,8 +63,8 @@ TEST(Demo, PipelineRecoversTheCoefficientsAndDrawsEveryFigure) {
   }
   int tracked = 0;
   for (const auto& e : std::filesystem::directory_iterator(out / "residuals")) {
-    std::ifstream r(e.path());
-    while (std::getline(r, line)) tracked += !line.empty() && line[0] != '#' && line[0] != 't';
+    std::ifstream rf(e.path());
+    while (std::getline(rf, line)) tracked += !line.empty() && line[0] != '#' && line[0] != 't';
   }
   EXPECT_EQ(rows, tracked);
   EXPECT_GT(rows, 100);

@@ -13,7 +13,8 @@ const std::string kExe = DISCSIM_EXE;
 
 TEST(DiscsimCli, FlyJsonHasTheDocumentedKeys) {
   const auto dir = testing::TempDir();
-  const auto r = testing::Run(kExe + " fly --json --preset coaster --model thesis-atan2 --phi-deg 270", dir);
+  const auto r =
+      testing::Run(kExe + " fly --json --preset coaster --model thesis-atan2 --phi-deg 270", dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* k : {"landed", "flight_time_s", "range_m", "downrange_m", "lateral_m"}) {
@@ -25,7 +26,8 @@ TEST(DiscsimCli, FlyJsonHasTheDocumentedKeys) {
 
 TEST(DiscsimCli, ConfigFileUsesTheOptionNames) {
   const auto dir = testing::TempDir();
-  std::ofstream(dir / "run.toml") << "preset = \"coaster\"\nmodel = \"thesis-atan2\"\nphi-deg = 100\n";
+  std::ofstream(dir / "run.toml")
+      << "preset = \"coaster\"\nmodel = \"thesis-atan2\"\nphi-deg = 100\n";
   auto r = testing::Run(kExe + " fly --json --config " + (dir / "run.toml").string(), dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NEAR(nlohmann::json::parse(r.out)["range_m"].get<double>(), 13.8068, 1e-4);
@@ -72,11 +74,10 @@ TEST(DiscsimCli, BadInputGivesAClearErrorAndLeavesNoFile) {
     const std::string args = c.args;
     const bool writes = args.rfind("fly", 0) == 0 || args.rfind("merge", 0) == 0;
     const std::string out = (dir / "out.csv").string();
-    const std::string cmd = kExe + " " + args +
-                            (args.rfind("fly", 0) == 0 ? " --trajectory " + out : "") +
-                            (args.rfind("sweep", 0) == 0 || (writes && args.rfind("merge", 0) == 0)
-                                 ? " -o " + out
-                                 : "");
+    const std::string cmd =
+        kExe + " " + args + (args.rfind("fly", 0) == 0 ? " --trajectory " + out : "") +
+        (args.rfind("sweep", 0) == 0 || (writes && args.rfind("merge", 0) == 0) ? " -o " + out
+                                                                                : "");
     const auto r = testing::Run("cd " + dir.string() + " && " + cmd, dir);
     EXPECT_EQ(r.exit_code, c.exit_code) << cmd << "\n" << r.err;
     EXPECT_NE(r.err.find(c.message), std::string::npos) << cmd << "\nstderr: " << r.err;
@@ -89,7 +90,9 @@ TEST(DiscsimCli, FailedRunKeepsThePreviousOutput) {
   const std::string out = (dir / "traj.csv").string();
   ASSERT_EQ(testing::Run(kExe + " fly --trajectory " + out, dir).exit_code, 0);
   const std::string before = testing::Slurp(out);
-  EXPECT_EQ(testing::Run(kExe + " fly --model thesis --beta-deg 90 --trajectory " + out, dir).exit_code, 1);
+  EXPECT_EQ(
+      testing::Run(kExe + " fly --model thesis --beta-deg 90 --trajectory " + out, dir).exit_code,
+      1);
   EXPECT_EQ(testing::Slurp(out), before);
 }
 
@@ -110,7 +113,8 @@ TEST(DiscsimCli, KilledSweepResumesToTheSameResult) {
   const auto dir = testing::TempDir();
   const std::string full = (dir / "full.csv").string(), part = (dir / "part.csv").string();
   // 16,833 flights: about 2 s on one core, so a kill after 0.5 s lands mid-sweep.
-  const std::string kLongGrid = " sweep -q --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 ";
+  const std::string kLongGrid =
+      " sweep -q --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 ";
   auto r = testing::Run(kExe + kLongGrid + "-o " + full, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // Kill a second run hard part way; what it finished stays in part.csv.partial.
@@ -139,7 +143,9 @@ TEST(DiscsimCli, ShardsMergeToTheFullSweep) {
   std::string shards;
   for (int k = 1; k <= 3; ++k) {
     const std::string s = (dir / ("s" + std::to_string(k) + ".csv")).string();
-    ASSERT_EQ(testing::Run(kExe + kGrid + "--shard " + std::to_string(k) + "/3 -o " + s, dir).exit_code, 0);
+    ASSERT_EQ(
+        testing::Run(kExe + kGrid + "--shard " + std::to_string(k) + "/3 -o " + s, dir).exit_code,
+        0);
     shards += " " + s;
   }
   const std::string merged = (dir / "merged.csv").string();
@@ -152,10 +158,12 @@ TEST(DiscsimCli, ShardsMergeToTheFullSweep) {
   // A missing shard and a doubled shard are refused, and nothing is written.
   std::filesystem::remove(merged);
   r = testing::Run(kExe + " merge " + (dir / "s1.csv").string() + " " + (dir / "s2.csv").string() +
-                       " -o " + merged, dir);
+                       " -o " + merged,
+                   dir);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("flights missing"), std::string::npos) << r.err;
-  r = testing::Run(kExe + " merge" + shards + " " + (dir / "s2.csv").string() + " -o " + merged, dir);
+  r = testing::Run(kExe + " merge" + shards + " " + (dir / "s2.csv").string() + " -o " + merged,
+                   dir);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("given twice"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(merged));

@@ -1,5 +1,7 @@
 // Figures (issue 4): every file exists, each picture is a valid PNG of the requested size, and
 // the data behind it holds what the picture claims.
+#include "apps/common/plot.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -7,7 +9,6 @@
 #include <sstream>
 #include <vector>
 
-#include "apps/common/plot.h"
 #include "apps/common/track_csv.h"
 #include "test_util.h"
 
@@ -46,7 +47,8 @@ std::vector<std::vector<double>> ReadDat(const std::filesystem::path& p) {
 }
 
 TEST(Figures, FlyDrawsEveryFigureOfTheRequestedSize) {
-  if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed (scripts/install-deps.sh installs it)";
+  if (!GnuplotAvailable())
+    GTEST_SKIP() << "gnuplot not installed (scripts/install-deps.sh installs it)";
   const auto dir = testing::TempDir();
   const auto r = testing::Run(kExe + " fly --json --preset ruellia --phi-deg 230 --plot " +
                                   (dir / "f").string() + " --plot-width 800 --plot-height 600",
@@ -71,7 +73,8 @@ TEST(Figures, FlyDrawsEveryFigureOfTheRequestedSize) {
   // The accelerations: total = lift + drag + Magnus, component by component.
   for (const auto& row : d) {
     for (int c = 0; c < 3; ++c) {
-      EXPECT_NEAR(row[13 + c], row[4 + c] + row[7 + c] + row[10 + c], 1e-9 * (1 + std::abs(row[13 + c])));
+      EXPECT_NEAR(row[13 + c], row[4 + c] + row[7 + c] + row[10 + c],
+                  1e-9 * (1 + std::abs(row[13 + c])));
     }
   }
   // The script names its data file and output, so a user can rerun it.
@@ -84,9 +87,10 @@ TEST(Figures, SweepMapsHoldTheSweepRanges) {
   if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed";
   const auto dir = testing::TempDir();
   const std::string csv = (dir / "s.csv").string();
-  auto r = testing::Run(kExe + " sweep -q --preset ruellia-notebook --model thesis --phi 90:270:10 "
-                               "--beta 0:60:10 --spin 500,1000,1500 -o " + csv +
-                               " --plot " + (dir / "p").string(),
+  auto r = testing::Run(kExe +
+                            " sweep -q --preset ruellia-notebook --model thesis --phi 90:270:10 "
+                            "--beta 0:60:10 --spin 500,1000,1500 -o " +
+                            csv + " --plot " + (dir / "p").string(),
                         dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* name : {"range_map_spin500_h1", "range_map_spin1000_h1", "range_map_spin1500_h1",
@@ -135,8 +139,9 @@ TEST(Figures, SvgAndPdfOnRequest) {
   if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed";
   const auto dir = testing::TempDir();
   for (const char* fmt : {"svg", "pdf"}) {
-    const auto r = testing::Run(kExe + " fly --preset coaster --plot " + (dir / fmt).string() +
-                                    " --plot-format " + fmt, dir);
+    const auto r = testing::Run(
+        kExe + " fly --preset coaster --plot " + (dir / fmt).string() + " --plot-format " + fmt,
+        dir);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::string pic = testing::Slurp(dir / (std::string(fmt) + "_side." + fmt));
     if (std::string(fmt) == "svg") {

@@ -41,7 +41,8 @@ void ExpectError(const std::string& text, const std::string& needle) {
 }
 
 TEST(TrackCsv, BadInputNamesFileAndLine) {
-  ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,nan,2\n", "f.csv:3: column x_m: expected a finite number, got \"nan\"");
+  ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,nan,2\n",
+              "f.csv:3: column x_m: expected a finite number, got \"nan\"");
   ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,1.5x,2\n", "f.csv:3: column x_m");
   ExpectError("t_s,x_m,y_m\n0,1,2\n0.1,1\n", "f.csv:3: expected 3 fields, got 2");
   ExpectError("t_s,x_m,y_m\n0,1,2\n0,1,2\n", "f.csv:3: t_s must increase strictly");

@@ -42,7 +42,7 @@ TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
   fs::remove_all(dir);
 }
 
-FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = {},
+FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = DiscfitOptions(),
               SpinSense sense = SpinSense::kBackspin) {
   FitOptions fo;
   fo.spin_sense = sense;

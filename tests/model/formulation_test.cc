@@ -76,8 +76,8 @@ TEST_P(PlanarAgreement, SameForcesAlphaRateAndPhiRateUpToFrameRotation) {
     const Vector3d e2 = e3.cross(u);
     const Vector3d w = std::sin(phi) * e2 - std::cos(phi) * e3;
     const double H = std::hypot(v.x(), v.z());
-    const double dphi = (v.y() / V) * (v.x() * a.z() - v.z() * a.x()) / (H * H) +
-                        std::tan(alpha) * a.dot(w) / V;
+    const double dphi =
+        (v.y() / V) * (v.x() * a.z() - v.z() * a.x()) / (H * H) + std::tan(alpha) * a.dot(w) / V;
     EXPECT_NEAR(phi_dot - dt[1], dphi, 1e-10 * (std::abs(phi_dot) + std::abs(dt[1]) + 1e-3))
         << "state " << i;
     // And the difference is not trivially zero: the thesis φ̇ lacks a real term.
@@ -89,8 +89,7 @@ TEST_P(PlanarAgreement, SameForcesAlphaRateAndPhiRateUpToFrameRotation) {
 
 INSTANTIATE_TEST_SUITE_P(Presets, PlanarAgreement,
                          ::testing::Values(Setup{"coaster", 0.8}, Setup{"coaster", 0.5},
-                                           Setup{"ruellia", 0.5},
-                                           Setup{"ruellia-notebook", 0.5}),
+                                           Setup{"ruellia", 0.5}, Setup{"ruellia-notebook", 0.5}),
                          [](const auto& p) {
                            std::string s = p.param.preset;
                            for (char& c : s) {

@@ -81,7 +81,8 @@ TEST(Integrators, CvodeAgreesWithRungeKuttaAtTightTolerance) {
         const FlightResult a = Simulate(s, Tight(IntegratorKind::kRungeKutta));
         const FlightResult b = Simulate(s, Tight(IntegratorKind::kCvode));
         ASSERT_TRUE(a.landed && b.landed) << a.status << " / " << b.status;
-        EXPECT_NEAR(a.range_m, b.range_m, 1e-6) << preset << " " << FormulationName(f) << " " << phi;
+        EXPECT_NEAR(a.range_m, b.range_m, 1e-6)
+            << preset << " " << FormulationName(f) << " " << phi;
         EXPECT_NEAR(a.flight_time_s, b.flight_time_s, 1e-6);
       }
     }

@@ -1,7 +1,8 @@
+#include "model/params.h"
+
 #include <gtest/gtest.h>
 
 #include "model/error.h"
-#include "model/params.h"
 #include "model/simulate.h"
 
 namespace disc {

@@ -45,10 +45,9 @@ TEST_P(Table42, CoasterThesisAtan2WithinPrintedPrecision) {
   EXPECT_NEAR(res.lateral_m, r.z, 0.01);
 }
 
-INSTANTIATE_TEST_SUITE_P(Thesis, Table42, ::testing::ValuesIn(kTable42),
-                         [](const auto& p) {
-                           return "phi" + std::to_string(static_cast<int>(p.param.phi_deg));
-                         });
+INSTANTIATE_TEST_SUITE_P(Thesis, Table42, ::testing::ValuesIn(kTable42), [](const auto& p) {
+  return "phi" + std::to_string(static_cast<int>(p.param.phi_deg));
+});
 
 // MODEL.md §9 column (A) to four decimals: pins the model well below the printed rounding.
 TEST(Table42, MatchesModelMdColumnA) {
@@ -98,8 +97,10 @@ TEST(SeedFlights, MatchModelMdTables) {
   for (const Case& c : cases) {
     const FlightResult r = Fly(c.preset, c.f, c.phi);
     ASSERT_TRUE(r.landed) << c.preset << " " << c.phi << ": " << r.status;
-    EXPECT_NEAR(r.flight_time_s, c.t, 6e-5) << c.preset << " " << FormulationName(c.f) << " " << c.phi;
-    EXPECT_NEAR(r.range_m, c.range, 6e-4) << c.preset << " " << FormulationName(c.f) << " " << c.phi;
+    EXPECT_NEAR(r.flight_time_s, c.t, 6e-5)
+        << c.preset << " " << FormulationName(c.f) << " " << c.phi;
+    EXPECT_NEAR(r.range_m, c.range, 6e-4)
+        << c.preset << " " << FormulationName(c.f) << " " << c.phi;
     EXPECT_NEAR(r.lateral_m, c.z, 6e-4) << c.preset << " " << FormulationName(c.f) << " " << c.phi;
   }
 }
