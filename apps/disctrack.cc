@@ -195,6 +195,10 @@ void DisctrackOptions::Validate() const {
     throw TrackingOptionError(opt + " = " + value + ": " + rule);
   };
   if (input.empty()) bad("input", "(none)", "give a video file, an image folder or a pattern");
+  // A missing input is named before any option complaint (a printf pattern is checked later).
+  if (input.find('%') == std::string::npos && !std::filesystem::exists(input)) {
+    throw VideoError(input, "no such file or directory");
+  }
   if (out_dir.empty()) bad("--out", "(empty)", "give an output folder");
   if (!(std::isfinite(fps) && fps >= 0)) bad("--fps", Num(fps), "must be > 0 frames/s");
   const bool has_scale = scale_m_per_px != 0;
