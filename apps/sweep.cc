@@ -116,10 +116,7 @@ Meta IdentityMeta(const Grid& g, const Meta& params) {
   }
   m.emplace_back("grid_order", "height_m, phi0_deg, spin_hz, beta0_deg, speed_m_s (last fastest)");
   m.emplace_back("grid_size", std::to_string(g.size()));
-  for (const auto& kv : params) {
-    // Swept values are per row; the base value of a swept axis is not part of the identity.
-    m.push_back(kv);
-  }
+  for (const auto& kv : params) m.push_back(kv);
   return m;
 }
 
@@ -227,13 +224,18 @@ void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vect
   // strict maximum of range; the running maximum starts at 0 so failures never win.
   std::map<std::tuple<double, double, double, double>, std::pair<double, double>> best;
   std::map<std::tuple<double, double, double, double>, long> failures;
-  for (const auto& r : rows) {
+  std::vector<const std::vector<double>*> by_phi;
+  for (const auto& r : rows) by_phi.push_back(&r);
+  std::stable_sort(by_phi.begin(), by_phi.end(),
+                   [](const auto* a, const auto* b) { return (*a)[1] < (*b)[1]; });
+  for (const std::vector<double>* rp : by_phi) {
+    const std::vector<double>& r = *rp;
     const auto key = std::make_tuple(r[3], r[4], r[5], r[2]);  // spin, height, speed, beta
     auto it = best.find(key);
     if (it == best.end()) it = best.emplace(key, std::make_pair(0.0, std::nan(""))).first;
     const double range = r[6] == 1 ? r[8] : -1;
     if (range < 0) ++failures[key];
-    if (range > it->second.first) it->second = {range, r[1]};  // rows are in phi order per key
+    if (range > it->second.first) it->second = {range, r[1]};  // phi ascending: first maximum
   }
   const std::string best_path = BestPhiPath(out_path);
   AtomicFile f(best_path);
