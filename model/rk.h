@@ -56,7 +56,6 @@ template <typename T, int N, typename Rhs, typename Observer>
 double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double t_end,
                        const RkOptions& opt, Observer&& observer, RkStats* stats = nullptr) {
   using Vec = Eigen::Matrix<T, N, 1>;
-  constexpr double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
   constexpr double a21 = 1.0 / 5;
   constexpr double a31 = 3.0 / 40, a32 = 9.0 / 40;
   constexpr double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
@@ -71,10 +70,6 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
   constexpr double d1 = -12715105075.0 / 11282082432, d3 = 87487479700.0 / 32700410799,
                    d4 = -10690763975.0 / 1880347072, d5 = 701980252875.0 / 199316789632,
                    d6 = -1453857185.0 / 822651844, d7 = 69997945.0 / 29380423;
-  (void)c2;
-  (void)c3;
-  (void)c4;
-  (void)c5;  // autonomous system: stage times unused
 
   RkStats local;
   RkStats& st = stats ? *stats : local;
@@ -94,7 +89,6 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
   double t = t0;
   double h = opt.h_initial;
   if (h <= 0) {  // Hairer's starting step heuristic
-    Vec scale;
     double dn0 = 0, dn1 = 0;
     for (int i = 0; i < N; ++i) {
       const double sk = opt.atol + opt.rtol * std::abs(ScalarOf(y[i]));
