@@ -444,6 +444,28 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     for (const auto& n : r.notes) out << "note: " << n << "\n";
     out << (r.converged ? "converged: yes" : "converged: NO") << " (" << r.termination << ")\n";
   }
+  // Misfit check: the residuals should be at the tracking noise. Much larger residuals mean the
+  // model, its fixed parts (orientation, spin, morphology) or outliers bias the coefficients,
+  // and the standard errors do not mean what they say.
+  {
+    std::vector<double> noise;
+    for (const TrackFit& t : r.tracks) {
+      if (t.ballistic.noise_m > 0) noise.push_back(t.ballistic.noise_m);
+    }
+    if (!noise.empty()) {
+      std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
+      const double typical = noise[noise.size() / 2];
+      if (r.residual_sigma_m > 3 * typical) {
+        err << "discfit: warning: the residual scale " << Fmt(r.residual_sigma_m, 3) << " m is "
+            << Fmt(r.residual_sigma_m / typical, 2) << "x the tracking-noise estimate "
+            << Fmt(typical, 3)
+            << " m: the model does not follow these tracks, so the coefficients may be biased"
+            << (fo.loss == LossKind::kNone ? " (try --loss huber against outliers" : " (")
+            << (fo.loss == LossKind::kNone ? ", " : "")
+            << "--orientation fit for tilted launches, or check morphology and spin)\n";
+      }
+    }
+  }
   if (!r.converged) {
     err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
     if (!o.keep_unconverged) {
