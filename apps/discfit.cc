@@ -604,10 +604,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   if (!o.quiet) out << "wrote " << o.output << "\n";
   if (!o.plot_prefix.empty()) {
     for (const std::string& f : PlotFit(ToJson(cf), residual_tables, o.plot_prefix, o.plot, err)) {
-      if (!o.quiet && f.size() > 4 && f.substr(f.size() - 3) != ".gp" &&
-          f.substr(f.size() - 4) != ".dat") {
-        out << "figure " << f << "\n";
-      }
+      if (!o.quiet) out << "figure " << f << "\n";
     }
   }
   return 0;  // converged, or unconverged and kept on request

@@ -261,11 +261,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     out << "  landing alpha " << std::setprecision(2) << r.landing_alpha_rad / kDegToRad
         << " deg, phi " << r.landing_phi_rad / kDegToRad << " deg\n";
     out << "  cost          " << r.steps << " steps, " << r.rhs_evals << " RHS evaluations\n";
-    for (const std::string& f : figures) {
-      if (f.size() > 3 && f.substr(f.size() - 3) != ".gp" && f.substr(f.size() - 4) != ".dat") {
-        out << "  figure        " << f << "\n";
-      }
-    }
+    for (const std::string& f : figures) out << "  figure        " << f << "\n";
     if (want_traj) {
       out << "  trajectory    " << o.trajectory_csv << " (" << r.trajectory.size() << " samples)\n";
     }
@@ -277,7 +273,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
 int RunPlotSweep(const PlotSweepOptions& o, std::ostream& out, std::ostream& err) {
   if (o.plot_prefix.empty()) throw InvalidArgument("--plot: a figure prefix is required");
   for (const std::string& f : PlotSweep(o.sweep_csv, o.plot_prefix, o.plot, err)) {
-    out << "figure file " << f << "\n";
+    out << "figure " << f << "\n";
   }
   return 0;
 }

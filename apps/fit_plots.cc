@@ -144,7 +144,7 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
     log << "discfit: note: no fitted coefficients with a covariance: correlation figure skipped\n";
   }
   if (!fw.gnuplot()) log << "discfit: warning: " << fw.MissingGnuplotNote() << "\n";
-  return fw.all_files();
+  return fw.pictures();
 }
 
 }  // namespace disc

@@ -81,7 +81,7 @@ std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg, const
                "set ylabel 'phi (deg)'\nplot @DATA@ using 1:18 w l lw 2 lc rgb '#8c564b'\n"
                "unset multiplot\n");
   if (!fw.gnuplot()) log << "discsim: warning: " << fw.MissingGnuplotNote() << "\n";
-  return fw.all_files();
+  return fw.pictures();
 }
 
 namespace {
@@ -237,7 +237,7 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
     fw.Write("range_vs_phi", d.str(), body + "\n");
   }
   if (!fw.gnuplot()) log << "discsim: warning: " << fw.MissingGnuplotNote() << "\n";
-  return fw.all_files();
+  return fw.pictures();
 }
 
 }  // namespace disc

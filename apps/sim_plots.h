@@ -11,7 +11,8 @@
 namespace disc {
 
 // Side view, top view, 3-D path, aerodynamic accelerations by force and component, alpha and
-// phi over time. `flight.trajectory` must be sampled. Returns the files written.
+// phi over time. `flight.trajectory` must be sampled. Returns the pictures drawn (none without
+// gnuplot; the .dat and .gp files are written either way).
 std::vector<std::string> PlotFlight(const FlightResult& flight, double mass_kg,
                                     const std::string& title, const std::string& prefix,
                                     const PlotOptions& opt, std::ostream& log);

@@ -449,9 +449,7 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   std::filesystem::remove(partial);
   if (!o.plot_prefix.empty()) {
     for (const std::string& f : PlotSweep(o.out, o.plot_prefix, o.plot, err)) {
-      if (f.size() > 4 && f.substr(f.size() - 3) != ".gp" && f.substr(f.size() - 4) != ".dat") {
-        out << "figure " << f << "\n";
-      }
+      out << "figure " << f << "\n";
     }
   }
   return 0;

@@ -80,8 +80,6 @@ std::string FigureWriter::Write(const std::string& name, const std::string& data
   const std::string dir = dir_;
   WriteFileAtomically(dir + "/" + dat, data);
   WriteFileAtomically(dir + "/" + gp, head.str() + script + "\nunset output\n");
-  files_.push_back(dir + "/" + dat);
-  files_.push_back(dir + "/" + gp);
   if (!gnuplot_) return dir + "/" + gp;
   // Render to a temporary name and rename, so a failed run never leaves a broken picture.
   const std::string tmp_gp = gp + ".run";
@@ -103,7 +101,6 @@ std::string FigureWriter::Write(const std::string& name, const std::string& data
   std::filesystem::remove(log);
   std::filesystem::rename(dir + "/" + tmp_pic, dir + "/" + pic);
   pictures_.push_back(dir + "/" + pic);
-  files_.push_back(dir + "/" + pic);
   return dir + "/" + pic;
 }
 

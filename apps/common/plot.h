@@ -31,7 +31,6 @@ class FigureWriter {
   std::string Write(const std::string& name, const std::string& data, const std::string& body);
 
   const std::vector<std::string>& pictures() const { return pictures_; }
-  const std::vector<std::string>& all_files() const { return files_; }
   bool gnuplot() const { return gnuplot_; }
   // Message for users without gnuplot (empty when it is installed).
   std::string MissingGnuplotNote() const;
@@ -40,7 +39,7 @@ class FigureWriter {
   std::string dir_, base_;
   PlotOptions opt_;
   bool gnuplot_;
-  std::vector<std::string> pictures_, files_;
+  std::vector<std::string> pictures_;
 };
 
 // Quotes text for a gnuplot string literal (single quotes: no escapes).
