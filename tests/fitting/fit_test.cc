@@ -94,54 +94,54 @@ TEST(Fit, CmNotIdentifiableOnAShortTrack) {
   EXPECT_EQ(r.c_m.value, 0.01);
 }
 
+// How often the reported 95 % intervals of C_D and C_M contain the truth over n noisy replicas
+// (e fixed). 2-D: backspin launches in the camera plane; 3-D: tilted launches with the
+// orientation fitted (two more nonlinear parameters per track).
+struct Coverage {
+  int cd = 0, cm = 0, converged = 0;
+};
+Coverage CoverageOverReplicas(int n, bool three_d) {
+  Coverage c;
+  for (int i = 0; i < n; ++i) {
+    const FlightSpec spec =
+        three_d ? SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7), 1.0 + (i % 4), 255.0 + 2 * (i % 6))
+                : SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7));
+    const Track t = three_d ? Synthetic(spec, 5000 + i, true) : Synthetic(spec, 1000 + i);
+    FitOptions o = SeedOptions();
+    o.fit_e = false;
+    const FitResult r = FitTracks({t}, o);
+    c.converged += r.converged;
+    c.cd += r.c_d.ci95_low <= kTrueCd && kTrueCd <= r.c_d.ci95_high;
+    c.cm += r.c_m.ci95_low <= kTrueCm && kTrueCm <= r.c_m.ci95_high;
+  }
+  std::printf("%s coverage of 95%% intervals over %d replicas: C_D %.3f, C_M %.3f\n",
+              three_d ? "3-D" : "2-D", n, c.cd / double(n), c.cm / double(n));
+  return c;
+}
+
 // The intervals must mean what they say: over a batch of noisy replicas the truth lies inside
 // the reported 95 % interval in about 95 % of them.
 TEST(Fit, NinetyFivePercentIntervalsCoverTheTruth) {
   const int n = 200;
-  int cover_cd = 0, cover_cm = 0, converged = 0;
-  for (int i = 0; i < n; ++i) {
-    const FlightSpec spec = SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7));
-    const Track t = Synthetic(spec, 1000 + i);
-    FitOptions o = SeedOptions();
-    o.fit_e = false;
-    const FitResult r = FitTracks({t}, o);
-    converged += r.converged;
-    cover_cd += r.c_d.ci95_low <= kTrueCd && kTrueCd <= r.c_d.ci95_high;
-    cover_cm += r.c_m.ci95_low <= kTrueCm && kTrueCm <= r.c_m.ci95_high;
-  }
-  std::printf("coverage of 95%% intervals over %d replicas: C_D %.3f, C_M %.3f\n", n,
-              cover_cd / double(n), cover_cm / double(n));
-  EXPECT_EQ(converged, n);
+  const Coverage c = CoverageOverReplicas(n, false);
+  EXPECT_EQ(c.converged, n);
   // Binomial(200, 0.95): standard deviation 1.5 %; [0.90, 0.99] is about ±3.3 sd.
-  EXPECT_GE(cover_cd, 180);
-  EXPECT_LE(cover_cd, 198);
-  EXPECT_GE(cover_cm, 180);
-  EXPECT_LE(cover_cm, 198);
+  EXPECT_GE(c.cd, 180);
+  EXPECT_LE(c.cd, 198);
+  EXPECT_GE(c.cm, 180);
+  EXPECT_LE(c.cm, 198);
 }
 
-// The same for 3-D tracks with the orientation fitted (two more nonlinear parameters per track).
+// The same for 3-D tracks with the orientation fitted.
 TEST(Fit, NinetyFivePercentIntervalsCoverTheTruthIn3D) {
   const int n = 100;
-  int cover_cd = 0, cover_cm = 0, converged = 0;
-  for (int i = 0; i < n; ++i) {
-    const FlightSpec spec =
-        SeedSpec(10.0 + (i % 5), 30.0 + 3 * (i % 7), 1.0 + (i % 4), 255.0 + 2 * (i % 6));
-    const Track t = Synthetic(spec, 5000 + i, true);
-    FitOptions o = SeedOptions();
-    o.fit_e = false;
-    const FitResult r = FitTracks({t}, o);
-    converged += r.converged;
-    cover_cd += r.c_d.ci95_low <= kTrueCd && kTrueCd <= r.c_d.ci95_high;
-    cover_cm += r.c_m.ci95_low <= kTrueCm && kTrueCm <= r.c_m.ci95_high;
-  }
-  std::printf("3-D coverage of 95%% intervals over %d replicas: C_D %.3f, C_M %.3f\n", n,
-              cover_cd / double(n), cover_cm / double(n));
-  EXPECT_EQ(converged, n);
+  const Coverage c = CoverageOverReplicas(n, true);
+  EXPECT_EQ(c.converged, n);
   // Binomial(100, 0.95): standard deviation 2.2 %; [0.88, 1.00) is about -3.2 sd to +2.3 sd.
-  EXPECT_GE(cover_cd, 88);
-  EXPECT_LE(cover_cd, 99);
-  EXPECT_GE(cover_cm, 88);
-  EXPECT_LE(cover_cm, 99);
+  EXPECT_GE(c.cd, 88);
+  EXPECT_LE(c.cd, 99);
+  EXPECT_GE(c.cm, 88);
+  EXPECT_LE(c.cm, 99);
 }
 
 TEST(Fit, SpinRateFittedFromPrecession) {

@@ -44,9 +44,9 @@ struct Case {
   std::string message;  // expected in stderr
 };
 
-TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
-  TempDir dir;
-  // A valid small video to pair with bad options, and a video with nothing in it.
+// A valid small video, DIR/good.mkv: one seed crossing 128x64 px at 2000 frames/s. Returns the
+// options that made it, for variations.
+RenderOptions RenderGoodVideo(TempDir& dir) {
   WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.0005, [](double t, double* x, double* y) {
     *x = 0.004 + 0.8 * t;
     *y = 0.01;
@@ -59,6 +59,13 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
   o.fps = 2000;
   o.radius_m = 6e-4;
   RunRender(o);
+  return o;
+}
+
+TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
+  TempDir dir;
+  // A valid small video to pair with bad options, and a video with nothing in it.
+  RenderOptions o = RenderGoodVideo(dir);
   o.output = dir / "empty_scene.mkv";
   o.origin_px = {5000, 60};  // the seed flies far outside the frame
   o.frames = 30;
@@ -124,18 +131,7 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
 
 TEST(BadInput, AFailedRunKeepsThePreviousGoodOutput) {
   TempDir dir;
-  WriteTrajectory(dir / "traj.csv", 0, 0.02, 0.0005, [](double t, double* x, double* y) {
-    *x = 0.004 + 0.8 * t;
-    *y = 0.01;
-  });
-  RenderOptions o;
-  o.trajectories = {dir / "traj.csv"};
-  o.output = dir / "good.mkv";
-  o.width = 128, o.height = 64;
-  o.origin_px = {0, 60};
-  o.fps = 2000;
-  o.radius_m = 6e-4;
-  RunRender(o);
+  RenderOptions o = RenderGoodVideo(dir);
   const std::string out = dir / "out";
   ASSERT_EQ(
       Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out + "' --fps 2000 --scale 2e-4")
