@@ -49,6 +49,7 @@ endif()
 set(DISC_VERSION ${PROJECT_VERSION})
 add_compile_definitions(DISC_VERSION="${PROJECT_VERSION}")
 
+add_subdirectory(core)
 add_subdirectory(model)
 if(DISC_WITH_TRACKING)
   add_subdirectory(tracking)

@@ -1,6 +1,5 @@
 # Shared CLI pieces: the track CSV format, the coefficient JSON, atomic output.
 add_library(disc_app_common
-  common/atomic_file.cc
   common/track_csv.cc
   common/coefficients_json.cc
   common/plot.cc

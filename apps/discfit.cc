@@ -10,11 +10,12 @@
 #include <set>
 #include <sstream>
 
-#include "apps/common/atomic_file.h"
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
 #include "apps/fit_plots.h"
-#include "model/error.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 namespace {
@@ -94,12 +95,6 @@ void ParseUnits(const std::string& spec, double* length, double* time) {
           "' is not a length unit (m, cm, mm) or time unit (s, ms), or repeats one");
     }
   }
-}
-
-std::string Fmt(double v, int prec = 6) {
-  std::ostringstream s;
-  s << std::setprecision(prec) << v;
-  return s.str();
 }
 
 std::string Stem(const std::string& path) {
@@ -202,7 +197,7 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     const long line = r < table.row_lines.size() ? table.row_lines[r] : 0;
     if (!t.t_s.empty() && !(time > t.t_s.back())) {
       throw InputError(path, line,
-                       "column " + cm.t + ": time " + Fmt(row[it], 10) +
+                       "column " + cm.t + ": time " + FormatSig(row[it], 10) +
                            " is not after the previous row's: time must be strictly increasing");
     }
     t.t_s.push_back(time);
@@ -217,7 +212,7 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
       const std::string m = table.Meta(key);
       if (!m.empty() && ParseFiniteDouble(m, &v) && std::abs(v - value) > 1e-9 * std::abs(value)) {
         morphology_notes->push_back(path + ": metadata " + key + " = " + m +
-                                    " differs from the value used, " + Fmt(value) +
+                                    " differs from the value used, " + FormatSig(value) +
                                     " (set it with --mass/--radius/--thickness)");
       }
     }
@@ -320,7 +315,8 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     }
     if (hi > lo * 1.01) {
       throw InvalidArgument("tracks of different frame rates: " + lo_name + " at " +
-                            Fmt(1.0 / lo, 5) + " frames/s, " + hi_name + " at " + Fmt(1.0 / hi, 5) +
+                            FormatSig(1.0 / lo, 5) + " frames/s, " + hi_name + " at " +
+                            FormatSig(1.0 / hi, 5) +
                             " frames/s; fit them separately or pass --allow-mixed-fps");
     }
   }
@@ -345,14 +341,14 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     out << "discfit " << DISC_VERSION << ": " << tracks.size() << " track(s), model "
         << FormulationName(fo.formulation) << ", jacobian " << r.jacobian << ", loss "
         << LossKindName(fo.loss) << "\n";
-    out << "morphology: mass " << Fmt(fo.disc.mass_kg) << " kg, radius " << Fmt(fo.disc.radius_m)
-        << " m, thickness " << Fmt(fo.disc.thickness_m) << " m"
+    out << "morphology: mass " << FormatSig(fo.disc.mass_kg) << " kg, radius "
+        << FormatSig(fo.disc.radius_m) << " m, thickness " << FormatSig(fo.disc.thickness_m) << " m"
         << " (from " << morph_source << ")"
         << "\n";
     for (const std::string& n : morph_notes) out << "warning: " << n << "\n";
     for (const Track& t : tracks) {
       if (t.spin_source.rfind("metadata", 0) != 0 && !fo.fit_spin) {
-        out << "note: " << t.name << " has no spin_hz metadata: spin " << Fmt(t.spin_hz)
+        out << "note: " << t.name << " has no spin_hz metadata: spin " << FormatSig(t.spin_hz)
             << " Hz assumed (" << t.spin_source << ")\n";
       }
     }
@@ -367,11 +363,13 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     for (int i = 0; i < 3; ++i) {
       const CoefficientEstimate& c = *cs[i];
       const bool se = c.identifiable && c.std_error >= 0;
-      out << std::left << std::setw(6) << c.name << std::right << std::setw(12) << Fmt(c.value, 5)
-          << std::setw(12) << (se ? Fmt(c.std_error, 3) : "-") << std::setw(26)
-          << (se ? "[" + Fmt(c.ci95_low, 5) + ", " + Fmt(c.ci95_high, 5) + "]" : "-")
-          << std::setw(12) << (std::isfinite(ball[i]) && r.ballistic.valid ? Fmt(ball[i], 4) : "-")
-          << std::setw(12) << Fmt(start[i], 4) << "  "
+      out << std::left << std::setw(6) << c.name << std::right << std::setw(12)
+          << FormatSig(c.value, 5) << std::setw(12) << (se ? FormatSig(c.std_error, 3) : "-")
+          << std::setw(26)
+          << (se ? "[" + FormatSig(c.ci95_low, 5) + ", " + FormatSig(c.ci95_high, 5) + "]" : "-")
+          << std::setw(12)
+          << (std::isfinite(ball[i]) && r.ballistic.valid ? FormatSig(ball[i], 4) : "-")
+          << std::setw(12) << FormatSig(start[i], 4) << "  "
           << (!c.fitted        ? "fixed"
               : c.identifiable ? "fitted"
                                : "NOT IDENTIFIABLE")
@@ -385,16 +383,16 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       for (int a = 0; a < r.correlation.rows(); ++a) {
         out << std::setw(12) << r.cov_names[a];
         for (int b = 0; b < r.correlation.cols(); ++b)
-          out << std::setw(9) << Fmt(r.correlation(a, b), 3);
+          out << std::setw(9) << FormatSig(r.correlation(a, b), 3);
         out << "\n";
       }
     }
     out << "\nballistic route (thesis §3.1, A = 2 r d = "
-        << Fmt(2 * fo.disc.radius_m * fo.disc.thickness_m)
-        << " m^2): k_D = " << Fmt(r.ballistic.k_d_per_m, 4)
-        << " 1/m, k_M = " << Fmt(r.ballistic.k_m_per_m, 4)
-        << " 1/m -> C_D = " << Fmt(r.ballistic.c_d, 4) << ", C_M = " << Fmt(r.ballistic.c_m, 4)
-        << " (" << r.ballistic.note << ")\n";
+        << FormatSig(2 * fo.disc.radius_m * fo.disc.thickness_m)
+        << " m^2): k_D = " << FormatSig(r.ballistic.k_d_per_m, 4)
+        << " 1/m, k_M = " << FormatSig(r.ballistic.k_m_per_m, 4)
+        << " 1/m -> C_D = " << FormatSig(r.ballistic.c_d, 4)
+        << ", C_M = " << FormatSig(r.ballistic.c_m, 4) << " (" << r.ballistic.note << ")\n";
     out << "\n"
         << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
         << std::setw(5) << "dim" << std::setw(12) << "rms_m" << std::setw(12) << "max_m"
@@ -405,21 +403,22 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       const double elev = std::atan2(t.v0.y(), std::hypot(t.v0.x(), t.v0.z())) / kDegToRad;
       std::string name = t.name.size() > 39 ? "..." + t.name.substr(t.name.size() - 36) : t.name;
       out << std::left << std::setw(40) << name << std::right << std::setw(7) << t.n_points
-          << std::setw(5) << t.dims << std::setw(12) << Fmt(t.rms_residual_m, 3) << std::setw(12)
-          << Fmt(t.max_residual_m, 3) << std::setw(9) << Fmt(t.v0.norm(), 4) << std::setw(9)
-          << Fmt(elev, 4) << std::setw(10) << Fmt(t.spin_hz, 5) << std::setw(10)
-          << Fmt(t.alpha0_rad / kDegToRad, 3) << std::setw(9) << Fmt(t.phi0_rad / kDegToRad, 4)
-          << "  " << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)")
-          << "\n";
+          << std::setw(5) << t.dims << std::setw(12) << FormatSig(t.rms_residual_m, 3)
+          << std::setw(12) << FormatSig(t.max_residual_m, 3) << std::setw(9)
+          << FormatSig(t.v0.norm(), 4) << std::setw(9) << FormatSig(elev, 4) << std::setw(10)
+          << FormatSig(t.spin_hz, 5) << std::setw(10) << FormatSig(t.alpha0_rad / kDegToRad, 3)
+          << std::setw(9) << FormatSig(t.phi0_rad / kDegToRad, 4) << "  "
+          << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)") << "\n";
       if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
       if (!t.start_note.empty()) out << "      start: " << t.start_note << "\n";
       if (t.spin_source == "fitted") {
-        out << "      spin fitted: " << Fmt(t.spin_hz, 5) << " +- "
-            << (t.spin_stderr_hz >= 0 ? Fmt(t.spin_stderr_hz, 3) : std::string("?")) << " Hz\n";
+        out << "      spin fitted: " << FormatSig(t.spin_hz, 5) << " +- "
+            << (t.spin_stderr_hz >= 0 ? FormatSig(t.spin_stderr_hz, 3) : std::string("?"))
+            << " Hz\n";
       } else if (t.spin_source.find("fitting it") != std::string::npos) {
         out << "      spin: " << t.spin_source << "\n";
       }
-      out << "      tracking-noise estimate " << Fmt(t.ballistic.noise_m, 3)
+      out << "      tracking-noise estimate " << FormatSig(t.ballistic.noise_m, 3)
           << " m per coordinate (robust local polynomial fit)";
       if (fo.loss == LossKind::kNone && t.ballistic.noise_m > 0) {
         std::size_t gross = 0;
@@ -433,14 +432,14 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       }
       if (fo.loss != LossKind::kNone) {
         out << "; " << t.n_downweighted << " point(s) down-weighted below 0.5, RMS of the others "
-            << Fmt(t.rms_inlier_residual_m, 3) << " m";
+            << FormatSig(t.rms_inlier_residual_m, 3) << " m";
       }
       out << "\n";
     }
-    out << "\nresidual scale " << Fmt(r.residual_sigma_m, 3) << " m per coordinate, RMS "
-        << Fmt(r.rms_residual_m, 3) << " m over all tracks; " << r.num_residuals << " residuals, "
-        << r.num_parameters << " free parameters; " << r.iterations << " iterations, "
-        << Fmt(r.solve_time_s, 3) << " s\n";
+    out << "\nresidual scale " << FormatSig(r.residual_sigma_m, 3) << " m per coordinate, RMS "
+        << FormatSig(r.rms_residual_m, 3) << " m over all tracks; " << r.num_residuals
+        << " residuals, " << r.num_parameters << " free parameters; " << r.iterations
+        << " iterations, " << FormatSig(r.solve_time_s, 3) << " s\n";
     for (const auto& n : r.notes) out << "note: " << n << "\n";
     out << (r.converged ? "converged: yes" : "converged: NO") << " (" << r.termination << ")\n";
   }
@@ -456,9 +455,9 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
       const double typical = noise[noise.size() / 2];
       if (r.residual_sigma_m > 3 * typical) {
-        err << "discfit: warning: the residual scale " << Fmt(r.residual_sigma_m, 3) << " m is "
-            << Fmt(r.residual_sigma_m / typical, 2) << "x the tracking-noise estimate "
-            << Fmt(typical, 3)
+        err << "discfit: warning: the residual scale " << FormatSig(r.residual_sigma_m, 3)
+            << " m is " << FormatSig(r.residual_sigma_m / typical, 2)
+            << "x the tracking-noise estimate " << FormatSig(typical, 3)
             << " m: the model does not follow these tracks, so the coefficients may be biased"
             << (fo.loss == LossKind::kNone ? " (try --loss huber against outliers" : " (")
             << (fo.loss == LossKind::kNone ? ", " : "")

@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "apps/discfit.h"
-#include "model/error.h"
+#include "core/error.h"
 
 int main(int argc, char** argv) {
   disc::DiscfitOptions o;

@@ -9,7 +9,8 @@
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
 #include "apps/sim_plots.h"
-#include "model/error.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 
@@ -86,9 +87,7 @@ IntegratorOptions BuildIntegrator(const SimSetup& s) {
   return o;
 }
 
-namespace {
-std::string Num(double v) { return FormatDouble(v); }
-}  // namespace
+namespace {}  // namespace
 
 std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,
                                                                const FlightSpec& spec,
@@ -101,30 +100,31 @@ std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s
       {"model", FormulationName(spec.formulation)},
       {"preset", s.preset},
       {"coefficients_file", s.coefficients_file.empty() ? "none" : s.coefficients_file},
-      {"mass_kg", Num(d.mass_kg)},
-      {"radius_m", Num(d.radius_m)},
-      {"thickness_m", Num(d.thickness_m)},
-      {"spin_hz", Num(d.spin_hz)},
-      {"c_d", Num(c.c_d)},
-      {"c_m", Num(c.c_m)},
-      {"e", Num(c.e)},
-      {"rho_kg_m3", Num(a.rho_kg_m3)},
-      {"g_m_s2", Num(a.g_m_s2)},
-      {"speed_m_s", Num(l.speed_m_s)},
-      {"beta_deg", Num(l.beta_rad / kDegToRad)},
-      {"azimuth_deg", Num(l.azimuth_rad / kDegToRad)},
-      {"height_m", Num(l.height_m)},
+      {"mass_kg", FormatDouble(d.mass_kg)},
+      {"radius_m", FormatDouble(d.radius_m)},
+      {"thickness_m", FormatDouble(d.thickness_m)},
+      {"spin_hz", FormatDouble(d.spin_hz)},
+      {"c_d", FormatDouble(c.c_d)},
+      {"c_m", FormatDouble(c.c_m)},
+      {"e", FormatDouble(c.e)},
+      {"rho_kg_m3", FormatDouble(a.rho_kg_m3)},
+      {"g_m_s2", FormatDouble(a.g_m_s2)},
+      {"speed_m_s", FormatDouble(l.speed_m_s)},
+      {"beta_deg", FormatDouble(l.beta_rad / kDegToRad)},
+      {"azimuth_deg", FormatDouble(l.azimuth_rad / kDegToRad)},
+      {"height_m", FormatDouble(l.height_m)},
   };
   if (l.use_normal) {
-    m.emplace_back("normal", Num(l.normal.x()) + " " + Num(l.normal.y()) + " " + Num(l.normal.z()));
+    m.emplace_back("normal", FormatDouble(l.normal.x()) + " " + FormatDouble(l.normal.y()) + " " +
+                                 FormatDouble(l.normal.z()));
   } else {
-    m.emplace_back("alpha0_deg", Num(l.alpha0_rad / kDegToRad));
-    m.emplace_back("phi0_deg", Num(l.phi0_rad / kDegToRad));
+    m.emplace_back("alpha0_deg", FormatDouble(l.alpha0_rad / kDegToRad));
+    m.emplace_back("phi0_deg", FormatDouble(l.phi0_rad / kDegToRad));
   }
   m.emplace_back("integrator", IntegratorName(io.kind));
-  m.emplace_back("rtol", Num(io.rtol));
-  m.emplace_back("atol", Num(io.atol));
-  m.emplace_back("t_max_s", Num(io.t_max_s));
+  m.emplace_back("rtol", FormatDouble(io.rtol));
+  m.emplace_back("atol", FormatDouble(io.atol));
+  m.emplace_back("t_max_s", FormatDouble(io.t_max_s));
   m.emplace_back("max_steps", std::to_string(io.max_steps));
   return m;
 }
@@ -201,17 +201,17 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
                   {"frame", "lab: x downrange (azimuth 0), y up, z lateral; origin below launch"}};
     for (const auto& kv : params) t.metadata.push_back(kv);
     t.metadata.emplace_back("landed", r.landed ? "yes" : "no");
-    t.metadata.emplace_back("flight_time_s", Num(r.flight_time_s));
-    t.metadata.emplace_back("range_m", Num(r.range_m));
-    t.metadata.emplace_back("sampling",
-                            o.times_s.empty() ? "every " + Num(o.dt_s) + " s" : "at --times");
+    t.metadata.emplace_back("flight_time_s", FormatDouble(r.flight_time_s));
+    t.metadata.emplace_back("range_m", FormatDouble(r.range_m));
+    t.metadata.emplace_back(
+        "sampling", o.times_s.empty() ? "every " + FormatDouble(o.dt_s) + " s" : "at --times");
     WriteTrackCsv(o.trajectory_csv, t);
   }
   std::vector<std::string> figures;
   if (!o.plot_prefix.empty()) {
     const auto& l = spec.launch;
     std::ostringstream title;
-    auto r6 = [](double v) { return Num(std::round(v * 1e6) / 1e6); };
+    auto r6 = [](double v) { return FormatDouble(std::round(v * 1e6) / 1e6); };
     title << "model " << FormulationName(spec.formulation) << ", preset " << o.setup.preset
           << ", phi0 " << r6(l.phi0_rad / kDegToRad) << " deg, beta0 " << r6(l.beta_rad / kDegToRad)
           << " deg, spin " << r6(spec.model.disc.spin_hz) << " Hz, V0 " << r6(l.speed_m_s)

@@ -16,12 +16,14 @@
 #include <regex>
 #include <sstream>
 
-#include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/format.h"
+#include "core/units.h"
 #include "tracking/background.h"
 #include "tracking/calibration.h"
 #include "tracking/detector.h"
-#include "tracking/error.h"
 #include "tracking/frame_source.h"
 #include "tracking/kinematics.h"
 #include "tracking/linker.h"
@@ -31,18 +33,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-constexpr double kPi = 3.14159265358979323846;
-
-std::string Num(double v) { return FormatDouble(v); }
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
-}
-
-std::string Join(const std::vector<double>& v) {
-  std::string s;
-  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? " " : "") + Num(v[i]);
-  return s;
 }
 
 // Decides bright or dark from the excess signal beyond the threshold on a pixel grid: the sign
@@ -132,7 +125,7 @@ std::vector<unsigned char> QaPicture(const Background& bg, double full_scale,
   cv::putText(img, label.str(), a + cv::Point(0, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4,
               {255, 255, 255}, 1, cv::LINE_AA);
   std::vector<unsigned char> png;
-  if (!cv::imencode(".png", img, png)) throw TrackingError("cannot encode the QA picture");
+  if (!cv::imencode(".png", img, png)) throw Error("cannot encode the QA picture");
   return png;
 }
 
@@ -143,7 +136,7 @@ void WriteQaVideo(FrameSource& src, const std::vector<Track>& tracks, long first
   cv::VideoWriter w;
   if (!w.open(tmp_path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
               std::min(fps, 1000.0), src.info().size, true)) {
-    throw TrackingError(tmp_path + ": cannot open an FFV1 video writer for --qa-video");
+    throw Error(tmp_path + ": cannot open an FFV1 video writer for --qa-video");
   }
   const cv::Scalar colors[] = {{0, 0, 255},   {0, 200, 0},   {255, 80, 0},  {0, 200, 255},
                                {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {128, 0, 255}};
@@ -200,11 +193,11 @@ void DisctrackOptions::Validate() const {
     throw VideoError(input, "no such file or directory");
   }
   if (out_dir.empty()) bad("--out", "(empty)", "give an output folder");
-  if (!(std::isfinite(fps) && fps >= 0)) bad("--fps", Num(fps), "must be > 0 frames/s");
+  if (!(std::isfinite(fps) && fps >= 0)) bad("--fps", FormatDouble(fps), "must be > 0 frames/s");
   const bool has_scale = scale_m_per_px != 0;
   const bool has_points = !calib_points_px.empty() || calib_distance_m != 0;
   if (has_scale && has_points) {
-    bad("--scale", Num(scale_m_per_px),
+    bad("--scale", FormatDouble(scale_m_per_px),
         "give either --scale or --calib-points with --calib-distance, not both");
   }
   if (!has_scale && !has_points) {
@@ -213,22 +206,24 @@ void DisctrackOptions::Validate() const {
         "--calib-distance M");
   }
   if (has_scale && !(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
-    bad("--scale", Num(scale_m_per_px), "must be a finite number of metres per pixel > 0");
+    bad("--scale", FormatDouble(scale_m_per_px), "must be a finite number of metres per pixel > 0");
   }
   if (has_points) {
     if (calib_points_px.size() != 4)
-      bad("--calib-points", Join(calib_points_px), "needs four numbers X1 Y1 X2 Y2");
+      bad("--calib-points", FormatList(calib_points_px, " "), "needs four numbers X1 Y1 X2 Y2");
     for (double v : calib_points_px) {
-      if (!std::isfinite(v)) bad("--calib-points", Join(calib_points_px), "must be finite");
+      if (!std::isfinite(v))
+        bad("--calib-points", FormatList(calib_points_px, " "), "must be finite");
     }
     ScaleFromPoints({calib_points_px[0], calib_points_px[1]},
                     {calib_points_px[2], calib_points_px[3]}, calib_distance_m);
   }
   if (!origin_px.empty() &&
       (origin_px.size() != 2 || !std::isfinite(origin_px[0]) || !std::isfinite(origin_px[1]))) {
-    bad("--origin", Join(origin_px), "needs two finite numbers X Y (pixels)");
+    bad("--origin", FormatList(origin_px, " "), "needs two finite numbers X Y (pixels)");
   }
-  if (!std::isfinite(rotation_deg)) bad("--rotation-deg", Num(rotation_deg), "must be finite");
+  if (!std::isfinite(rotation_deg))
+    bad("--rotation-deg", FormatDouble(rotation_deg), "must be finite");
   if (first_frame < 0) bad("--first-frame", std::to_string(first_frame), "must be >= 0");
   if (last_frame >= 0 && last_frame < first_frame) {
     bad("--last-frame", std::to_string(last_frame),
@@ -246,9 +241,9 @@ void DisctrackOptions::Validate() const {
     bad("--polarity", polarity, "must be bright, dark or auto");
   }
   if (!(std::isfinite(threshold) && threshold >= 0))
-    bad("--threshold", Num(threshold), "must be >= 0 (0: automatic)");
+    bad("--threshold", FormatDouble(threshold), "must be >= 0 (0: automatic)");
   if (!(std::isfinite(threshold_sigma) && threshold_sigma > 0))
-    bad("--threshold-sigma", Num(threshold_sigma), "must be > 0");
+    bad("--threshold-sigma", FormatDouble(threshold_sigma), "must be > 0");
   if (min_area_px < 1) bad("--min-area", std::to_string(min_area_px), "must be >= 1");
   if (max_area_px < min_area_px)
     bad("--max-area", std::to_string(max_area_px), "must be >= --min-area");
@@ -260,26 +255,29 @@ void DisctrackOptions::Validate() const {
   if (acquire_stride < 1 || acquire_stride > 16) {
     bad("--acquire-stride", std::to_string(acquire_stride), "must be in [1, 16]");
   }
-  if (!(gate_px > 0)) bad("--gate", Num(gate_px), "must be > 0 pixels");
-  if (!(max_step_px > 0)) bad("--max-step", Num(max_step_px), "must be > 0 pixels");
+  if (!(gate_px > 0)) bad("--gate", FormatDouble(gate_px), "must be > 0 pixels");
+  if (!(max_step_px > 0)) bad("--max-step", FormatDouble(max_step_px), "must be > 0 pixels");
   if (max_gap < 0) bad("--max-gap", std::to_string(max_gap), "must be >= 0");
   if (min_length < 5) bad("--min-length", std::to_string(min_length), "must be >= 5");
   if (fit_window != 0 && fit_window < 5)
     bad("--fit-window", std::to_string(fit_window), "must be 0 or >= 5");
-  if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) bad("--g", Num(g_m_s2), "must be >= 0");
-  if (!(std::isfinite(rho_kg_m3) && rho_kg_m3 > 0)) bad("--rho", Num(rho_kg_m3), "must be > 0");
+  if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) bad("--g", FormatDouble(g_m_s2), "must be >= 0");
+  if (!(std::isfinite(rho_kg_m3) && rho_kg_m3 > 0))
+    bad("--rho", FormatDouble(rho_kg_m3), "must be > 0");
   if (!qa_video.empty()) {
     const std::string ext = fs::path(qa_video).extension().string();
     if (ext != ".mkv" && ext != ".avi") bad("--qa-video", qa_video, "must end in .mkv or .avi");
   }
   const int given = (mass_kg != 0) + (radius_m != 0) + (thickness_m != 0);
   if (given != 0 && given != 3) {
-    bad("--mass/--radius/--thickness", Num(mass_kg) + "/" + Num(radius_m) + "/" + Num(thickness_m),
+    bad("--mass/--radius/--thickness",
+        FormatDouble(mass_kg) + "/" + FormatDouble(radius_m) + "/" + FormatDouble(thickness_m),
         "give all three (C_D and C_M need mass and the edge-on area 2 r d) or none");
   }
   if (given == 3 && !(mass_kg > 0 && radius_m > 0 && thickness_m > 0 && std::isfinite(mass_kg) &&
                       std::isfinite(radius_m) && std::isfinite(thickness_m))) {
-    bad("--mass/--radius/--thickness", Num(mass_kg) + "/" + Num(radius_m) + "/" + Num(thickness_m),
+    bad("--mass/--radius/--thickness",
+        FormatDouble(mass_kg) + "/" + FormatDouble(radius_m) + "/" + FormatDouble(thickness_m),
         "must all be > 0");
   }
 }
@@ -301,7 +299,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     }
     fps = info.container_fps;
     fps_source = "container";
-    err << "disctrack: warning: no --fps given; using the container's " << Num(fps)
+    err << "disctrack: warning: no --fps given; using the container's " << FormatDouble(fps)
         << " frames/s (high-speed containers often store a wrong rate)\n";
   }
 
@@ -310,13 +308,14 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   std::string cal_text;
   if (o.scale_m_per_px != 0) {
     cal.scale_m_per_px = o.scale_m_per_px;
-    cal_text = "--scale " + Num(o.scale_m_per_px) + " m/px";
+    cal_text = "--scale " + FormatDouble(o.scale_m_per_px) + " m/px";
   } else {
     cal.scale_m_per_px =
         ScaleFromPoints({o.calib_points_px[0], o.calib_points_px[1]},
                         {o.calib_points_px[2], o.calib_points_px[3]}, o.calib_distance_m);
-    cal_text = "--calib-points " + Join(o.calib_points_px) + " --calib-distance " +
-               Num(o.calib_distance_m) + " m -> " + Num(cal.scale_m_per_px) + " m/px";
+    cal_text = "--calib-points " + FormatList(o.calib_points_px, " ") + " --calib-distance " +
+               FormatDouble(o.calib_distance_m) + " m -> " + FormatDouble(cal.scale_m_per_px) +
+               " m/px";
   }
   cal.rotation_rad = o.rotation_deg * kPi / 180.0;
 
@@ -346,7 +345,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   const double threshold =
       o.threshold > 0 ? o.threshold : std::max(floor_thr, o.threshold_sigma * bg.noise_sigma);
   const std::string thr_source =
-      o.threshold > 0 ? "--threshold" : Num(o.threshold_sigma) + " x noise sigma";
+      o.threshold > 0 ? "--threshold" : FormatDouble(o.threshold_sigma) + " x noise sigma";
   Polarity pol = o.polarity == "dark" ? Polarity::kDark : Polarity::kBright;
   if (o.polarity == "auto")
     pol = DetectPolarity(*src, bg, roi, threshold, o.first_frame, o.last_frame);
@@ -398,18 +397,19 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
                                   std::to_string(o.first_frame));
   }
   if (tracks.empty()) {
-    throw TrackingError(o.input + ": no seed found in frames " + std::to_string(o.first_frame) +
-                        ".." + std::to_string(o.first_frame + frames - 1) + " (threshold " +
-                        Num(threshold) + " grey levels, noise sigma " + Num(bg.noise_sigma) +
-                        ", polarity " + (pol == Polarity::kBright ? "bright" : "dark") +
-                        ", tracks need " + std::to_string(o.min_length) +
-                        " points); try --threshold, --polarity, --min-area or --min-length");
+    throw Error(o.input + ": no seed found in frames " + std::to_string(o.first_frame) + ".." +
+                std::to_string(o.first_frame + frames - 1) + " (threshold " +
+                FormatDouble(threshold) + " grey levels, noise sigma " +
+                FormatDouble(bg.noise_sigma) + ", polarity " +
+                (pol == Polarity::kBright ? "bright" : "dark") + ", tracks need " +
+                std::to_string(o.min_length) +
+                " points); try --threshold, --polarity, --min-area or --min-length");
   }
 
   std::string origin_text;
   if (!o.origin_px.empty()) {
     cal.origin_px = {o.origin_px[0], o.origin_px[1]};
-    origin_text = "--origin " + Join(o.origin_px);
+    origin_text = "--origin " + FormatList(o.origin_px, " ");
   } else {
     cal.origin_px = {tracks[0].points[0].det.x_px, tracks[0].points[0].det.y_px};
     origin_text =
@@ -439,14 +439,15 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
       "k_D = -(a.v_hat)/|V|^2, k_M = (a.(z_hat x v_hat))/|V|^2, a with gravity removed (thesis "
       "3.1)";
   if (want_c)
-    js["c_area"] = "edge-on area A = 2 r d = " + Num(area_m2) + " m^2; C = 2 m k / (rho A)";
+    js["c_area"] =
+        "edge-on area A = 2 r d = " + FormatDouble(area_m2) + " m^2; C = 2 m k / (rho A)";
   js["tracks"] = nlohmann::json::array();
 
   std::vector<std::pair<std::string, TrackTable>> tables;
   std::ostringstream text;
-  text << "disctrack: " << o.input << ": " << frames << " frames at " << Num(fps) << " frames/s ("
-       << fps_source << "), " << Num(cal.scale_m_per_px) << " m/px, " << tracks.size()
-       << " track(s)\n";
+  text << "disctrack: " << o.input << ": " << frames << " frames at " << FormatDouble(fps)
+       << " frames/s (" << fps_source << "), " << FormatDouble(cal.scale_m_per_px) << " m/px, "
+       << tracks.size() << " track(s)\n";
   for (const Track& t : tracks) {
     char name[64];
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
@@ -482,30 +483,30 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
         {"frame",
          "lab x-y plane of the image: y up; x_px, y_px OpenCV image coordinates "
          "(origin at the centre of the top-left pixel, y down)"},
-        {"fps", Num(fps)},
+        {"fps", FormatDouble(fps)},
         {"fps_source", fps_source},
-        {"container_fps", Num(info.container_fps)},
+        {"container_fps", FormatDouble(info.container_fps)},
         {"reader", info.is_sequence ? "image sequence"
                                     : std::string("FFmpeg ") + info.codec +
                                           (info.raw_packets ? " (raw packets)" : "")},
         {"t_s", "frame / fps"},
         {"calibration", cal_text},
-        {"scale_m_per_px", Num(cal.scale_m_per_px)},
-        {"origin_px", Num(cal.origin_px.x) + " " + Num(cal.origin_px.y)},
+        {"scale_m_per_px", FormatDouble(cal.scale_m_per_px)},
+        {"origin_px", FormatDouble(cal.origin_px.x) + " " + FormatDouble(cal.origin_px.y)},
         {"origin_source", origin_text},
-        {"rotation_deg", Num(o.rotation_deg)},
+        {"rotation_deg", FormatDouble(o.rotation_deg)},
         {"frame_range", std::to_string(o.first_frame) + " " + std::to_string(o.last_frame)},
         {"roi_px", std::to_string(roi.x) + " " + std::to_string(roi.y) + " " +
                        std::to_string(roi.width) + " " + std::to_string(roi.height)},
         {"polarity", pol == Polarity::kBright ? "bright" : "dark"},
-        {"threshold", Num(threshold)},
+        {"threshold", FormatDouble(threshold)},
         {"threshold_source", thr_source},
-        {"noise_sigma", Num(bg.noise_sigma)},
+        {"noise_sigma", FormatDouble(bg.noise_sigma)},
         {"background", "median of " + std::to_string(bg.frames_used) + " frames sampled from " +
                            std::to_string(bg.frames_in_range) + " frames"},
         {"min_area_px", std::to_string(o.min_area_px)},
         {"max_area_px", std::to_string(o.max_area_px)},
-        {"gate_px", Num(o.gate_px)},
+        {"gate_px", FormatDouble(o.gate_px)},
         {"max_gap", std::to_string(o.max_gap)},
         {"min_length", std::to_string(o.min_length)},
         {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}};
@@ -527,10 +528,12 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
       jt["k_d_se_per_m"] = NumOrNull(k.k_d_per_m.se);
       jt["k_m_per_m"] = NumOrNull(k.k_m_per_m.valid ? k.k_m_per_m.value : NAN);
       jt["k_m_se_per_m"] = NumOrNull(k.k_m_per_m.se);
-      tt.SetMeta("launch_speed_m_s", Num(k.launch_speed_m_s));
-      tt.SetMeta("launch_angle_deg", Num(k.launch_angle_deg));
-      tt.SetMeta("k_d_per_m", Num(k.k_d_per_m.value) + " +- " + Num(k.k_d_per_m.se));
-      tt.SetMeta("k_m_per_m", Num(k.k_m_per_m.value) + " +- " + Num(k.k_m_per_m.se));
+      tt.SetMeta("launch_speed_m_s", FormatDouble(k.launch_speed_m_s));
+      tt.SetMeta("launch_angle_deg", FormatDouble(k.launch_angle_deg));
+      tt.SetMeta("k_d_per_m",
+                 FormatDouble(k.k_d_per_m.value) + " +- " + FormatDouble(k.k_d_per_m.se));
+      tt.SetMeta("k_m_per_m",
+                 FormatDouble(k.k_m_per_m.value) + " +- " + FormatDouble(k.k_m_per_m.se));
       text << ", launch " << std::setprecision(4) << k.launch_speed_m_s << " m/s at "
            << k.launch_angle_deg << " deg, k_D " << k.k_d_per_m.value << " +- " << k.k_d_per_m.se
            << " 1/m, k_M " << k.k_m_per_m.value << " +- " << k.k_m_per_m.se << " 1/m";
@@ -540,9 +543,11 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
         jt["c_d_se"] = NumOrNull(f * k.k_d_per_m.se);
         jt["c_m"] = NumOrNull(f * k.k_m_per_m.value);
         jt["c_m_se"] = NumOrNull(f * k.k_m_per_m.se);
-        tt.SetMeta("c_d", Num(f * k.k_d_per_m.value) + " +- " + Num(f * k.k_d_per_m.se));
-        tt.SetMeta("c_m", Num(f * k.k_m_per_m.value) + " +- " + Num(f * k.k_m_per_m.se));
-        tt.SetMeta("c_area", "edge-on 2 r d = " + Num(area_m2) + " m^2");
+        tt.SetMeta("c_d",
+                   FormatDouble(f * k.k_d_per_m.value) + " +- " + FormatDouble(f * k.k_d_per_m.se));
+        tt.SetMeta("c_m",
+                   FormatDouble(f * k.k_m_per_m.value) + " +- " + FormatDouble(f * k.k_m_per_m.se));
+        tt.SetMeta("c_area", "edge-on 2 r d = " + FormatDouble(area_m2) + " m^2");
         text << ", C_D " << f * k.k_d_per_m.value << " +- " << f * k.k_d_per_m.se << ", C_M "
              << f * k.k_m_per_m.value << " +- " << f * k.k_m_per_m.se << " (edge-on area 2 r d)";
       }
@@ -595,7 +600,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   if (!o.qa_video.empty()) {
     std::error_code ec;
     fs::rename(qa_video_tmp, o.qa_video, ec);
-    if (ec) throw TrackingError(o.qa_video + ": cannot rename the finished video: " + ec.message());
+    if (ec) throw Error(o.qa_video + ": cannot rename the finished video: " + ec.message());
     qa_video_guard.path.clear();
     result.files.push_back(o.qa_video);
   }

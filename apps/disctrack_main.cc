@@ -5,8 +5,7 @@
 
 #include "apps/cli_common.h"
 #include "apps/disctrack.h"
-#include "model/error.h"
-#include "tracking/error.h"
+#include "core/error.h"
 
 int main(int argc, char** argv) {
   // FFmpeg prints its own parser complaints for corrupt files; our message names the file and
@@ -114,9 +113,6 @@ int main(int argc, char** argv) {
     o.command_line = disc::JoinArgs(argc, argv);
     disc::RunDisctrack(o, std::cout, std::cerr);
     return 0;
-  } catch (const disc::TrackingError& e) {
-    std::cerr << "disctrack: error: " << e.what() << "\n";
-    return 1;
   } catch (const disc::Error& e) {
     std::cerr << "disctrack: error: " << e.what() << "\n";
     return 1;

@@ -5,27 +5,19 @@
 #include <ostream>
 #include <sstream>
 
-#include "model/error.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 namespace {
-
-std::string F(double v) { return std::isfinite(v) ? FormatDouble(v) : "NaN"; }
-
-std::string Round(double v, int digits) {
-  std::ostringstream os;
-  os.precision(digits);
-  os << v;
-  return os.str();
-}
 
 std::string CoefficientLine(const nlohmann::json& fit) {
   std::string s;
   for (const char* k : {"C_D", "C_M", "e"}) {
     const auto& c = fit.at("coefficients").at(k);
-    s += std::string(s.empty() ? "" : ", ") + k + " " + Round(c.at("value").get<double>(), 4);
+    s += std::string(s.empty() ? "" : ", ") + k + " " + FormatSig(c.at("value").get<double>(), 4);
     if (c.contains("stderr") && c.at("stderr").is_number()) {
-      s += " ± " + Round(c.at("stderr").get<double>(), 2);
+      s += " ± " + FormatSig(c.at("stderr").get<double>(), 2);
     } else if (!c.value("fitted", false)) {
       s += " (fixed)";
     } else {
@@ -70,9 +62,12 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
     names.push_back(name);
     d << "# track " << i + 1 << ": " << name << "\n";
     for (std::size_t k = 0; k < ts.size(); ++k) {
-      d << F(ts[k]) << ' ' << F(xo[k]) << ' ' << F(yo[k]) << ' ' << F(xp[k]) << ' ' << F(yp[k])
-        << ' ' << F(1e3 * xr[k]) << ' ' << F(1e3 * yr[k]);
-      if (z) d << ' ' << F(zo[k]) << ' ' << F(zp[k]) << ' ' << F(1e3 * zr[k]);
+      d << FormatDouble(ts[k]) << ' ' << FormatDouble(xo[k]) << ' ' << FormatDouble(yo[k]) << ' '
+        << FormatDouble(xp[k]) << ' ' << FormatDouble(yp[k]) << ' ' << FormatDouble(1e3 * xr[k])
+        << ' ' << FormatDouble(1e3 * yr[k]);
+      if (z)
+        d << ' ' << FormatDouble(zo[k]) << ' ' << FormatDouble(zp[k]) << ' '
+          << FormatDouble(1e3 * zr[k]);
       d << '\n';
     }
     d << "\n\n";
@@ -120,7 +115,7 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = 0; j < n; ++j) {
         c << i << ' ' << j << ' '
-          << F(m.at(i).at(j).is_number() ? m.at(i).at(j).get<double>() : NAN) << '\n';
+          << FormatDouble(m.at(i).at(j).is_number() ? m.at(i).at(j).get<double>() : NAN) << '\n';
       }
       c << '\n';
     }

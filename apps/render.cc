@@ -14,17 +14,16 @@
 #include <set>
 #include <sstream>
 
-#include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
-#include "model/error.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/format.h"
+#include "core/units.h"
 
 namespace disc {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kPi = 3.14159265358979323846;
-
-std::string Num(double v) { return FormatDouble(v); }
 
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -234,8 +233,8 @@ std::string TempSibling(const std::string& path, const std::string& tag) {
 
 void CheckFraction(const char* field, double v, double lo, double hi) {
   if (!(std::isfinite(v) && v >= lo && v <= hi)) {
-    throw InvalidArgument(std::string("RenderOptions.") + field + " = " + Num(v) +
-                          ": must be in [" + Num(lo) + ", " + Num(hi) + "]");
+    throw InvalidArgument(std::string("RenderOptions.") + field + " = " + FormatDouble(v) +
+                          ": must be in [" + FormatDouble(lo) + ", " + FormatDouble(hi) + "]");
   }
 }
 
@@ -260,7 +259,7 @@ void RenderOptions::Validate() const {
                           std::to_string(height) + ": each must be in [8, 16384]");
   }
   if (!(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
-    throw InvalidArgument("RenderOptions.scale_m_per_px = " + Num(scale_m_per_px) +
+    throw InvalidArgument("RenderOptions.scale_m_per_px = " + FormatDouble(scale_m_per_px) +
                           ": must be > 0");
   }
   if (!origin_px.empty() &&
@@ -268,14 +267,15 @@ void RenderOptions::Validate() const {
     throw InvalidArgument("RenderOptions.origin_px: must be two finite numbers x y");
   }
   if (!(std::isfinite(fps) && fps > 0))
-    throw InvalidArgument("RenderOptions.fps = " + Num(fps) + ": must be > 0");
+    throw InvalidArgument("RenderOptions.fps = " + FormatDouble(fps) + ": must be > 0");
   if (!(std::isfinite(container_fps) && container_fps >= 0)) {
-    throw InvalidArgument("RenderOptions.container_fps = " + Num(container_fps) + ": must be >= 0");
+    throw InvalidArgument("RenderOptions.container_fps = " + FormatDouble(container_fps) +
+                          ": must be >= 0");
   }
   const double stored = container_fps > 0 ? container_fps : fps;
   if (kind == OutKind::kVideo && Lower(fs::path(output).extension().string()) == ".avi" &&
       stored > 1000) {
-    throw InvalidArgument("RenderOptions.container_fps = " + Num(stored) +
+    throw InvalidArgument("RenderOptions.container_fps = " + FormatDouble(stored) +
                           ": an AVI cannot store more than 1000 frames/s; use .mkv, an image "
                           "sequence, or a lower container rate");
   }
@@ -283,8 +283,8 @@ void RenderOptions::Validate() const {
   if (frames < 0)
     throw InvalidArgument("RenderOptions.frames = " + std::to_string(frames) + ": must be >= 0");
   if (!(std::isfinite(exposure_s) && exposure_s >= 0 && exposure_s <= 1.0 / fps)) {
-    throw InvalidArgument("RenderOptions.exposure_s = " + Num(exposure_s) +
-                          ": must be in [0, 1/fps = " + Num(1.0 / fps) + "]");
+    throw InvalidArgument("RenderOptions.exposure_s = " + FormatDouble(exposure_s) +
+                          ": must be in [0, 1/fps = " + FormatDouble(1.0 / fps) + "]");
   }
   if (blur_samples < 1 || blur_samples > 256) {
     throw InvalidArgument("RenderOptions.blur_samples = " + std::to_string(blur_samples) +
@@ -295,7 +295,7 @@ void RenderOptions::Validate() const {
                           ": must be in [1, 64]");
   }
   if (!std::isfinite(radius_m) || radius_m < 0) {
-    throw InvalidArgument("RenderOptions.radius_m = " + Num(radius_m) +
+    throw InvalidArgument("RenderOptions.radius_m = " + FormatDouble(radius_m) +
                           ": must be >= 0 (0: from the trajectory)");
   }
   if (!std::isfinite(thickness_m))
@@ -384,26 +384,26 @@ RenderSummary RunRender(const RenderOptions& o) {
                     {"tool", "discsim render"},
                     {"version", DISC_VERSION},
                     {"output", o.output},
-                    {"fps", Num(o.fps)},
-                    {"container_fps", Num(stored_fps)},
-                    {"t0_s", Num(o.t0_s)},
+                    {"fps", FormatDouble(o.fps)},
+                    {"container_fps", FormatDouble(stored_fps)},
+                    {"t0_s", FormatDouble(o.t0_s)},
                     {"frames", std::to_string(frames)},
-                    {"scale_m_per_px", Num(s)},
-                    {"origin_px", Num(ox) + " " + Num(oy)},
+                    {"scale_m_per_px", FormatDouble(s)},
+                    {"origin_px", FormatDouble(ox) + " " + FormatDouble(oy)},
                     {"camera", "orthographic along -z; image x = lab x, image y = -lab y"},
-                    {"exposure_s", Num(o.exposure_s)},
+                    {"exposure_s", FormatDouble(o.exposure_s)},
                     {"blur_samples", std::to_string(o.blur_samples)},
                     {"supersample", std::to_string(o.supersample)},
-                    {"background", Num(o.background)},
-                    {"disc_level", Num(o.disc_level)},
-                    {"noise_sigma", Num(o.noise_sigma)},
-                    {"texture", Num(o.texture)},
+                    {"background", FormatDouble(o.background)},
+                    {"disc_level", FormatDouble(o.disc_level)},
+                    {"noise_sigma", FormatDouble(o.noise_sigma)},
+                    {"texture", FormatDouble(o.texture)},
                     {"bit_depth", std::to_string(o.bit_depth)},
-                    {"full_scale", Num(full)}};
+                    {"full_scale", FormatDouble(full)}};
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     truth.metadata.emplace_back("seed_" + std::to_string(k + 1),
-                                seeds[k].source + " radius_m " + Num(seeds[k].radius_m) +
-                                    " thickness_m " + Num(seeds[k].thickness_m));
+                                seeds[k].source + " radius_m " + FormatDouble(seeds[k].radius_m) +
+                                    " thickness_m " + FormatDouble(seeds[k].thickness_m));
   }
 
   const cv::Mat bg = MakeBackground(o);

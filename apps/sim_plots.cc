@@ -8,12 +8,11 @@
 #include <sstream>
 
 #include "apps/common/track_csv.h"
-#include "model/error.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 namespace {
-
-std::string F(double v) { return std::isfinite(v) ? FormatDouble(v) : "NaN"; }
 
 std::string Common(const std::string& title) {
   return "set title " + GnuplotText(title) +
@@ -33,12 +32,14 @@ std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg, const
        " | alpha_deg phi_deg\n";
   for (const Sample& s : r.trajectory) {
     const auto a = (s.lift + s.drag + s.magnus) / mass_kg;
-    d << F(s.t_s) << ' ' << F(s.r.x()) << ' ' << F(s.r.y()) << ' ' << F(s.r.z());
+    d << FormatDouble(s.t_s) << ' ' << FormatDouble(s.r.x()) << ' ' << FormatDouble(s.r.y()) << ' '
+      << FormatDouble(s.r.z());
     for (const auto& f : {s.lift / mass_kg, s.drag / mass_kg, s.magnus / mass_kg}) {
-      d << ' ' << F(f.x()) << ' ' << F(f.y()) << ' ' << F(f.z());
+      d << ' ' << FormatDouble(f.x()) << ' ' << FormatDouble(f.y()) << ' ' << FormatDouble(f.z());
     }
-    d << ' ' << F(a.x()) << ' ' << F(a.y()) << ' ' << F(a.z()) << ' ' << F(s.alpha_rad * 180 / kPi)
-      << ' ' << F(s.phi_rad * 180 / kPi) << '\n';
+    d << ' ' << FormatDouble(a.x()) << ' ' << FormatDouble(a.y()) << ' ' << FormatDouble(a.z())
+      << ' ' << FormatDouble(s.alpha_rad * 180 / kPi) << ' ' << FormatDouble(s.phi_rad * 180 / kPi)
+      << '\n';
   }
   const std::string data = d.str();
   const std::string land =
@@ -151,17 +152,18 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
   if (s.phis.size() >= 2 && s.betas.size() >= 2) {
     for (double w : map_spins) {
       std::ostringstream d;
-      d << "# phi0_deg beta0_deg range_m  (spin " << F(w) << " Hz, height " << F(h_map)
-        << " m, speed " << F(speed) << " m/s)\n";
+      d << "# phi0_deg beta0_deg range_m  (spin " << FormatDouble(w) << " Hz, height "
+        << FormatDouble(h_map) << " m, speed " << FormatDouble(speed) << " m/s)\n";
       for (double p : s.phis) {
         for (double b : s.betas)
-          d << F(p) << ' ' << F(b) << ' ' << F(Get(s, h_map, p, w, b, speed)) << '\n';
+          d << FormatDouble(p) << ' ' << FormatDouble(b) << ' '
+            << FormatDouble(Get(s, h_map, p, w, b, speed)) << '\n';
         d << '\n';
       }
       const std::string name = "range_map_spin" + FormatDouble(w) + "_h" + FormatDouble(h_map);
       fw.Write(name, d.str(),
-               Common("Range over launch orientation and angle: spin " + F(w) +
-                      " Hz, h = " + F(h_map) + " m (" + who + ")") +
+               Common("Range over launch orientation and angle: spin " + FormatDouble(w) +
+                      " Hz, h = " + FormatDouble(h_map) + " m (" + who + ")") +
                    "set xlabel 'phi_0 (deg)'\nset ylabel 'beta_0 (deg)'\n"
                    "set cblabel 'range (m)'\nset view map\nset pm3d map interpolate 0,0\n"
                    "set autoscale fix\n"
@@ -177,7 +179,7 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
   const double h_best = Nearest(s.heights, 0.75);
   if (s.phis.size() >= 2) {
     std::ostringstream d;
-    d << "# beta0_deg spin_hz best_phi0_deg max_range_m  (height " << F(h_best)
+    d << "# beta0_deg spin_hz best_phi0_deg max_range_m  (height " << FormatDouble(h_best)
       << " m; first strict maximum scanning phi0 upwards, MODEL.md §8)\n";
     for (double b : s.betas) {
       for (double w : s.spins) {
@@ -189,11 +191,13 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
             best_phi = p;
           }
         }
-        d << F(b) << ' ' << F(w) << ' ' << F(best_phi) << ' ' << F(best) << '\n';
+        d << FormatDouble(b) << ' ' << FormatDouble(w) << ' ' << FormatDouble(best_phi) << ' '
+          << FormatDouble(best) << '\n';
       }
       d << '\n';
     }
-    std::string body = Common("Range-maximising phi0, h = " + F(h_best) + " m (" + who + ")");
+    std::string body =
+        Common("Range-maximising phi0, h = " + FormatDouble(h_best) + " m (" + who + ")");
     if (s.betas.size() >= 2 && s.spins.size() >= 2) {
       body +=
           "set xlabel 'beta_0 (deg)'\nset ylabel 'spin (Hz)'\nset cblabel 'best phi_0 (deg)'\n"
@@ -220,19 +224,19 @@ std::vector<std::string> PlotSweep(const std::string& sweep_csv, const std::stri
     }
     std::ostringstream d;
     d << "# phi0_deg then range_m for spin_hz =";
-    for (double w : spins) d << ' ' << F(w);
-    d << "  (beta0 " << F(b) << " deg, height " << F(h_map) << " m)\n";
+    for (double w : spins) d << ' ' << FormatDouble(w);
+    d << "  (beta0 " << FormatDouble(b) << " deg, height " << FormatDouble(h_map) << " m)\n";
     for (double p : s.phis) {
-      d << F(p);
-      for (double w : spins) d << ' ' << F(Get(s, h_map, p, w, b, speed));
+      d << FormatDouble(p);
+      for (double w : spins) d << ' ' << FormatDouble(Get(s, h_map, p, w, b, speed));
       d << '\n';
     }
-    std::string body = Common("Range against phi0: beta0 = " + F(b) + " deg, h = " + F(h_map) +
-                              " m (" + who + ")") +
+    std::string body = Common("Range against phi0: beta0 = " + FormatDouble(b) +
+                              " deg, h = " + FormatDouble(h_map) + " m (" + who + ")") +
                        "set xlabel 'phi_0 (deg)'\nset ylabel 'range (m)'\nplot ";
     for (std::size_t i = 0; i < spins.size(); ++i) {
       body += std::string(i ? ", " : "") + "@DATA@ using 1:" + std::to_string(i + 2) +
-              " with linespoints lw 2 pt 7 ps 0.5 title '" + F(spins[i]) + " Hz'";
+              " with linespoints lw 2 pt 7 ps 0.5 title '" + FormatDouble(spins[i]) + " Hz'";
     }
     fw.Write("range_vs_phi", d.str(), body + "\n");
   }

@@ -15,11 +15,12 @@
 #include <sstream>
 #include <thread>
 
-#include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
 #include "apps/discsim.h"
 #include "apps/sim_plots.h"
-#include "model/error.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 namespace {
@@ -163,14 +164,6 @@ std::string FirstDifference(const Meta& want, const TrackTable& have) {
 std::atomic<bool> g_interrupted{false};
 extern "C" void OnSigint(int) { g_interrupted = true; }
 
-std::string Duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "--:--";
-  const long t = static_cast<long>(s + 0.5);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
-  return buf;
-}
-
 class Progress {
  public:
   Progress(long total, bool enabled, std::ostream& err)
@@ -193,8 +186,8 @@ class Progress {
     std::ostringstream os;
     os << "[" << std::string(filled, '#') << std::string(w - filled, '.') << "] " << std::fixed
        << std::setprecision(1) << 100 * frac << "% " << done << "/" << total_ << "  "
-       << std::setprecision(0) << rate << " flights/s  elapsed " << Duration(el) << "  ETA "
-       << Duration(rate > 0 ? (total_ - done) / rate : -1);
+       << std::setprecision(0) << rate << " flights/s  elapsed " << FormatDuration(el) << "  ETA "
+       << FormatDuration(rate > 0 ? (total_ - done) / rate : -1);
     if (tty_) {
       err_ << "\r" << os.str() << (final ? "\n" : "") << std::flush;
     } else {

@@ -5,99 +5,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "model/error.h"
+#include "core/error.h"
 
 namespace disc {
-namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + m, v.end());
-  double med = v[m];
-  if (v.size() % 2 == 0) {
-    med = 0.5 * (med + *std::max_element(v.begin(), v.begin() + m));
-  }
-  return med;
-}
-
-double HalfIqr(std::vector<double> v) {
-  if (v.size() < 2) return 0;
-  std::sort(v.begin(), v.end());
-  const auto q = [&](double p) {
-    const double x = p * (v.size() - 1);
-    const std::size_t i = static_cast<std::size_t>(x);
-    const double f = x - i;
-    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-  };
-  return 0.5 * (q(0.75) - q(0.25));
-}
-
-}  // namespace
-
-double PolyFit::Value(double t) const { return Derivative(t, 0); }
-
-double PolyFit::Derivative(double t, int order) const {
-  const double s = t - t_ref;
-  double sum = 0;
-  for (int k = static_cast<int>(c.size()) - 1; k >= order; --k) {
-    double f = 1;
-    for (int j = 0; j < order; ++j) f *= (k - j);
-    sum = sum * s + f * c[k];
-  }
-  return sum;
-}
-
-PolyFit FitPolynomial(const std::vector<double>& t, const std::vector<double>& y, int degree,
-                      double t_ref) {
-  const std::size_t n = t.size();
-  if (n != y.size() || n < static_cast<std::size_t>(degree) + 2) {
-    throw InvalidArgument("FitPolynomial: " + std::to_string(n) + " points: need at least " +
-                          std::to_string(degree + 2) + " for degree " + std::to_string(degree));
-  }
-  double span = 0;
-  for (double ti : t) span = std::max(span, std::abs(ti - t_ref));
-  if (!(span > 0)) span = 1;
-  std::vector<char> use(n, 1);
-  PolyFit fit;
-  fit.t_ref = t_ref;
-  for (int round = 0; round < 4; ++round) {
-    std::size_t m = 0;
-    for (char u : use) m += u;
-    if (m < static_cast<std::size_t>(degree) + 2) break;
-    Eigen::MatrixXd a(m, degree + 1);
-    Eigen::VectorXd b(m);
-    for (std::size_t i = 0, row = 0; i < n; ++i) {
-      if (!use[i]) continue;
-      const double s = (t[i] - t_ref) / span;  // scaled for conditioning
-      double p = 1;
-      for (int k = 0; k <= degree; ++k, p *= s) a(row, k) = p;
-      b[row++] = y[i];
-    }
-    const Eigen::VectorXd cs = a.colPivHouseholderQr().solve(b);
-    fit.c.resize(degree + 1);
-    for (int k = 0; k <= degree; ++k) fit.c[k] = cs[k] / std::pow(span, k);
-    std::vector<double> res(n), abs_in;
-    for (std::size_t i = 0; i < n; ++i) {
-      res[i] = y[i] - fit.Value(t[i]);
-      if (use[i]) abs_in.push_back(std::abs(res[i]));
-    }
-    fit.sigma = 1.4826 * Median(abs_in);
-    if (round == 3) break;
-    bool changed = false;
-    const double limit = std::max(4.0 * fit.sigma, 1e-12);
-    for (std::size_t i = 0; i < n; ++i) {
-      const char u = std::abs(res[i]) <= limit;
-      if (u != use[i]) changed = true;
-      use[i] = u;
-    }
-    if (!changed) break;
-  }
-  fit.outliers = 0;
-  for (char u : use) fit.outliers += !u;
-  return fit;
-}
-
 BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
                                     const std::vector<Eigen::Vector3d>& r_m, bool has_z,
                                     const DiscParams& disc, const AirParams& air,
@@ -124,7 +34,7 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
   double noise2 = 0;
   for (int d = 0; d < dims; ++d) {
     const auto [tt, yy] = coord(0, m0, d);
-    const PolyFit p = FitPolynomial(tt, yy, deg0, t0);
+    const Polynomial p = FitPolynomial(tt, yy, deg0, t0);
     b.r0[d] = p.Value(t0);
     b.v0[d] = p.Derivative(t0, 1);
     noise2 += p.sigma * p.sigma;
@@ -142,7 +52,7 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
     Eigen::Vector3d v = Eigen::Vector3d::Zero(), a = Eigen::Vector3d::Zero();
     for (int d = 0; d < dims; ++d) {
       const auto [tt, yy] = coord(i0, i0 + w, d);
-      const PolyFit p = FitPolynomial(tt, yy, 2, tc);
+      const Polynomial p = FitPolynomial(tt, yy, 2, tc);
       v[d] = p.Derivative(tc, 1);
       a[d] = p.Derivative(tc, 2);
     }
@@ -177,8 +87,8 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
   b.windows = static_cast<int>(kd.size());
   b.k_d_per_m = Median(kd);
   b.k_m_per_m = Median(km);
-  b.k_d_spread_per_m = HalfIqr(kd);
-  b.k_m_spread_per_m = HalfIqr(km);
+  b.k_d_spread_per_m = HalfInterquartileRange(kd);
+  b.k_m_spread_per_m = HalfInterquartileRange(km);
   double s = 0;
   for (double v : speeds) s += v;
   b.speed_m_s = s / speeds.size();

@@ -11,23 +11,10 @@
 #include <string>
 #include <vector>
 
+#include "core/robust.h"
 #include "model/params.h"
 
 namespace disc {
-
-// Robust least-squares polynomial fit p(t) = Σ c_k (t - t_ref)^k of one coordinate: points whose
-// residual exceeds 4 robust sigmas (MAD) are dropped and the fit repeated (at most 3 rounds).
-struct PolyFit {
-  double t_ref = 0;
-  Eigen::VectorXd c;  // c[k]: coefficient of (t - t_ref)^k
-  double sigma = 0;   // robust residual scale of the inliers
-  std::size_t outliers = 0;
-  double Value(double t) const;
-  double Derivative(double t, int order) const;
-};
-// Throws InvalidArgument when there are fewer than degree + 2 points.
-PolyFit FitPolynomial(const std::vector<double>& t, const std::vector<double>& y, int degree,
-                      double t_ref);
 
 struct BallisticEstimate {
   bool valid = false;

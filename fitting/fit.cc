@@ -10,8 +10,9 @@
 #include <memory>
 #include <sstream>
 
+#include "core/error.h"
+#include "core/format.h"
 #include "model/dynamics.h"
-#include "model/error.h"
 #include "model/rk.h"
 
 namespace disc {
@@ -70,14 +71,7 @@ std::string LossKindName(LossKind k) {
   return "?";
 }
 
-namespace {
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-}  // namespace
+namespace {}  // namespace
 
 void Track::Validate(std::size_t min_points) const {
   const std::string who = "track " + (name.empty() ? std::string("(unnamed)") : name);
@@ -94,12 +88,13 @@ void Track::Validate(std::size_t min_points) const {
       throw InvalidArgument(who + ": sample " + std::to_string(i) + " is not finite");
     }
     if (i > 0 && !(t_s[i] > t_s[i - 1])) {
-      throw InvalidArgument(who + ": t_s[" + std::to_string(i) + "] = " + Num(t_s[i]) +
+      throw InvalidArgument(who + ": t_s[" + std::to_string(i) + "] = " + FormatSig(t_s[i]) +
                             ": time must be strictly increasing");
     }
   }
   if (!(spin_hz >= 0) || !std::isfinite(spin_hz)) {
-    throw InvalidArgument(who + ": spin_hz = " + Num(spin_hz) + ": must be >= 0 (0 = default)");
+    throw InvalidArgument(who + ": spin_hz = " + FormatSig(spin_hz) +
+                          ": must be >= 0 (0 = default)");
   }
 }
 
@@ -107,7 +102,7 @@ void FitOptions::Validate() const {
   disc.Validate();
   air.Validate();
   auto need = [](bool ok, const std::string& field, double v, const std::string& rule) {
-    if (!ok) throw InvalidArgument("FitOptions." + field + " = " + Num(v) + ": " + rule);
+    if (!ok) throw InvalidArgument("FitOptions." + field + " = " + FormatSig(v) + ": " + rule);
   };
   need(std::isfinite(start.c_d) && start.c_d > 0, "start.c_d", start.c_d, "must be > 0");
   need(std::isfinite(start.c_m), "start.c_m", start.c_m, "must be finite");
@@ -630,8 +625,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   };
   pool();
   if (o.ballistic_start && o.fit_c_d && !(res.ballistic.valid && res.ballistic.c_d > 0)) {
-    res.notes.push_back("ballistic C_D estimate unusable (" + Num(res.ballistic.c_d) +
-                        "); C_D started at " + Num(o.start.c_d));
+    res.notes.push_back("ballistic C_D estimate unusable (" + FormatSig(res.ballistic.c_d) +
+                        "); C_D started at " + FormatSig(o.start.c_d));
   }
 
   std::array<bool, 3> free = {o.fit_c_d, o.fit_c_m, o.fit_e};
@@ -693,11 +688,11 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       phis.push_back(p.orient[i][1]);  // the default phi0 with the second alpha0
     }
     if (best_cost < cost0) {
-      start_notes[i] = "multi-start: the default start left residuals of " + Num(sigma0) +
-                       " m (tracking noise " + Num(ball[i].noise_m) +
-                       " m); started from alpha0 = " + Num(best.orient[0][0] / kDegToRad) +
-                       " deg, phi0 = " + Num(best.orient[0][1] / kDegToRad) + " deg (cost " +
-                       Num(best_cost) + " against " + Num(cost0) + ")";
+      start_notes[i] = "multi-start: the default start left residuals of " + FormatSig(sigma0) +
+                       " m (tracking noise " + FormatSig(ball[i].noise_m) +
+                       " m); started from alpha0 = " + FormatSig(best.orient[0][0] / kDegToRad) +
+                       " deg, phi0 = " + FormatSig(best.orient[0][1] / kDegToRad) + " deg (cost " +
+                       FormatSig(best_cost) + " against " + FormatSig(cost0) + ")";
       phi_override[i] = best.orient[0][1];
       p.x0[i] = best.x0[0];
       p.orient[i] = best.orient[0];
@@ -746,8 +741,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       if (ok[i][0] && ok[i][1]) {
         const double s2 = 2.0 * std::min(cost[i][0], cost[i][1]) / std::max(m - 10.0, 1.0);
         const double dchi2 = 2.0 * std::abs(cost[i][0] - cost[i][1]) / std::max(s2, 1e-300);
-        sense_notes[i] = "tried both: cost backspin " + Num(cost[i][0]) + ", topspin " +
-                         Num(cost[i][1]) + " (delta chi^2 " + Num(dchi2) + ")";
+        sense_notes[i] = "tried both: cost backspin " + FormatSig(cost[i][0]) + ", topspin " +
+                         FormatSig(cost[i][1]) + " (delta chi^2 " + FormatSig(dchi2) + ")";
         if (dchi2 > kDecisive) {
           pick[i] = cost[i][0] <= cost[i][1] ? 0 : 1;
           sense_notes[i] += ": decided by this track";
@@ -794,8 +789,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
         const double s2 = 2.0 * std::min(jcost[0], jcost[1]) / std::max(m - 10.0 * nt, 1.0);
         const double dchi2 = 2.0 * std::abs(jcost[0] - jcost[1]) / std::max(s2, 1e-300);
         how = "joint fit with the " + std::to_string(undecided.size()) +
-              " undecided track(s) as backspin: cost " + Num(jcost[0]) +
-              ", as topspin: " + Num(jcost[1]) + " (delta chi^2 " + Num(dchi2) + ")";
+              " undecided track(s) as backspin: cost " + FormatSig(jcost[0]) +
+              ", as topspin: " + FormatSig(jcost[1]) + " (delta chi^2 " + FormatSig(dchi2) + ")";
         if (dchi2 > kDecisive) {
           s_pick = jcost[0] <= jcost[1] ? 0 : 1;
         } else {
@@ -892,9 +887,9 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
                 "from the other parameters";
           } else if (!(se <= o.max_relative_stderr * p.e)) {
             free[2] = false;
-            fix_reason[2] = "relative standard error too large: predicted +- " + Num(se) +
-                            " at e = " + Num(p.e) + " (" + Num(100.0 * se / p.e) + " % > " +
-                            Num(100.0 * o.max_relative_stderr) +
+            fix_reason[2] = "relative standard error too large: predicted +- " + FormatSig(se) +
+                            " at e = " + FormatSig(p.e) + " (" + FormatSig(100.0 * se / p.e) +
+                            " % > " + FormatSig(100.0 * o.max_relative_stderr) +
                             " %): the tracks barely constrain it (too short, or angle of attack "
                             "near 0)";
           }
@@ -935,7 +930,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
           spin_notes[cols[c].track] =
               "not identifiable: no effect on the predicted positions (angle of attack ~0, no "
               "precession); held at " +
-              Num(initial.spin[cols[c].track]) + " Hz";
+              FormatSig(initial.spin[cols[c].track]) + " Hz";
           changed = true;
         }
         if (k > 2) continue;
@@ -979,7 +974,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
             changed = true;
             fix_reason[k] = "rank deficiency: the data cannot separate it" +
                             (with.empty() ? std::string() : " from " + with) +
-                            " (singular-value ratio " + Num(ratio) + ")";
+                            " (singular-value ratio " + FormatSig(ratio) + ")";
           }
         }
       }
@@ -1038,9 +1033,10 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
           if (!(se <= o.max_relative_stderr * std::abs(val))) {
             free[c] = false;
             changed = true;
-            fix_reason[c] = "relative standard error too large: " + Num(val) + " +- " + Num(se) +
-                            " (" + Num(100.0 * se / std::max(std::abs(val), 1e-300)) + " % > " +
-                            Num(100.0 * o.max_relative_stderr) +
+            fix_reason[c] = "relative standard error too large: " + FormatSig(val) + " +- " +
+                            FormatSig(se) + " (" +
+                            FormatSig(100.0 * se / std::max(std::abs(val), 1e-300)) + " % > " +
+                            FormatSig(100.0 * o.max_relative_stderr) +
                             " %): the tracks barely constrain it (too short, or angle of attack "
                             "near 0)";
           }
@@ -1079,7 +1075,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       e.identifiable = false;
       e.value = start_vals[c];
       e.note = "not identifiable: " + fix_reason[c] + "; held at the given value " +
-               Num(start_vals[c]) + " (preset or option)";
+               FormatSig(start_vals[c]) + " (preset or option)";
     }
   }
   res.cov_names.clear();
@@ -1164,9 +1160,9 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     tf.rms_inlier_residual_m = n_in ? std::sqrt(s2_in / n_in) : 0.0;
     const double per_coord = tf.rms_inlier_residual_m / std::sqrt(static_cast<double>(tf.dims));
     if (tf.ballistic.noise_m > 0 && per_coord > 2.0 * tf.ballistic.noise_m) {
-      res.notes.push_back("track " + t.name + ": residuals (" + Num(per_coord) +
+      res.notes.push_back("track " + t.name + ": residuals (" + FormatSig(per_coord) +
                           " m per coordinate) exceed twice the tracking-noise estimate (" +
-                          Num(tf.ballistic.noise_m) +
+                          FormatSig(tf.ballistic.noise_m) +
                           " m): a local minimum, a model misfit or correlated tracking errors");
     }
     sum2 += s2;

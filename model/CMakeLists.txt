@@ -5,5 +5,5 @@ add_library(disc_model
 )
 target_include_directories(disc_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_model
-  PUBLIC Eigen3::Eigen
+  PUBLIC disc_core Eigen3::Eigen
   PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)

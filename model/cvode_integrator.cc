@@ -11,7 +11,7 @@
 #include <memory>
 #include <string>
 
-#include "model/error.h"
+#include "core/error.h"
 
 namespace disc::internal {
 namespace {

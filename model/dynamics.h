@@ -12,7 +12,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
-#include "model/error.h"
+#include "core/error.h"
 #include "model/params.h"
 
 namespace disc {

@@ -4,21 +4,16 @@
 #include <cmath>
 #include <sstream>
 
-#include "model/error.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(10);
-  os << v;
-  return os.str();
-}
-
 void Require(bool ok, const char* strct, const char* field, double value, const char* rule) {
   if (!ok) {
-    throw InvalidArgument(std::string(strct) + "." + field + " = " + Num(value) + ": " + rule);
+    throw InvalidArgument(std::string(strct) + "." + field + " = " + FormatSig(value, 10) + ": " +
+                          rule);
   }
 }
 

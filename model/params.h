@@ -5,10 +5,9 @@
 #include <string>
 #include <vector>
 
-namespace disc {
+#include "core/units.h"
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = 2.0 * kPi / 360.0;  // MODEL.md §2: degrees times 2π/360
+namespace disc {
 
 // The three formulations of MODEL.md §1 and §14.
 enum class Formulation {

@@ -9,8 +9,8 @@
 #include <cmath>
 #include <string>
 
+#include "core/error.h"
 #include "model/dynamics.h"
-#include "model/error.h"
 
 namespace disc {
 

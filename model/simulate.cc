@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/error.h"
 #include "model/cvode_integrator.h"
 #include "model/dynamics.h"
-#include "model/error.h"
 #include "model/rk.h"
 
 namespace disc {

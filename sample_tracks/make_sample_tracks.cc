@@ -6,8 +6,8 @@
 #include <exception>
 #include <string>
 
-#include "apps/common/atomic_file.h"
 #include "apps/common/track_csv.h"
+#include "core/atomic_output.h"
 #include "fitting/synthetic.h"
 #include "model/params.h"
 

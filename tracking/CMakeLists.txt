@@ -8,4 +8,4 @@ add_library(disc_tracking
   linker.cc
 )
 target_include_directories(disc_tracking PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(disc_tracking PUBLIC opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+target_link_libraries(disc_tracking PUBLIC disc_core opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

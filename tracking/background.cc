@@ -5,7 +5,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "tracking/error.h"
+#include "core/error.h"
 
 namespace disc {
 namespace {

@@ -3,28 +3,22 @@
 #include <cmath>
 #include <sstream>
 
-#include "tracking/error.h"
+#include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
-namespace {
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
-}  // namespace
+namespace {}  // namespace
 
 void Calibration::Validate() const {
   if (!(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
-    throw TrackingOptionError("Calibration.scale_m_per_px = " + Num(scale_m_per_px) +
+    throw TrackingOptionError("Calibration.scale_m_per_px = " + FormatSig(scale_m_per_px, 10) +
                               ": must be a finite number > 0 (metres per pixel)");
   }
   if (!std::isfinite(origin_px.x) || !std::isfinite(origin_px.y)) {
     throw TrackingOptionError("Calibration.origin_px: must be finite");
   }
   if (!std::isfinite(rotation_rad)) {
-    throw TrackingOptionError("Calibration.rotation_rad = " + Num(rotation_rad) +
+    throw TrackingOptionError("Calibration.rotation_rad = " + FormatSig(rotation_rad, 10) +
                               ": must be finite");
   }
 }
@@ -45,14 +39,14 @@ cv::Point2d Calibration::ToPixels(const cv::Point2d& m) const {
 
 double ScaleFromPoints(const cv::Point2d& a_px, const cv::Point2d& b_px, double distance_m) {
   if (!(std::isfinite(distance_m) && distance_m > 0)) {
-    throw TrackingOptionError("calibration distance = " + Num(distance_m) +
+    throw TrackingOptionError("calibration distance = " + FormatSig(distance_m, 10) +
                               ": must be a finite number of metres > 0");
   }
   const double d = std::hypot(b_px.x - a_px.x, b_px.y - a_px.y);
   if (!(std::isfinite(d)) || d < 1.0) {
-    throw TrackingOptionError("calibration points (" + Num(a_px.x) + "," + Num(a_px.y) + ") and (" +
-                              Num(b_px.x) + "," + Num(b_px.y) +
-                              "): must be at least 1 pixel apart");
+    throw TrackingOptionError("calibration points (" + FormatSig(a_px.x, 10) + "," +
+                              FormatSig(a_px.y, 10) + ") and (" + FormatSig(b_px.x, 10) + "," +
+                              FormatSig(b_px.y, 10) + "): must be at least 1 pixel apart");
   }
   return distance_m / d;
 }

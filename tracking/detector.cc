@@ -5,13 +5,12 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
+#include "core/error.h"
+#include "core/units.h"
 #include "tracking/background.h"
-#include "tracking/error.h"
 
 namespace disc {
 namespace {
-
-constexpr double kRadToDeg = 57.295779513082320876798;
 
 cv::Rect Grow(const cv::Rect& r, int by) {
   return {r.x - by, r.y - by, r.width + 2 * by, r.height + 2 * by};

@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "tracking/error.h"
+#include "core/error.h"
 
 namespace disc {
 namespace {

@@ -5,12 +5,11 @@
 #include <limits>
 #include <string>
 
-#include "tracking/error.h"
+#include "core/error.h"
+#include "core/robust.h"
+#include "core/units.h"
 
 namespace disc {
-namespace {
-constexpr double kRadToDeg = 57.295779513082320876798;
-}  // namespace
 
 void KinematicsOptions::Validate() const {
   if (window != 0 && window < 5) {
@@ -23,45 +22,13 @@ void KinematicsOptions::Validate() const {
   }
 }
 
+namespace {
 std::vector<double> PolyFit(const std::vector<double>& t, const std::vector<double>& v, double t0,
                             int degree) {
-  const int m = degree + 1;
-  // Scale time for conditioning.
-  double span = 0;
-  for (double ti : t) span = std::max(span, std::fabs(ti - t0));
-  if (span == 0) span = 1;
-  double a[4][5] = {};
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    const double s = (t[i] - t0) / span;
-    double pw[4] = {1, s, s * s, s * s * s};
-    for (int r = 0; r < m; ++r) {
-      for (int c = 0; c < m; ++c) a[r][c] += pw[r] * pw[c];
-      a[r][m] += pw[r] * v[i];
-    }
-  }
-  for (int c = 0; c < m; ++c) {
-    int piv = c;
-    for (int r = c + 1; r < m; ++r) {
-      if (std::fabs(a[r][c]) > std::fabs(a[piv][c])) piv = r;
-    }
-    for (int k = 0; k <= m; ++k) std::swap(a[c][k], a[piv][k]);
-    if (std::fabs(a[c][c]) < 1e-300) {
-      throw TrackingOptionError("PolyFit: singular fit (points at too few distinct times)");
-    }
-    for (int r = 0; r < m; ++r) {
-      if (r == c) continue;
-      const double f = a[r][c] / a[c][c];
-      for (int k = c; k <= m; ++k) a[r][k] -= f * a[c][k];
-    }
-  }
-  std::vector<double> coef(static_cast<std::size_t>(m));
-  double scale = 1;
-  for (int r = 0; r < m; ++r) {
-    coef[static_cast<std::size_t>(r)] = a[r][m] / a[r][r] / scale;
-    scale *= span;
-  }
-  return coef;
+  const Eigen::VectorXd c = FitPolynomial(t, v, degree, t0, {0, 4}).c;
+  return std::vector<double>(c.data(), c.data() + c.size());
 }
+}  // namespace
 
 Kinematics EstimateKinematics(const std::vector<double>& t, const std::vector<double>& x,
                               const std::vector<double>& y, const KinematicsOptions& options) {

@@ -36,8 +36,4 @@ struct Kinematics {
 Kinematics EstimateKinematics(const std::vector<double>& t_s, const std::vector<double>& x_m,
                               const std::vector<double>& y_m, const KinematicsOptions& options);
 
-// Least-squares polynomial fit of `degree` (<= 3) to (t - t0, v); coefficients c[0..degree].
-std::vector<double> PolyFit(const std::vector<double>& t, const std::vector<double>& v, double t0,
-                            int degree);
-
 }  // namespace disc

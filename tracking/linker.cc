@@ -5,8 +5,8 @@
 #include <string>
 #include <tuple>
 
-#include "tracking/error.h"
-#include "tracking/kinematics.h"
+#include "core/error.h"
+#include "core/robust.h"
 
 namespace disc {
 namespace {
@@ -16,14 +16,8 @@ namespace {
 double PolyPredict(const std::vector<double>& s, const std::vector<double>& v, int degree,
                    double at) {
   try {
-    const std::vector<double> c = PolyFit(s, v, 0.0, degree);  // tracking/kinematics.h
-    double out = 0, p = 1;
-    for (double ci : c) {
-      out += ci * p;
-      p *= at;
-    }
-    return out;
-  } catch (const TrackingOptionError&) {
+    return FitPolynomial(s, v, degree, 0.0, {0, 4}).Value(at);
+  } catch (const InvalidArgument&) {
     return v.back();
   }
 }

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <fstream>
 
-#include "apps/common/atomic_file.h"
-#include "model/error.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
 
 namespace disc {
 namespace {

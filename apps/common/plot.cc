@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <sstream>
 
-#include "apps/common/atomic_file.h"
-#include "model/error.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
 
 namespace disc {
 

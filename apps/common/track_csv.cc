@@ -5,8 +5,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "apps/common/atomic_file.h"
-#include "model/error.h"
+#include "core/atomic_output.h"
+#include "core/error.h"
 
 namespace disc {
 namespace {
@@ -42,12 +42,6 @@ bool ParseFiniteDouble(const std::string& token, double* value) {
   if (*b == '+') ++b;  // from_chars rejects a leading '+'
   const auto res = std::from_chars(b, e, *value);
   return res.ec == std::errc() && res.ptr == e && std::isfinite(*value);
-}
-
-std::string FormatDouble(double v) {
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, res.ptr);
 }
 
 int TrackTable::Column(const std::string& name) const {

@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/format.h"
+
 namespace disc {
 
 struct TrackTable {
@@ -47,7 +49,5 @@ void WriteTrackCsv(const std::string& path, const TrackTable& t);  // atomic
 // Locale-independent full-token number parsing; returns false unless the whole token is a
 // finite number.
 bool ParseFiniteDouble(const std::string& token, double* value);
-// Shortest round-trip formatting of a double.
-std::string FormatDouble(double v);
 
 }  // namespace disc

@@ -4,7 +4,7 @@
 
 #include <fstream>
 
-#include "model/error.h"
+#include "core/error.h"
 #include "test_util.h"
 
 namespace disc {

@@ -6,7 +6,7 @@
 
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
-#include "model/error.h"
+#include "core/error.h"
 #include "test_util.h"
 
 namespace disc {

@@ -4,7 +4,7 @@
 
 #include <sstream>
 
-#include "model/error.h"
+#include "core/error.h"
 #include "test_util.h"
 
 namespace disc {

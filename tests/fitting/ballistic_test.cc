@@ -5,42 +5,11 @@
 
 #include <cmath>
 
+#include "core/error.h"
 #include "fitting/synthetic.h"
-#include "model/error.h"
 
 namespace disc {
 namespace {
-
-TEST(PolyFit, ReproducesACubicExactly) {
-  std::vector<double> t, y;
-  for (int i = 0; i < 30; ++i) {
-    t.push_back(0.001 * i);
-    y.push_back(1.5 - 2.0 * t.back() + 30.0 * t.back() * t.back() - 400.0 * std::pow(t.back(), 3));
-  }
-  const PolyFit p = FitPolynomial(t, y, 3, 0.01);
-  EXPECT_NEAR(p.Value(0.0), 1.5, 1e-10);
-  EXPECT_NEAR(p.Derivative(0.0, 1), -2.0, 1e-7);
-  EXPECT_NEAR(p.Derivative(0.01, 2), 60.0 - 2400.0 * 0.01, 1e-5);
-  EXPECT_EQ(p.outliers, 0u);
-}
-
-TEST(PolyFit, DropsGrossOutliers) {
-  std::vector<double> t, y;
-  for (int i = 0; i < 40; ++i) {
-    t.push_back(0.001 * i);
-    y.push_back(3.0 * t.back() + 1e-4 * std::sin(7.0 * i));  // small deterministic "noise"
-  }
-  y[5] += 0.05;
-  y[20] -= 0.03;
-  const PolyFit p = FitPolynomial(t, y, 1, 0.0);
-  EXPECT_EQ(p.outliers, 2u);
-  EXPECT_NEAR(p.Derivative(0.0, 1), 3.0, 0.01);
-  EXPECT_LT(p.sigma, 2e-4);
-}
-
-TEST(PolyFit, TooFewPointsThrows) {
-  EXPECT_THROW(FitPolynomial({0, 1, 2}, {0, 1, 2}, 2, 0), InvalidArgument);
-}
 
 TEST(Ballistic, RecoversCoefficientsOfANoiseFreeFlightAtZeroAngleOfAttack) {
   FlightSpec spec = Preset("ruellia");

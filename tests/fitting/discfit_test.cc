@@ -12,8 +12,8 @@
 
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
+#include "core/error.h"
 #include "fitting/synthetic.h"
-#include "model/error.h"
 
 namespace disc {
 namespace {

@@ -8,8 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/error.h"
 #include "fitting/synthetic.h"
-#include "model/error.h"
 #include "model/params.h"
 
 namespace disc {

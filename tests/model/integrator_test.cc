@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "model/error.h"
+#include "core/error.h"
 #include "model/simulate.h"
 
 namespace disc {

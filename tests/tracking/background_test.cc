@@ -6,8 +6,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <vector>
 
+#include "core/error.h"
 #include "test_util.h"
-#include "tracking/error.h"
 #include "tracking/frame_source.h"
 
 namespace disc {

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "tracking/error.h"
+#include "core/error.h"
 
 namespace disc {
 namespace {

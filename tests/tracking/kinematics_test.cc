@@ -5,9 +5,9 @@
 #include <cmath>
 #include <vector>
 
+#include "core/error.h"
 #include "model/params.h"
 #include "model/simulate.h"
-#include "tracking/error.h"
 
 namespace disc {
 namespace {

@@ -7,7 +7,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "model/error.h"
+#include "core/error.h"
 #include "test_util.h"
 
 namespace disc {

@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "model/error.h"
+#include "core/error.h"
 #include "test_util.h"
 
 namespace disc {
