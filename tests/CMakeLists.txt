@@ -11,6 +11,17 @@ foreach(module core model apps tracking fitting)
   endif()
 endforeach()
 
+# Layering: every #include follows the allowed arrows (cmake/check_layering.cmake); the fixture
+# holds one violation of each kind, so the check is seen to fail.
+add_test(NAME layering.includes
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+add_test(NAME layering.fixture_violations_fail
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering_fixture
+                 -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+set_tests_properties(layering.fixture_violations_fail PROPERTIES
+  PASS_REGULAR_EXPRESSION "4 include\\(s\\) cross the allowed arrows")
+set_tests_properties(layering.includes layering.fixture_violations_fail PROPERTIES LABELS fast)
+
 # Formatting (STYLE.md: Google-based .clang-format, checked with clang-format 14).
 find_program(CLANG_FORMAT_EXE NAMES clang-format-14 clang-format)
 if(CLANG_FORMAT_EXE)

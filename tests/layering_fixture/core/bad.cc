@@ -1,0 +1,1 @@
+#include "model/params.h"  // core depends on nothing

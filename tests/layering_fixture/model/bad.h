@@ -1,0 +1,2 @@
+#pragma once
+#include <ceres/ceres.h>  // no Ceres in model

@@ -1,0 +1,2 @@
+#pragma once
+#include "fitting/fit.h"  // tracking must not use fitting
