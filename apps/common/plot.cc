@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "core/atomic_output.h"
@@ -81,25 +82,32 @@ std::string FigureWriter::Write(const std::string& name, const std::string& data
   WriteFileAtomically(dir + "/" + dat, data);
   WriteFileAtomically(dir + "/" + gp, head.str() + script + "\nunset output\n");
   if (!gnuplot_) return dir + "/" + gp;
-  // Render to a temporary name and rename, so a failed run never leaves a broken picture.
-  const std::string tmp_gp = gp + ".run";
+  // Render to a temporary name (core/atomic_output.h), so a failed run never leaves a broken
+  // picture; the script that renders it is temporary too. gnuplot runs in `dir`, so names are
+  // relative to it.
+  AtomicPath picture(dir + "/" + pic), run_script(dir + "/" + gp);
+  const auto base_name = [](const std::string& p) {
+    return std::filesystem::path(p).filename().string();
+  };
   std::string run = head.str();
-  const std::string tmp_pic = pic + ".tmp";
-  run.replace(run.find(GnuplotQuote(pic)), GnuplotQuote(pic).size(), GnuplotQuote(tmp_pic));
-  WriteFileAtomically(dir + "/" + tmp_gp, run + script + "\nunset output\n");
+  run.replace(run.find(GnuplotQuote(pic)), GnuplotQuote(pic).size(),
+              GnuplotQuote(base_name(picture.tmp())));
+  {
+    std::ofstream f(run_script.tmp());
+    f << run << script << "\nunset output\n";
+    if (!f.flush()) throw InputError(run_script.tmp(), 0, "cannot write the gnuplot script");
+  }
   const std::string log = dir + "/" + stem + ".log";
-  const std::string cmd = "cd " + GnuplotQuote(dir) + " && gnuplot " + GnuplotQuote(tmp_gp) +
-                          " >/dev/null 2>" + GnuplotQuote(stem + ".log");
-  const int rc = std::system(cmd.c_str());
-  std::filesystem::remove(dir + "/" + tmp_gp);
-  if (rc != 0) {
-    std::filesystem::remove(dir + "/" + tmp_pic);
+  const std::string cmd = "cd " + GnuplotQuote(dir) + " && gnuplot " +
+                          GnuplotQuote(base_name(run_script.tmp())) + " >/dev/null 2>" +
+                          GnuplotQuote(stem + ".log");
+  if (std::system(cmd.c_str()) != 0) {
     std::ostringstream msg;
     msg << "gnuplot failed on " << gp << " (see " << log << ")";
     throw InputError(dir + "/" + gp, 0, msg.str());
   }
   std::filesystem::remove(log);
-  std::filesystem::rename(dir + "/" + tmp_pic, dir + "/" + pic);
+  picture.Commit();  // the run script is removed when run_script goes out of scope
   pictures_.push_back(dir + "/" + pic);
   return dir + "/" + pic;
 }
