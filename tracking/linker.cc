@@ -151,7 +151,7 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
     if (track_used[i] || det_used[j] || merged[j]) continue;
     track_used[i] = true;
     det_used[j] = true;
-    TrackPoint tp{frame, dets[j]};
+    PixelTrackPoint tp{frame, dets[j]};
     live_[i].track.points.push_back(tp);
     live_[i].last_frame = frame;
   }
@@ -221,15 +221,15 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
   live_.swap(keep);
 }
 
-std::vector<Track> Linker::Finish() {
+std::vector<PixelTrack> Linker::Finish() {
   for (Live& t : live_) done_.push_back(std::move(t.track));
   live_.clear();
-  std::vector<Track> out;
-  for (Track& t : done_) {
+  std::vector<PixelTrack> out;
+  for (PixelTrack& t : done_) {
     if (static_cast<int>(t.points.size()) >= options_.min_length) out.push_back(std::move(t));
   }
   done_.clear();
-  std::sort(out.begin(), out.end(), [](const Track& a, const Track& b) {
+  std::sort(out.begin(), out.end(), [](const PixelTrack& a, const PixelTrack& b) {
     return a.points.front().frame != b.points.front().frame
                ? a.points.front().frame < b.points.front().frame
                : a.points.front().det.x_px < b.points.front().det.x_px;

@@ -19,14 +19,16 @@ struct LinkerOptions {
   void Validate() const;    // throws TrackingOptionError
 };
 
-struct TrackPoint {
+// One linked detection; PixelTrack is a track in image pixels (fitting/fit.h's disc::Track is
+// the metre track a fit reads).
+struct PixelTrackPoint {
   long frame = 0;
   Detection det;
 };
 
-struct Track {
+struct PixelTrack {
   int id = 0;  // 1-based, in order of the first frame after dropping short fragments
-  std::vector<TrackPoint> points;
+  std::vector<PixelTrackPoint> points;
 };
 
 class Linker {
@@ -38,13 +40,13 @@ class Linker {
   // Links the detections of `frame` (frames must increase).
   void Update(long frame, const std::vector<Detection>& detections);
   // Ends every track and returns those with at least min_length points, numbered from 1.
-  std::vector<Track> Finish();
+  std::vector<PixelTrack> Finish();
 
   std::size_t live_tracks() const { return live_.size(); }
 
  private:
   struct Live {
-    Track track;
+    PixelTrack track;
     long last_frame = 0;
   };
   // Prediction for `frame`; false if the track has no point. *gate is the gate radius.
@@ -54,7 +56,7 @@ class Linker {
   LinkerOptions options_;
   cv::Rect region_;
   std::vector<Live> live_;
-  std::vector<Track> done_;
+  std::vector<PixelTrack> done_;
   int next_id_ = 1;
 };
 
