@@ -1,13 +1,11 @@
 #include "apps/disctrack.h"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <limits>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -21,60 +19,13 @@
 #include "core/error.h"
 #include "core/format.h"
 #include "core/units.h"
-#include "tracking/background.h"
-#include "tracking/calibration.h"
-#include "tracking/detector.h"
 #include "tracking/frame_source.h"
-#include "tracking/kinematics.h"
-#include "tracking/linker.h"
+#include "tracking/track_video.h"
 
 namespace disc {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
-
-// Decides bright or dark from the excess signal beyond the threshold on a pixel grid: the sign
-// holding more of it wins. The background's sample frames are tried first (no extra decoding);
-// if they show no seed, frames are read from the start of the range until one shows.
-Polarity DetectPolarity(FrameSource& src, const Background& bg, const cv::Rect& roi,
-                        double threshold, long first, long last) {
-  double pos = 0, neg = 0;
-  const int step = 2;
-  auto accumulate = [&](const cv::Mat& grey) {
-    for (int y = roi.y; y < roi.y + roi.height; y += step) {
-      const float* b = bg.image.ptr<float>(y);
-      for (int x = roi.x; x < roi.x + roi.width; x += step) {
-        const double v =
-            grey.depth() == CV_16U ? grey.ptr<unsigned short>(y)[x] : grey.ptr<unsigned char>(y)[x];
-        const double d = v - b[x];
-        if (d > threshold) pos += d - threshold;
-        if (d < -threshold) neg += -d - threshold;
-      }
-    }
-  };
-  for (const cv::Mat& s : bg.samples) accumulate(s);
-  if (pos + neg > 10 * threshold) return neg > pos ? Polarity::kDark : Polarity::kBright;
-  src.Rewind();
-  for (long i = 0; i < first; ++i) src.Skip();
-  cv::Mat frame, grey;
-  for (long f = first; last < 0 || f <= last; ++f) {
-    if (!src.Read(&frame)) break;
-    if (frame.channels() == 3) {
-      cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-    } else {
-      grey = frame;
-    }
-    accumulate(grey);
-    if (pos + neg > 10 * threshold) break;
-  }
-  src.Rewind();
-  return neg > pos ? Polarity::kDark : Polarity::kBright;
-}
 
 double NiceLength(double approx) {
   const double p = std::pow(10.0, std::floor(std::log10(approx)));
@@ -85,7 +36,7 @@ double NiceLength(double approx) {
 }
 
 std::vector<unsigned char> QaPicture(const Background& bg, double full_scale,
-                                     const std::vector<Track>& tracks,
+                                     const std::vector<VideoTrack>& tracks,
                                      const std::vector<cv::Point2d>& stray, const Calibration& cal,
                                      const cv::Rect& roi) {
   // The background at its true brightness, compressed into 30..200 so the drawings stand out.
@@ -97,10 +48,10 @@ std::vector<unsigned char> QaPicture(const Background& bg, double full_scale,
     cv::drawMarker(img, p, {140, 140, 140}, cv::MARKER_CROSS, 5, 1);
   const cv::Scalar colors[] = {{0, 0, 255},   {0, 200, 0},   {255, 80, 0},  {0, 200, 255},
                                {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {128, 0, 255}};
-  for (const Track& t : tracks) {
+  for (const VideoTrack& t : tracks) {
     const cv::Scalar c = colors[(t.id - 1) % 8];
     std::vector<cv::Point> line;
-    for (const TrackPoint& p : t.points) {
+    for (const PixelTrackPoint& p : t.points) {
       line.emplace_back(static_cast<int>(std::lround(p.det.x_px)),
                         static_cast<int>(std::lround(p.det.y_px)));
       cv::circle(img, line.back(), 1, c, -1);
@@ -129,9 +80,9 @@ std::vector<unsigned char> QaPicture(const Background& bg, double full_scale,
   return png;
 }
 
-// Second pass over the range: each frame with every track's trail and current point, to a
-// temporary file beside `path` (renamed by the caller).
-void WriteQaVideo(FrameSource& src, const std::vector<Track>& tracks, long first, long frames,
+// Second pass over the range: each frame with every track's trail and current point, to
+// `tmp_path` (the temporary name of an AtomicPath, committed by the caller).
+void WriteQaVideo(FrameSource& src, const std::vector<VideoTrack>& tracks, long first, long frames,
                   double full_scale, double fps, const std::string& tmp_path) {
   cv::VideoWriter w;
   if (!w.open(tmp_path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
@@ -282,47 +233,55 @@ void DisctrackOptions::Validate() const {
   }
 }
 
+TrackingOptions ToTrackingOptions(const DisctrackOptions& o) {
+  TrackingOptions t;
+  t.fps = o.fps;
+  t.scale_m_per_px = o.scale_m_per_px;
+  t.calib_points_px = o.calib_points_px;
+  t.calib_distance_m = o.calib_distance_m;
+  t.origin_px = o.origin_px;
+  t.rotation_deg = o.rotation_deg;
+  t.first_frame = o.first_frame;
+  t.last_frame = o.last_frame;
+  t.roi_px = o.roi_px;
+  t.polarity = o.polarity;
+  t.threshold = o.threshold;
+  t.threshold_sigma = o.threshold_sigma;
+  t.min_area_px = o.min_area_px;
+  t.max_area_px = o.max_area_px;
+  t.background_frames = o.background_frames;
+  t.background_span = o.background_span;
+  t.acquire_every = o.acquire_every;
+  t.acquire_stride = o.acquire_stride;
+  t.gate_px = o.gate_px;
+  t.max_step_px = o.max_step_px;
+  t.max_gap = o.max_gap;
+  t.min_length = o.min_length;
+  t.fit_window = o.fit_window;
+  t.g_m_s2 = o.g_m_s2;
+  return t;
+}
+
 DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::ostream& err) {
   o.Validate();
   DisctrackResult result;
   std::unique_ptr<FrameSource> src = FrameSource::Open(o.input, o.raw_fast_path);
   const FrameSourceInfo info = src->info();
 
-  // Frame rate and its origin.
-  double fps = o.fps;
-  std::string fps_source = "--fps";
-  if (fps == 0) {
+  // TrackVideo checks these too, naming TrackingOptions fields; here they speak the CLI's words.
+  if (o.fps == 0) {
     if (info.container_fps <= 0) {
       throw TrackingOptionError("--fps: " + o.input +
                                 " stores no frame rate (image sequence or "
                                 "bare stream); give the camera rate with --fps");
     }
-    fps = info.container_fps;
-    fps_source = "container";
-    err << "disctrack: warning: no --fps given; using the container's " << FormatDouble(fps)
+    err << "disctrack: warning: no --fps given; using the container's "
+        << FormatDouble(info.container_fps)
         << " frames/s (high-speed containers often store a wrong rate)\n";
   }
-
-  // Calibration (the origin may wait for the first detection).
-  Calibration cal;
-  std::string cal_text;
-  if (o.scale_m_per_px != 0) {
-    cal.scale_m_per_px = o.scale_m_per_px;
-    cal_text = "--scale " + FormatDouble(o.scale_m_per_px) + " m/px";
-  } else {
-    cal.scale_m_per_px =
-        ScaleFromPoints({o.calib_points_px[0], o.calib_points_px[1]},
-                        {o.calib_points_px[2], o.calib_points_px[3]}, o.calib_distance_m);
-    cal_text = "--calib-points " + FormatList(o.calib_points_px, " ") + " --calib-distance " +
-               FormatDouble(o.calib_distance_m) + " m -> " + FormatDouble(cal.scale_m_per_px) +
-               " m/px";
-  }
-  cal.rotation_rad = o.rotation_deg * kPi / 180.0;
-
-  const cv::Rect frame_rect(0, 0, info.size.width, info.size.height);
-  cv::Rect roi = frame_rect;
   if (!o.roi_px.empty()) {
-    roi = cv::Rect(o.roi_px[0], o.roi_px[1], o.roi_px[2], o.roi_px[3]);
+    const cv::Rect frame_rect(0, 0, info.size.width, info.size.height);
+    const cv::Rect roi(o.roi_px[0], o.roi_px[1], o.roi_px[2], o.roi_px[3]);
     if ((roi & frame_rect) != roi) {
       throw TrackingOptionError("--roi = " + std::to_string(roi.x) + " " + std::to_string(roi.y) +
                                 " " + std::to_string(roi.width) + " " + std::to_string(roi.height) +
@@ -331,67 +290,24 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     }
   }
 
-  // Background and threshold.
-  const auto t_bg0 = Clock::now();
-  BackgroundOptions bo;
-  bo.frames = o.background_frames;
-  bo.first_frame = o.first_frame;
-  bo.last_frame = o.last_frame;
-  bo.span = o.background_span;
-  const Background bg = EstimateBackground(*src, bo);
-  const double full_scale = info.depth == CV_16U ? 65535.0 : 255.0;
-  // A floor keeps a noise-free (synthetic) video from giving a zero threshold.
-  const double floor_thr = 2.0 * full_scale / 255.0;
-  const double threshold =
-      o.threshold > 0 ? o.threshold : std::max(floor_thr, o.threshold_sigma * bg.noise_sigma);
-  const std::string thr_source =
-      o.threshold > 0 ? "--threshold" : FormatDouble(o.threshold_sigma) + " x noise sigma";
-  Polarity pol = o.polarity == "dark" ? Polarity::kDark : Polarity::kBright;
-  if (o.polarity == "auto")
-    pol = DetectPolarity(*src, bg, roi, threshold, o.first_frame, o.last_frame);
-  result.background_s = Seconds(t_bg0, Clock::now());
-
-  DetectorOptions dop;
-  dop.polarity = pol;
-  dop.threshold = threshold;
-  dop.min_area_px = o.min_area_px;
-  dop.max_area_px = o.max_area_px;
-  dop.acquire_stride = o.acquire_stride;
-  dop.grey_bgr = info.grey_bgr;
-  const Detector detector(bg.image, dop, roi);
-  LinkerOptions lop;
-  lop.gate_px = o.gate_px;
-  lop.max_step_px = o.max_step_px;
-  lop.max_gap = o.max_gap;
-  lop.min_length = o.min_length;
-  Linker linker(lop, roi);
-
-  // One pass: search windows around predictions, full-frame acquisition for new seeds.
-  const auto t0 = Clock::now();
-  double t_detect = 0;
-  src->Rewind();
-  for (long i = 0; i < o.first_frame; ++i) {
-    if (!src->Skip()) break;
+  const TrackingResult tr = TrackVideo(*src, ToTrackingOptions(o));
+  for (const std::string& w : tr.warnings) {
+    if (w.rfind("TrackingOptions.fps ", 0) == 0) continue;  // said above in the CLI's words
+    err << "disctrack: warning: " << w << "\n";
   }
-  cv::Mat frame;
-  std::vector<cv::Point2d> all_dets;
-  long frames = 0;
-  for (long f = o.first_frame; o.last_frame < 0 || f <= o.last_frame; ++f) {
-    if (!src->Read(&frame)) break;
-    const auto td = Clock::now();
-    ++frames;
-    const std::vector<Detection> dets = detector.DetectFrame(
-        frame, linker.SearchWindows(f), (f - o.first_frame) % o.acquire_every == 0);
-    linker.Update(f, dets);
-    if (all_dets.size() < 200000) {
-      for (const Detection& d : dets) all_dets.emplace_back(d.x_px, d.y_px);
-    }
-    t_detect += Seconds(td, Clock::now());
-  }
-  result.tracking_s = Seconds(t0, Clock::now());
-  result.detect_link_s = t_detect;
+  const double fps = tr.fps;
+  const std::string fps_source = tr.fps_source == FpsSource::kContainer ? "container" : "--fps";
+  const long frames = tr.frames;
+  const Calibration& cal = tr.calibration;
+  const Background& bg = tr.background;
+  const cv::Rect& roi = tr.roi;
+  const std::vector<VideoTrack>& tracks = tr.tracks;
+  const double threshold = tr.threshold;
+  const Polarity pol = tr.polarity;
+  result.background_s = tr.background_s;
+  result.tracking_s = tr.tracking_s;
+  result.detect_link_s = tr.detect_link_s;
   result.frames = frames;
-  std::vector<Track> tracks = linker.Finish();
   if (frames == 0) {
     throw VideoError(o.input, "no frame in the range starting at --first-frame " +
                                   std::to_string(o.first_frame));
@@ -406,16 +322,21 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
                 " points); try --threshold, --polarity, --min-area or --min-length");
   }
 
-  std::string origin_text;
-  if (!o.origin_px.empty()) {
-    cal.origin_px = {o.origin_px[0], o.origin_px[1]};
-    origin_text = "--origin " + FormatList(o.origin_px, " ");
+  // How the calibration, threshold and origin were chosen, in the CLI's words.
+  std::string cal_text;
+  if (o.scale_m_per_px != 0) {
+    cal_text = "--scale " + FormatDouble(o.scale_m_per_px) + " m/px";
   } else {
-    cal.origin_px = {tracks[0].points[0].det.x_px, tracks[0].points[0].det.y_px};
-    origin_text =
-        "first detection (track 1, frame " + std::to_string(tracks[0].points[0].frame) + ")";
+    cal_text = "--calib-points " + FormatList(o.calib_points_px, " ") + " --calib-distance " +
+               FormatDouble(o.calib_distance_m) + " m -> " + FormatDouble(cal.scale_m_per_px) +
+               " m/px";
   }
-  cal.Validate();
+  const std::string thr_source =
+      o.threshold > 0 ? "--threshold" : FormatDouble(o.threshold_sigma) + " x noise sigma";
+  const std::string origin_text =
+      tr.origin_from_detection
+          ? "first detection (track 1, frame " + std::to_string(tracks[0].points[0].frame) + ")"
+          : "--origin " + FormatList(o.origin_px, " ");
 
   // Tables, coefficients and summary (all in memory; written only when everything is ready).
   const bool want_c = o.mass_kg > 0 && o.radius_m > 0 && o.thickness_m > 0;
@@ -448,31 +369,20 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   text << "disctrack: " << o.input << ": " << frames << " frames at " << FormatDouble(fps)
        << " frames/s (" << fps_source << "), " << FormatDouble(cal.scale_m_per_px) << " m/px, "
        << tracks.size() << " track(s)\n";
-  for (const Track& t : tracks) {
+  for (const VideoTrack& t : tracks) {
     char name[64];
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
     TrackTable tt;
     tt.columns = {"frame",   "t_s",       "x_m",           "y_m",           "x_px",      "y_px",
                   "area_px", "intensity", "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
-    std::vector<double> kt, kx, ky;
-    for (const TrackPoint& p : t.points) {
-      const cv::Point2d m = cal.ToMetres({p.det.x_px, p.det.y_px});
-      const double ts = static_cast<double>(p.frame) / fps;
-      tt.rows.push_back({static_cast<double>(p.frame), ts, m.x, m.y, p.det.x_px, p.det.y_px,
-                         p.det.area_px, p.det.intensity, p.det.semi_major_px, p.det.semi_minor_px,
-                         p.det.angle_deg, static_cast<double>(p.det.quality)});
-      if (p.det.quality == 0) {
-        kt.push_back(ts);
-        kx.push_back(m.x);
-        ky.push_back(m.y);
-      }
+    for (std::size_t i = 0; i < t.points.size(); ++i) {
+      const PixelTrackPoint& p = t.points[i];
+      tt.rows.push_back({static_cast<double>(p.frame), t.t_s[i], t.x_m[i], t.y_m[i], p.det.x_px,
+                         p.det.y_px, p.det.area_px, p.det.intensity, p.det.semi_major_px,
+                         p.det.semi_minor_px, p.det.angle_deg, static_cast<double>(p.det.quality)});
     }
-    KinematicsOptions ko;
-    ko.window = o.fit_window;
-    ko.g_m_s2 = o.g_m_s2;
-    Kinematics k;
-    const bool have_k = kt.size() >= 5;
-    if (have_k) k = EstimateKinematics(kt, kx, ky, ko);
+    const Kinematics& k = t.kinematics;
+    const bool have_k = t.has_kinematics;
     tt.metadata = {
         {"format", "discflight-track 1"},
         {"tool", "disctrack"},
@@ -514,7 +424,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     jt["id"] = t.id;
     jt["file"] = (fs::path(o.out_dir) / name).string();
     jt["points"] = t.points.size();
-    jt["clean_points"] = kt.size();
+    jt["clean_points"] = t.clean_points;
     jt["first_frame"] = t.points.front().frame;
     jt["last_frame"] = t.points.back().frame;
     text << "  track " << t.id << ": " << t.points.size() << " points, frames "
@@ -553,7 +463,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
       }
     } else {
       bool merged = true;
-      for (const TrackPoint& p : t.points) merged = merged && (p.det.quality & kQualityMerged);
+      for (const PixelTrackPoint& p : t.points) merged = merged && (p.det.quality & kQualityMerged);
       text << (merged ? ", several seeds as one blob (quality 2): no coefficients"
                       : ", too few clean points for the coefficients");
       jt["merged"] = merged;
@@ -564,25 +474,15 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   }
 
   std::vector<unsigned char> png;
-  if (o.qa) png = QaPicture(bg, full_scale, tracks, all_dets, cal, roi);
+  if (o.qa) png = QaPicture(bg, tr.full_scale, tracks, tr.detections, cal, roi);
 
   // The annotated video goes to a temporary file first (the slow part that can still fail).
-  std::string qa_video_tmp;
-  struct RemoveOnExit {
-    std::string path;
-    ~RemoveOnExit() {
-      std::error_code ec;
-      if (!path.empty()) fs::remove(path, ec);
-    }
-  } qa_video_guard;
+  std::unique_ptr<AtomicPath> qa_video;
   if (!o.qa_video.empty()) {
     const fs::path vp(o.qa_video);
     if (!vp.parent_path().empty()) EnsureDirectory(vp.parent_path().string());
-    qa_video_tmp = (vp.parent_path() / ("." + vp.stem().string() + ".tmp-" +
-                                        std::to_string(getpid()) + vp.extension().string()))
-                       .string();
-    qa_video_guard.path = qa_video_tmp;
-    WriteQaVideo(*src, tracks, o.first_frame, frames, full_scale, fps, qa_video_tmp);
+    qa_video = std::make_unique<AtomicPath>(o.qa_video);
+    WriteQaVideo(*src, tracks, o.first_frame, frames, tr.full_scale, fps, qa_video->tmp());
   }
 
   // Write: every track file atomically, then remove stale tracks of an earlier run.
@@ -597,11 +497,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     WriteFileAtomically(qa_path, std::string(png.begin(), png.end()));
     result.files.push_back(qa_path);
   }
-  if (!o.qa_video.empty()) {
-    std::error_code ec;
-    fs::rename(qa_video_tmp, o.qa_video, ec);
-    if (ec) throw Error(o.qa_video + ": cannot rename the finished video: " + ec.message());
-    qa_video_guard.path.clear();
+  if (qa_video) {
+    qa_video->Commit();
     result.files.push_back(o.qa_video);
   }
   const std::regex track_re("track_[0-9]{3,}\\.csv");

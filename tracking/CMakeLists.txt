@@ -6,6 +6,8 @@ add_library(disc_tracking
   frame_source.cc
   kinematics.cc
   linker.cc
+  synthetic_camera.cc
+  track_video.cc
 )
 target_include_directories(disc_tracking PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_tracking PUBLIC disc_core opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

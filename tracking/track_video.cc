@@ -1,0 +1,291 @@
+#include "tracking/track_video.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/format.h"
+#include "core/units.h"
+
+namespace disc {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+[[noreturn]] void Bad(const std::string& field, const std::string& value, const std::string& rule) {
+  throw TrackingOptionError("TrackingOptions." + field + " = " + value + ": " + rule);
+}
+
+std::string RectText(const cv::Rect& r) {
+  return std::to_string(r.x) + " " + std::to_string(r.y) + " " + std::to_string(r.width) + " " +
+         std::to_string(r.height);
+}
+
+// Decides bright or dark from the excess signal beyond the threshold on a pixel grid: the sign
+// holding more of it wins. The background's sample frames are tried first (no extra decoding);
+// if they show no seed, frames are read from the start of the range until one shows.
+Polarity DetectPolarity(FrameSource& src, const Background& bg, const cv::Rect& roi,
+                        double threshold, long first, long last) {
+  double pos = 0, neg = 0;
+  const int step = 2;
+  auto accumulate = [&](const cv::Mat& grey) {
+    for (int y = roi.y; y < roi.y + roi.height; y += step) {
+      const float* b = bg.image.ptr<float>(y);
+      for (int x = roi.x; x < roi.x + roi.width; x += step) {
+        const double v =
+            grey.depth() == CV_16U ? grey.ptr<unsigned short>(y)[x] : grey.ptr<unsigned char>(y)[x];
+        const double d = v - b[x];
+        if (d > threshold) pos += d - threshold;
+        if (d < -threshold) neg += -d - threshold;
+      }
+    }
+  };
+  for (const cv::Mat& s : bg.samples) accumulate(s);
+  if (pos + neg > 10 * threshold) return neg > pos ? Polarity::kDark : Polarity::kBright;
+  src.Rewind();
+  for (long i = 0; i < first; ++i) src.Skip();
+  cv::Mat frame, grey;
+  for (long f = first; last < 0 || f <= last; ++f) {
+    if (!src.Read(&frame)) break;
+    if (frame.channels() == 3) {
+      cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+    } else {
+      grey = frame;
+    }
+    accumulate(grey);
+    if (pos + neg > 10 * threshold) break;
+  }
+  src.Rewind();
+  return neg > pos ? Polarity::kDark : Polarity::kBright;
+}
+
+}  // namespace
+
+void TrackingOptions::Validate() const {
+  if (!(std::isfinite(fps) && fps >= 0)) Bad("fps", FormatDouble(fps), "must be > 0 frames/s");
+  const bool has_scale = scale_m_per_px != 0;
+  const bool has_points = !calib_points_px.empty() || calib_distance_m != 0;
+  if (has_scale && has_points) {
+    Bad("scale_m_per_px", FormatDouble(scale_m_per_px),
+        "give either scale_m_per_px or calib_points_px with calib_distance_m, not both");
+  }
+  if (!has_scale && !has_points) {
+    Bad("scale_m_per_px", "0",
+        "a calibration is required: scale_m_per_px, or calib_points_px with calib_distance_m");
+  }
+  if (has_scale && !(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
+    Bad("scale_m_per_px", FormatDouble(scale_m_per_px),
+        "must be a finite number of metres per pixel > 0");
+  }
+  if (has_points) {
+    if (calib_points_px.size() != 4)
+      Bad("calib_points_px", FormatList(calib_points_px, " "), "needs four numbers x1 y1 x2 y2");
+    for (double v : calib_points_px) {
+      if (!std::isfinite(v))
+        Bad("calib_points_px", FormatList(calib_points_px, " "), "must be finite");
+    }
+    ScaleFromPoints({calib_points_px[0], calib_points_px[1]},
+                    {calib_points_px[2], calib_points_px[3]}, calib_distance_m);
+  }
+  if (!origin_px.empty() &&
+      (origin_px.size() != 2 || !std::isfinite(origin_px[0]) || !std::isfinite(origin_px[1]))) {
+    Bad("origin_px", FormatList(origin_px, " "), "needs two finite numbers x y (pixels)");
+  }
+  if (!std::isfinite(rotation_deg))
+    Bad("rotation_deg", FormatDouble(rotation_deg), "must be finite");
+  if (first_frame < 0) Bad("first_frame", std::to_string(first_frame), "must be >= 0");
+  if (last_frame >= 0 && last_frame < first_frame) {
+    Bad("last_frame", std::to_string(last_frame),
+        "must be >= first_frame (" + std::to_string(first_frame) + ") or -1");
+  }
+  if (!roi_px.empty() &&
+      (roi_px.size() != 4 || roi_px[2] < 8 || roi_px[3] < 8 || roi_px[0] < 0 || roi_px[1] < 0)) {
+    Bad("roi_px",
+        roi_px.size() == 4 ? RectText({roi_px[0], roi_px[1], roi_px[2], roi_px[3]})
+                           : "(" + std::to_string(roi_px.size()) + " numbers)",
+        "needs x y w h with x, y >= 0 and w, h >= 8");
+  }
+  if (polarity != "auto" && polarity != "bright" && polarity != "dark") {
+    Bad("polarity", polarity, "must be bright, dark or auto");
+  }
+  if (!(std::isfinite(threshold) && threshold >= 0))
+    Bad("threshold", FormatDouble(threshold), "must be >= 0 (0: automatic)");
+  if (!(std::isfinite(threshold_sigma) && threshold_sigma > 0))
+    Bad("threshold_sigma", FormatDouble(threshold_sigma), "must be > 0");
+  if (min_area_px < 1) Bad("min_area_px", std::to_string(min_area_px), "must be >= 1");
+  if (max_area_px < min_area_px)
+    Bad("max_area_px", std::to_string(max_area_px), "must be >= min_area_px");
+  if (background_frames < 3)
+    Bad("background_frames", std::to_string(background_frames), "must be >= 3");
+  if (background_span < 0) Bad("background_span", std::to_string(background_span), "must be >= 0");
+  if (acquire_every < 1) Bad("acquire_every", std::to_string(acquire_every), "must be >= 1");
+  if (acquire_stride < 1 || acquire_stride > 16)
+    Bad("acquire_stride", std::to_string(acquire_stride), "must be in [1, 16]");
+  if (!(gate_px > 0)) Bad("gate_px", FormatDouble(gate_px), "must be > 0 pixels");
+  if (!(max_step_px > 0)) Bad("max_step_px", FormatDouble(max_step_px), "must be > 0 pixels");
+  if (max_gap < 0) Bad("max_gap", std::to_string(max_gap), "must be >= 0");
+  if (min_length < 5) Bad("min_length", std::to_string(min_length), "must be >= 5");
+  if (fit_window != 0 && fit_window < 5)
+    Bad("fit_window", std::to_string(fit_window), "must be 0 or >= 5");
+  if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) Bad("g_m_s2", FormatDouble(g_m_s2), "must be >= 0");
+}
+
+void EstimateTrackKinematics(const TrackingOptions& options, VideoTrack* track) {
+  std::vector<double> t, x, y;
+  for (std::size_t i = 0; i < track->points.size(); ++i) {
+    if (track->points[i].det.quality != 0) continue;
+    t.push_back(track->t_s[i]);
+    x.push_back(track->x_m[i]);
+    y.push_back(track->y_m[i]);
+  }
+  track->clean_points = static_cast<int>(t.size());
+  track->has_kinematics = t.size() >= 5;
+  track->kinematics = Kinematics();
+  if (!track->has_kinematics) return;
+  KinematicsOptions ko;
+  ko.window = options.fit_window;
+  ko.g_m_s2 = options.g_m_s2;
+  track->kinematics = EstimateKinematics(t, x, y, ko);
+}
+
+TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
+                          const TrackingProgress& progress) {
+  o.Validate();
+  TrackingResult result;
+  const FrameSourceInfo info = source.info();
+  result.container_fps = info.container_fps;
+
+  // Frame rate and its origin.
+  result.fps = o.fps;
+  if (o.fps == 0) {
+    if (info.container_fps <= 0) {
+      throw TrackingOptionError("TrackingOptions.fps = 0: " + info.path +
+                                " stores no frame rate (image sequence or bare stream); give "
+                                "the camera rate");
+    }
+    result.fps = info.container_fps;
+    result.fps_source = FpsSource::kContainer;
+    result.warnings.push_back("TrackingOptions.fps = 0: using the container's " +
+                              FormatDouble(result.fps) +
+                              " frames/s (high-speed containers often store a wrong rate)");
+  }
+  const double fps = result.fps;
+
+  // Calibration (the origin may wait for the first detection).
+  Calibration& cal = result.calibration;
+  if (o.scale_m_per_px != 0) {
+    cal.scale_m_per_px = o.scale_m_per_px;
+  } else {
+    cal.scale_m_per_px =
+        ScaleFromPoints({o.calib_points_px[0], o.calib_points_px[1]},
+                        {o.calib_points_px[2], o.calib_points_px[3]}, o.calib_distance_m);
+  }
+  cal.rotation_rad = o.rotation_deg * kPi / 180.0;
+
+  const cv::Rect frame_rect(0, 0, info.size.width, info.size.height);
+  cv::Rect roi = frame_rect;
+  if (!o.roi_px.empty()) {
+    roi = cv::Rect(o.roi_px[0], o.roi_px[1], o.roi_px[2], o.roi_px[3]);
+    if ((roi & frame_rect) != roi) {
+      Bad("roi_px", RectText(roi),
+          "must lie inside the " + std::to_string(info.size.width) + "x" +
+              std::to_string(info.size.height) + " frame");
+    }
+  }
+  result.roi = roi;
+
+  // Background and threshold.
+  const auto t_bg0 = Clock::now();
+  BackgroundOptions bo;
+  bo.frames = o.background_frames;
+  bo.first_frame = o.first_frame;
+  bo.last_frame = o.last_frame;
+  bo.span = o.background_span;
+  result.background = EstimateBackground(source, bo);
+  const Background& bg = result.background;
+  result.full_scale = info.depth == CV_16U ? 65535.0 : 255.0;
+  // A floor keeps a noise-free (synthetic) video from giving a zero threshold.
+  const double floor_thr = 2.0 * result.full_scale / 255.0;
+  const double threshold =
+      o.threshold > 0 ? o.threshold : std::max(floor_thr, o.threshold_sigma * bg.noise_sigma);
+  result.threshold = threshold;
+  Polarity pol = o.polarity == "dark" ? Polarity::kDark : Polarity::kBright;
+  if (o.polarity == "auto")
+    pol = DetectPolarity(source, bg, roi, threshold, o.first_frame, o.last_frame);
+  result.polarity = pol;
+  result.background.samples.clear();  // only the polarity needs them
+  result.background_s = Seconds(t_bg0, Clock::now());
+
+  DetectorOptions dop;
+  dop.polarity = pol;
+  dop.threshold = threshold;
+  dop.min_area_px = o.min_area_px;
+  dop.max_area_px = o.max_area_px;
+  dop.acquire_stride = o.acquire_stride;
+  dop.grey_bgr = info.grey_bgr;
+  const Detector detector(bg.image, dop, roi);
+  LinkerOptions lop;
+  lop.gate_px = o.gate_px;
+  lop.max_step_px = o.max_step_px;
+  lop.max_gap = o.max_gap;
+  lop.min_length = o.min_length;
+  Linker linker(lop, roi);
+
+  // One pass: search windows around predictions, full-frame acquisition for new seeds.
+  const auto t0 = Clock::now();
+  double t_detect = 0;
+  source.Rewind();
+  for (long i = 0; i < o.first_frame; ++i) {
+    if (!source.Skip()) break;
+  }
+  cv::Mat frame;
+  long frames = 0;
+  for (long f = o.first_frame; o.last_frame < 0 || f <= o.last_frame; ++f) {
+    if (!source.Read(&frame)) break;
+    const auto td = Clock::now();
+    ++frames;
+    const std::vector<Detection> dets = detector.DetectFrame(
+        frame, linker.SearchWindows(f), (f - o.first_frame) % o.acquire_every == 0);
+    linker.Update(f, dets);
+    if (result.detections.size() < 200000) {
+      for (const Detection& d : dets) result.detections.emplace_back(d.x_px, d.y_px);
+    }
+    t_detect += Seconds(td, Clock::now());
+    if (progress) progress(f, frames);
+  }
+  result.tracking_s = Seconds(t0, Clock::now());
+  result.detect_link_s = t_detect;
+  result.frames = frames;
+  std::vector<PixelTrack> tracks = linker.Finish();
+
+  if (!o.origin_px.empty()) {
+    cal.origin_px = {o.origin_px[0], o.origin_px[1]};
+  } else if (!tracks.empty()) {
+    cal.origin_px = {tracks[0].points[0].det.x_px, tracks[0].points[0].det.y_px};
+    result.origin_from_detection = true;
+  }
+  cal.Validate();
+
+  for (PixelTrack& t : tracks) {
+    VideoTrack vt;
+    vt.id = t.id;
+    vt.points = std::move(t.points);
+    for (const PixelTrackPoint& p : vt.points) {
+      const cv::Point2d m = cal.ToMetres({p.det.x_px, p.det.y_px});
+      vt.t_s.push_back(static_cast<double>(p.frame) / fps);
+      vt.x_m.push_back(m.x);
+      vt.y_m.push_back(m.y);
+    }
+    EstimateTrackKinematics(o, &vt);
+    result.tracks.push_back(std::move(vt));
+  }
+  return result;
+}
+
+}  // namespace disc

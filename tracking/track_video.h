@@ -1,0 +1,98 @@
+// The tracking library's entry point: a video in, calibrated tracks out. Background and noise,
+// threshold and polarity, one pass of detection and linking over the frame range, calibration
+// to metres and the kinematics of every track. The library never prints: warnings come back as
+// strings in the result.
+#pragma once
+
+#include <functional>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "tracking/background.h"
+#include "tracking/calibration.h"
+#include "tracking/detector.h"
+#include "tracking/frame_source.h"
+#include "tracking/kinematics.h"
+#include "tracking/linker.h"
+
+namespace disc {
+
+struct TrackingOptions {
+  double fps = 0;  // camera rate (frames/s); 0: the container's (a warning says so)
+  // Calibration: scale_m_per_px, or two image points (x1 y1 x2 y2) and the distance between them.
+  double scale_m_per_px = 0;
+  std::vector<double> calib_points_px;
+  double calib_distance_m = 0;
+  std::vector<double> origin_px;  // x y; empty: the first detection of the first track
+  double rotation_deg = 0;        // direction of lab +x in the image, counter-clockwise, y up
+  long first_frame = 0, last_frame = -1;  // inclusive; -1: to the end
+  std::vector<int> roi_px;                // x y w h; empty: the whole frame
+  std::string polarity = "auto";          // bright, dark or auto
+  double threshold = 0;                   // grey levels; 0: threshold_sigma x noise
+  double threshold_sigma = 5;
+  int min_area_px = 4, max_area_px = 100000;
+  int background_frames = 25;
+  long background_span = 0;  // > 0: take the background from the first N frames of the range only
+  int acquire_every = 1;     // full-frame acquisition search every N frames
+  int acquire_stride = 2;    // grid step of that search (px); seeds must span this many pixels
+  // Linking.
+  double gate_px = 4, max_step_px = 40;
+  int max_gap = 8, min_length = 8;
+  // Kinematics.
+  int fit_window = 0;  // points per local fit window; 0: automatic
+  double g_m_s2 = 9.81;
+
+  // Throws TrackingOptionError naming the field, value and rule
+  // ("TrackingOptions.gate_px = 0: must be > 0 pixels"), or the calibration's own message.
+  void Validate() const;
+};
+
+enum class FpsSource { kOptions, kContainer };
+
+// One track: the linked pixel points and, per point, its time and lab position.
+struct VideoTrack {
+  int id = 0;                           // 1-based, in order of the first frame
+  std::vector<PixelTrackPoint> points;  // image pixels (OpenCV coordinates)
+  std::vector<double> t_s;              // frame / fps
+  std::vector<double> x_m, y_m;         // lab metres (calibration of the result)
+  int clean_points = 0;                 // points with quality 0 (the kinematics use only these)
+  bool has_kinematics = false;          // false with fewer than 5 clean points
+  Kinematics kinematics;
+};
+
+struct TrackingResult {
+  std::vector<VideoTrack> tracks;  // empty when the range shows no seed (not an error here)
+  long frames = 0;                 // frames analysed; 0 when the range holds none
+  double fps = 0;
+  FpsSource fps_source = FpsSource::kOptions;
+  double container_fps = 0;  // the source's stored rate (0: none)
+  Calibration calibration;   // origin: options.origin_px, else the first detection of track 1
+  bool origin_from_detection = false;
+  cv::Rect roi;
+  Polarity polarity = Polarity::kBright;  // given, or detected with polarity "auto"
+  double threshold = 0;                   // grey levels used
+  double full_scale = 255;                // 255 (8 bit) or 65535 (16 bit)
+  Background background;                  // image, noise, frames used (samples cleared)
+  std::vector<cv::Point2d> detections;    // every detection's centroid (up to 200000), px
+  double background_s = 0;                // wall time of the background scan and polarity
+  double tracking_s = 0;                  // wall time of decode + detection + linking
+  double detect_link_s = 0;               // part of tracking_s spent in detection and linking
+  // Each warning starts with the field it concerns ("TrackingOptions.fps = 0: ...").
+  std::vector<std::string> warnings;
+};
+
+// Called after each analysed frame with its index and the number of frames analysed so far.
+using TrackingProgress = std::function<void(long frame, long frames_done)>;
+
+// Runs the pipeline over `source` (rewound first; left at an unspecified position). Throws
+// TrackingOptionError (options, including fps = 0 for a source without a stored rate and an ROI
+// outside the frame) and VideoError (decoding, an empty background range).
+TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& options,
+                          const TrackingProgress& progress = nullptr);
+
+// Per-track kinematics from the clean points of `track` (t_s, x_m, y_m filled); the one place
+// that chooses the estimator. Sets has_kinematics and kinematics.
+void EstimateTrackKinematics(const TrackingOptions& options, VideoTrack* track);
+
+}  // namespace disc
