@@ -1,6 +1,7 @@
 // disctrack: seeds in high-speed video -> one track CSV per seed, a summary (text or JSON) with
-// launch state and ballistic coefficients, and a QA picture. RunDisctrack is the testable body;
-// disctrack_main.cc only parses options.
+// launch state and ballistic coefficients, and a QA picture. RunDisctrack is the testable body: it
+// maps the options to TrackingOptions, calls TrackVideo (tracking/track_video.h) and writes the
+// files; disctrack_main.cc only parses options.
 #pragma once
 
 #include <iosfwd>
@@ -59,7 +60,7 @@ struct DisctrackResult {
 
 // Runs the whole pipeline. Prints the summary (or JSON with options.json) on `out`, warnings on
 // `err`. Nothing is written unless everything succeeded. Throws VideoError, TrackingOptionError
-// (tracking/error.h) and disc::InputError (writing outputs).
+// (core/error.h) and disc::InputError (writing outputs).
 DisctrackResult RunDisctrack(const DisctrackOptions& options, std::ostream& out, std::ostream& err);
 
 }  // namespace disc

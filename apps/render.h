@@ -1,11 +1,8 @@
 // discsim render: a simulated flight as a high-speed camera would film it, with the ground truth
 // beside it (the test bed of tracking/, issue 5).
 //
-// Camera model: orthographic, looking along -z onto the lab x-y plane. Image x right = lab +x,
-// image y down = lab -y; lab origin at pixel `origin_px` (OpenCV coordinates, origin at the centre
-// of the top-left pixel). The disc (radius R, thickness d, spin axis n) is drawn as its projected
-// outline: the face ellipse with semi-axes R and R|n_z| swept by ±d/2 along n's image-plane part.
-// Seeds without n columns are drawn face-on (circles).
+// The camera itself (model, blur, background, noise) is tracking/synthetic_camera.h; this file
+// reads the trajectory CSVs, writes the video or image sequence and the truth CSV.
 #pragma once
 
 #include <string>

@@ -6,6 +6,8 @@ add_executable(tracking_tests
   render_cli_test.cc
   disctrack_test.cc
   bad_input_test.cc
+  synthetic_camera_test.cc
+  track_video_test.cc
 )
 target_link_libraries(tracking_tests PRIVATE
   disc_track_app disc_render_app disc_tracking disc_model GTest::gtest_main)
