@@ -156,98 +156,23 @@ std::string UtcNow() {
   return buf;
 }
 
-}  // namespace
+// The FitOptions of a run and where its morphology came from.
+struct FitSetup {
+  FitOptions fo;
+  std::string morph_source;
+};
 
-Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default,
-                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes) {
-  const ColumnMap cm = ParseColumns(o.columns);
-  double lscale = 1, tscale = 1;
-  ParseUnits(o.units, &lscale, &tscale);
-  const TrackTable table = ReadTrackCsv(path);
-  for (const std::string* c : {&cm.t, &cm.x, &cm.y}) {
-    if (!table.HasColumn(*c)) {
-      throw InputError(
-          path, 0, "missing column " + *c + " (columns are: " + [&] {
-            std::string s;
-            for (const auto& n : table.columns) s += (s.empty() ? "" : ",") + n;
-            return s;
-          }() + "; map them with --columns t=...,x=...,y=...)");
-    }
-  }
-  bool has_z = false;
-  if (o.dims == "3") {
-    if (!table.HasColumn(cm.z)) throw InputError(path, 0, "--dims 3: missing column " + cm.z);
-    has_z = true;
-  } else if (o.dims == "auto") {
-    if (cm.z_explicit && !table.HasColumn(cm.z)) {
-      throw InputError(path, 0, "missing column " + cm.z + " (mapped with --columns z=...)");
-    }
-    has_z = table.HasColumn(cm.z);
-  } else if (o.dims != "2") {
-    throw InvalidArgument("--dims '" + o.dims + "': expected auto, 2 or 3");
-  }
-  const int it = table.Column(cm.t), ix = table.Column(cm.x), iy = table.Column(cm.y);
-  const int iz = has_z ? table.Column(cm.z) : -1;
-  Track t;
-  t.name = path;
-  t.has_z = has_z;
-  for (std::size_t r = 0; r < table.rows.size(); ++r) {
-    const auto& row = table.rows[r];
-    const double time = row[it] * tscale;
-    const long line = r < table.row_lines.size() ? table.row_lines[r] : 0;
-    if (!t.t_s.empty() && !(time > t.t_s.back())) {
-      throw InputError(path, line,
-                       "column " + cm.t + ": time " + FormatSig(row[it], 10) +
-                           " is not after the previous row's: time must be strictly increasing");
-    }
-    t.t_s.push_back(time);
-    t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
-  }
-  if (morphology_notes) {
-    const std::pair<const char*, double> used[] = {{"mass_kg", used_disc.mass_kg},
-                                                   {"radius_m", used_disc.radius_m},
-                                                   {"thickness_m", used_disc.thickness_m}};
-    for (const auto& [key, value] : used) {
-      double v = 0;
-      const std::string m = table.Meta(key);
-      if (!m.empty() && ParseFiniteDouble(m, &v) && std::abs(v - value) > 1e-9 * std::abs(value)) {
-        morphology_notes->push_back(path + ": metadata " + key + " = " + m +
-                                    " differs from the value used, " + FormatSig(value) +
-                                    " (set it with --mass/--radius/--thickness)");
-      }
-    }
-  }
-  if (t.t_s.size() < o.min_points) {
-    throw InputError(path, 0,
-                     std::to_string(t.t_s.size()) + " samples: need at least " +
-                         std::to_string(o.min_points) + " (--min-points)");
-  }
-  const std::string spin = table.Meta("spin_hz");
-  if (!spin.empty()) {
-    double v = 0;
-    if (!ParseFiniteDouble(spin, &v) || !(v > 0)) {
-      throw InputError(path, 0, "metadata spin_hz: expected a number > 0, got \"" + spin + "\"");
-    }
-    t.spin_hz = v;
-    t.spin_source = "metadata spin_hz";
-  } else {
-    t.spin_hz = spin_hz_default;
-  }
-  return t;
-}
-
-int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
-  if (o.tracks.empty()) throw InvalidArgument("no track files given");
-  if (o.output.empty()) throw InvalidArgument("--output: a coefficient JSON path is required");
-
+// Morphology, air, start values and fit settings from the preset and the options; validated
+// (with the figure options), so that bad options stop before anything is read or written.
+FitSetup BuildFitOptions(const DiscfitOptions& o) {
+  FitSetup setup;
+  FitOptions& fo = setup.fo;
   // Morphology, air and start values: the preset, then explicit options.
   FlightSpec preset = Preset(o.preset);
-  FitOptions fo;
   fo.formulation = ParseFormulation(o.model);
   fo.disc = preset.model.disc;
   fo.air = preset.model.air;
   fo.start = preset.model.coef;
-  std::vector<std::string> morph_notes;
   if (o.mass_kg) fo.disc.mass_kg = *o.mass_kg;
   if (o.radius_m) fo.disc.radius_m = *o.radius_m;
   if (o.thickness_m) fo.disc.thickness_m = *o.thickness_m;
@@ -258,10 +183,10 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   if (o.e) fo.start.e = *o.e;
   const int morph_given =
       o.mass_kg.has_value() + o.radius_m.has_value() + o.thickness_m.has_value();
-  const std::string morph_source =
-      morph_given == 0   ? "preset " + o.preset + ": assumed, not measured with the tracks"
-      : morph_given == 3 ? std::string("options")
-                         : "options, the rest from preset " + o.preset;
+  setup.morph_source = morph_given == 0
+                           ? "preset " + o.preset + ": assumed, not measured with the tracks"
+                       : morph_given == 3 ? std::string("options")
+                                          : "options, the rest from preset " + o.preset;
   if (!o.plot_prefix.empty()) o.plot.Validate();  // bad figure options stop before the fit
   fo.disc.Validate();  // an impossible morphology stops here, before anything is read or written
   fo.air.Validate();
@@ -295,11 +220,16 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   fo.min_points = o.min_points;
   fo.max_relative_stderr = o.max_relative_stderr;
   fo.Validate();
+  return setup;
+}
 
-  // Tracks.
+// Reads the track files (morphology mismatches of their metadata go to morph_notes) and
+// checks that they share a frame rate unless allowed otherwise.
+std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
+                              std::vector<std::string>* morph_notes) {
   std::vector<Track> tracks;
   for (const std::string& path : o.tracks) {
-    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, &morph_notes);
+    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, morph_notes);
     if (t.spin_source.empty()) {
       t.spin_source = o.spin_hz ? "option --spin-hz" : "preset " + o.preset;
     }
@@ -320,11 +250,16 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                             " frames/s; fit them separately or pass --allow-mixed-fps");
     }
   }
-  // Residual file names, decided before the fit so that a clash fails early.
+  return tracks;
+}
+
+// Residual file names, decided before the fit so that a clash fails early; empty without
+// --residuals-dir.
+std::vector<std::string> ResidualPaths(const DiscfitOptions& o, std::size_t num_tracks) {
   std::vector<std::string> res_paths;
   if (!o.residuals_dir.empty()) {
     std::set<std::string> used;
-    for (std::size_t i = 0; i < tracks.size(); ++i) {
+    for (std::size_t i = 0; i < num_tracks; ++i) {
       std::string name = Stem(o.tracks[i]) + "_residuals.csv";
       if (!used.insert(name).second) {
         name = std::to_string(i + 1) + "_" + name;
@@ -333,9 +268,13 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       res_paths.push_back(o.residuals_dir + "/" + name);
     }
   }
+  return res_paths;
+}
 
-  const FitResult r = FitTracks(tracks, fo);
-
+// The summary table on `out` (nothing with --quiet).
+void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
+                  const std::vector<std::string>& morph_notes, const std::vector<Track>& tracks,
+                  const FitResult& r, std::ostream& out) {
   // ---------------------------------------------------------------- summary on stdout
   if (!o.quiet) {
     out << "discfit " << DISC_VERSION << ": " << tracks.size() << " track(s), model "
@@ -443,39 +382,13 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     for (const auto& n : r.notes) out << "note: " << n << "\n";
     out << (r.converged ? "converged: yes" : "converged: NO") << " (" << r.termination << ")\n";
   }
-  // Misfit check: the residuals should be at the tracking noise. Much larger residuals mean the
-  // model, its fixed parts (orientation, spin, morphology) or outliers bias the coefficients,
-  // and the standard errors do not mean what they say.
-  {
-    std::vector<double> noise;
-    for (const TrackFit& t : r.tracks) {
-      if (t.ballistic.noise_m > 0) noise.push_back(t.ballistic.noise_m);
-    }
-    if (!noise.empty()) {
-      std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
-      const double typical = noise[noise.size() / 2];
-      if (r.residual_sigma_m > 3 * typical) {
-        err << "discfit: warning: the residual scale " << FormatSig(r.residual_sigma_m, 3)
-            << " m is " << FormatSig(r.residual_sigma_m / typical, 2)
-            << "x the tracking-noise estimate " << FormatSig(typical, 3)
-            << " m: the model does not follow these tracks, so the coefficients may be biased"
-            << (fo.loss == LossKind::kNone ? " (try --loss huber against outliers" : " (")
-            << (fo.loss == LossKind::kNone ? ", " : "")
-            << "--orientation fit for tilted launches, or check morphology and spin)\n";
-      }
-    }
-  }
-  if (!r.converged) {
-    err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
-    if (!o.keep_unconverged) {
-      err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
-             "raise --max-iterations\n";
-      return 1;
-    }
-    err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
-  }
+}
 
-  // ---------------------------------------------------------------- outputs
+// The coefficient JSON, the residual CSVs (when res_paths is not empty) and the figures (with
+// --plot); the JSON and CSVs atomically.
+void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
+                  const std::vector<std::string>& res_paths, const FitResult& r, std::ostream& out,
+                  std::ostream& err) {
   CoefficientFile cf;
   cf.c_d = Entry(r.c_d);
   cf.c_m = Entry(r.c_m);
@@ -606,6 +519,134 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
       if (!o.quiet) out << "figure " << f << "\n";
     }
   }
+}
+
+}  // namespace
+
+Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default,
+                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes) {
+  const ColumnMap cm = ParseColumns(o.columns);
+  double lscale = 1, tscale = 1;
+  ParseUnits(o.units, &lscale, &tscale);
+  const TrackTable table = ReadTrackCsv(path);
+  for (const std::string* c : {&cm.t, &cm.x, &cm.y}) {
+    if (!table.HasColumn(*c)) {
+      throw InputError(
+          path, 0, "missing column " + *c + " (columns are: " + [&] {
+            std::string s;
+            for (const auto& n : table.columns) s += (s.empty() ? "" : ",") + n;
+            return s;
+          }() + "; map them with --columns t=...,x=...,y=...)");
+    }
+  }
+  bool has_z = false;
+  if (o.dims == "3") {
+    if (!table.HasColumn(cm.z)) throw InputError(path, 0, "--dims 3: missing column " + cm.z);
+    has_z = true;
+  } else if (o.dims == "auto") {
+    if (cm.z_explicit && !table.HasColumn(cm.z)) {
+      throw InputError(path, 0, "missing column " + cm.z + " (mapped with --columns z=...)");
+    }
+    has_z = table.HasColumn(cm.z);
+  } else if (o.dims != "2") {
+    throw InvalidArgument("--dims '" + o.dims + "': expected auto, 2 or 3");
+  }
+  const int it = table.Column(cm.t), ix = table.Column(cm.x), iy = table.Column(cm.y);
+  const int iz = has_z ? table.Column(cm.z) : -1;
+  Track t;
+  t.name = path;
+  t.has_z = has_z;
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    const auto& row = table.rows[r];
+    const double time = row[it] * tscale;
+    const long line = r < table.row_lines.size() ? table.row_lines[r] : 0;
+    if (!t.t_s.empty() && !(time > t.t_s.back())) {
+      throw InputError(path, line,
+                       "column " + cm.t + ": time " + FormatSig(row[it], 10) +
+                           " is not after the previous row's: time must be strictly increasing");
+    }
+    t.t_s.push_back(time);
+    t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
+  }
+  if (morphology_notes) {
+    const std::pair<const char*, double> used[] = {{"mass_kg", used_disc.mass_kg},
+                                                   {"radius_m", used_disc.radius_m},
+                                                   {"thickness_m", used_disc.thickness_m}};
+    for (const auto& [key, value] : used) {
+      double v = 0;
+      const std::string m = table.Meta(key);
+      if (!m.empty() && ParseFiniteDouble(m, &v) && std::abs(v - value) > 1e-9 * std::abs(value)) {
+        morphology_notes->push_back(path + ": metadata " + key + " = " + m +
+                                    " differs from the value used, " + FormatSig(value) +
+                                    " (set it with --mass/--radius/--thickness)");
+      }
+    }
+  }
+  if (t.t_s.size() < o.min_points) {
+    throw InputError(path, 0,
+                     std::to_string(t.t_s.size()) + " samples: need at least " +
+                         std::to_string(o.min_points) + " (--min-points)");
+  }
+  const std::string spin = table.Meta("spin_hz");
+  if (!spin.empty()) {
+    double v = 0;
+    if (!ParseFiniteDouble(spin, &v) || !(v > 0)) {
+      throw InputError(path, 0, "metadata spin_hz: expected a number > 0, got \"" + spin + "\"");
+    }
+    t.spin_hz = v;
+    t.spin_source = "metadata spin_hz";
+  } else {
+    t.spin_hz = spin_hz_default;
+  }
+  return t;
+}
+
+int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
+  if (o.tracks.empty()) throw InvalidArgument("no track files given");
+  if (o.output.empty()) throw InvalidArgument("--output: a coefficient JSON path is required");
+
+  const FitSetup setup = BuildFitOptions(o);
+  const FitOptions& fo = setup.fo;
+  std::vector<std::string> morph_notes;
+  const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes);
+  const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
+
+  const FitResult r = FitTracks(tracks, fo);
+
+  PrintSummary(o, fo, setup.morph_source, morph_notes, tracks, r, out);
+  // Misfit check: the residuals should be at the tracking noise. Much larger residuals mean the
+  // model, its fixed parts (orientation, spin, morphology) or outliers bias the coefficients,
+  // and the standard errors do not mean what they say.
+  {
+    std::vector<double> noise;
+    for (const TrackFit& t : r.tracks) {
+      if (t.ballistic.noise_m > 0) noise.push_back(t.ballistic.noise_m);
+    }
+    if (!noise.empty()) {
+      std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
+      const double typical = noise[noise.size() / 2];
+      if (r.residual_sigma_m > 3 * typical) {
+        err << "discfit: warning: the residual scale " << FormatSig(r.residual_sigma_m, 3)
+            << " m is " << FormatSig(r.residual_sigma_m / typical, 2)
+            << "x the tracking-noise estimate " << FormatSig(typical, 3)
+            << " m: the model does not follow these tracks, so the coefficients may be biased"
+            << (fo.loss == LossKind::kNone ? " (try --loss huber against outliers" : " (")
+            << (fo.loss == LossKind::kNone ? ", " : "")
+            << "--orientation fit for tilted launches, or check morphology and spin)\n";
+      }
+    }
+  }
+  if (!r.converged) {
+    err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
+    if (!o.keep_unconverged) {
+      err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
+             "raise --max-iterations\n";
+      return 1;
+    }
+    err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
+  }
+
+  WriteOutputs(o, fo, setup.morph_source, res_paths, r, out, err);
   return 0;  // converged, or unconverged and kept on request
 }
 

@@ -8,10 +8,12 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/format.h"
+#include "fitting/fit_stages.h"
 #include "model/dynamics.h"
 #include "model/rk.h"
 
@@ -228,20 +230,8 @@ RkOptions MakeRk(const FitOptions& o) {
   return rk;
 }
 
-// Parameter storage; addresses stay fixed for the Ceres problem.
-struct Params {
-  double c_d = 0, c_m = 0, e = 0;
-  std::vector<std::array<double, 6>> x0;
-  std::vector<std::array<double, 2>> orient;
-  std::vector<double> spin;
-  double* coef(int i) { return i == 0 ? &c_d : i == 1 ? &c_m : &e; }
-};
-
-struct TrackSetup {
-  bool orientation_fitted = false;
-  bool spin_fitted = false;
-  SpinSense sense = SpinSense::kBackspin;
-};
+using fit_internal::Params;
+using fit_internal::TrackSetup;
 
 struct Column {
   int block_kind;  // 0..2 coefficient, 3 state, 4 orientation, 5 spin
@@ -565,19 +555,87 @@ bool Converged(const ceres::Solver::Summary& s) {
 
 }  // namespace
 
-FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
-  o.Validate();
-  if (tracks_in.empty()) throw InvalidArgument("FitTracks: no tracks given");
-  for (const Track& t : tracks_in) t.Validate(o.min_points);
-  const std::vector<Track>& tracks = tracks_in;
-  const std::size_t nt = tracks.size();
-  FitResult res;
-  res.jacobian = o.numeric_jacobian ? "central differences" : "autodiff";
-  res.start = o.start;
+// ------------------------------------------------------------------------------ the stages
 
+namespace fit_internal {
+
+JacobianAnalysis AnalyzeScaledJacobian(const Eigen::MatrixXd& jtj, double rank_tolerance) {
+  JacobianAnalysis a;
+  a.norms = jtj.diagonal().cwiseMax(0.0).cwiseSqrt();
+  a.inv_norms = a.norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(a.inv_norms.asDiagonal() * jtj *
+                                                    a.inv_norms.asDiagonal());
+  a.eigenvalues = es.eigenvalues();
+  a.eigenvectors = es.eigenvectors();
+  a.max_eigenvalue = a.eigenvalues.size() ? std::max(a.eigenvalues.maxCoeff(), 1e-300) : 1e-300;
+  a.null.resize(a.eigenvalues.size());
+  for (int q = 0; q < a.eigenvalues.size(); ++q) {
+    a.null[q] = !(a.eigenvalues[q] > rank_tolerance * rank_tolerance * a.max_eigenvalue);
+  }
+  return a;
+}
+
+double JacobianAnalysis::Ratio(int q) const {
+  return std::sqrt(std::max(eigenvalues[q], 0.0) / max_eigenvalue);
+}
+
+Eigen::MatrixXd JacobianAnalysis::PseudoInverse() const {
+  Eigen::VectorXd li(eigenvalues.size());
+  for (int q = 0; q < li.size(); ++q) li[q] = null[q] ? 0.0 : 1.0 / eigenvalues[q];
+  return inv_norms.asDiagonal() * eigenvectors * li.asDiagonal() * eigenvectors.transpose() *
+         inv_norms.asDiagonal();
+}
+
+void PoolBallistic(const FitOptions& o, FitState* state) {
+  FitState& res = *state;
+  const std::vector<BallisticEstimate>& ball = res.ball;
+  res.ballistic = BallisticEstimate();
+  res.start = o.start;
+  std::vector<double> kd, km;
+  for (const auto& b : ball) {
+    if (b.valid) {
+      kd.push_back(b.k_d_per_m);
+      km.push_back(b.k_m_per_m);
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
+  if (!kd.empty()) {
+    res.ballistic.valid = true;
+    res.ballistic.k_d_per_m = median(kd);
+    res.ballistic.k_m_per_m = median(km);
+    const double area = 2.0 * o.disc.radius_m * o.disc.thickness_m;
+    res.ballistic.c_d = 2.0 * o.disc.mass_kg * res.ballistic.k_d_per_m / (o.air.rho_kg_m3 * area);
+    res.ballistic.c_m = 2.0 * o.disc.mass_kg * res.ballistic.k_m_per_m / (o.air.rho_kg_m3 * area);
+    res.ballistic.windows = static_cast<int>(kd.size());
+    res.ballistic.note = "median over " + std::to_string(kd.size()) + " track(s)";
+  } else {
+    res.ballistic.note = "no track gave a ballistic estimate";
+  }
+  if (o.ballistic_start && o.fit_c_d && res.ballistic.valid && res.ballistic.c_d > 0) {
+    res.start.c_d = res.ballistic.c_d;
+  }
+  if (o.ballistic_start && o.fit_c_m && res.ballistic.valid) res.start.c_m = res.ballistic.c_m;
+}
+
+namespace {
+void ResetCoefficients(FitState* state) {
+  state->p.c_d = state->start.c_d;
+  state->p.c_m = state->start.c_m;
+  state->p.e = state->start.e;
+}
+}  // namespace
+
+FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) {
+  const std::size_t nt = tracks.size();
+  FitState res;
+  std::vector<TrackSetup>& setup = res.setup;
+  std::vector<BallisticEstimate>& ball = res.ball;
+  setup.resize(nt);
+  ball.resize(nt);
   // Per-track setup and ballistic estimates.
-  std::vector<TrackSetup> setup(nt);
-  std::vector<BallisticEstimate> ball(nt);
   for (std::size_t i = 0; i < nt; ++i) {
     setup[i].orientation_fitted = o.orientation == OrientationMode::kFit ||
                                   (o.orientation == OrientationMode::kAuto && tracks[i].has_z);
@@ -592,68 +650,43 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     }
   }
   // Pooled ballistic estimate (medians over the tracks) and the start values taken from it.
-  auto pool = [&]() {
-    res.ballistic = BallisticEstimate();
-    res.start = o.start;
-    std::vector<double> kd, km;
-    for (const auto& b : ball) {
-      if (b.valid) {
-        kd.push_back(b.k_d_per_m);
-        km.push_back(b.k_m_per_m);
-      }
-    }
-    auto median = [](std::vector<double> v) {
-      std::sort(v.begin(), v.end());
-      return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-    };
-    if (!kd.empty()) {
-      res.ballistic.valid = true;
-      res.ballistic.k_d_per_m = median(kd);
-      res.ballistic.k_m_per_m = median(km);
-      const double area = 2.0 * o.disc.radius_m * o.disc.thickness_m;
-      res.ballistic.c_d = 2.0 * o.disc.mass_kg * res.ballistic.k_d_per_m / (o.air.rho_kg_m3 * area);
-      res.ballistic.c_m = 2.0 * o.disc.mass_kg * res.ballistic.k_m_per_m / (o.air.rho_kg_m3 * area);
-      res.ballistic.windows = static_cast<int>(kd.size());
-      res.ballistic.note = "median over " + std::to_string(kd.size()) + " track(s)";
-    } else {
-      res.ballistic.note = "no track gave a ballistic estimate";
-    }
-    if (o.ballistic_start && o.fit_c_d && res.ballistic.valid && res.ballistic.c_d > 0) {
-      res.start.c_d = res.ballistic.c_d;
-    }
-    if (o.ballistic_start && o.fit_c_m && res.ballistic.valid) res.start.c_m = res.ballistic.c_m;
-  };
-  pool();
+  PoolBallistic(o, &res);
   if (o.ballistic_start && o.fit_c_d && !(res.ballistic.valid && res.ballistic.c_d > 0)) {
     res.notes.push_back("ballistic C_D estimate unusable (" + FormatSig(res.ballistic.c_d) +
                         "); C_D started at " + FormatSig(o.start.c_d));
   }
 
-  std::array<bool, 3> free = {o.fit_c_d, o.fit_c_m, o.fit_e};
-  std::array<std::string, 3> fix_reason;
-
-  Params p;
+  res.free = {o.fit_c_d, o.fit_c_m, o.fit_e};
+  Params& p = res.p;
   p.x0.resize(nt);
   p.orient.resize(nt);
   p.spin.resize(nt);
-  auto reset_coefs = [&]() {
-    p.c_d = res.start.c_d;
-    p.c_m = res.start.c_m;
-    p.e = res.start.e;
-  };
-  reset_coefs();
+  ResetCoefficients(&res);
   for (std::size_t i = 0; i < nt; ++i) {
     InitTrackParams(tracks[i], ball[i], o, setup[i], &p.x0[i], &p.orient[i], &p.spin[i]);
   }
+  res.sense_notes.assign(nt, std::string());
+  res.spin_notes.assign(nt, std::string());
+  res.start_notes.assign(nt, std::string());
+  res.phi_override.assign(nt, std::nan(""));
+  return res;
+}
 
-  std::vector<std::string> sense_notes(nt), spin_notes(nt), start_notes(nt);
+void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
+  FitState& res = *state;
+  const std::size_t nt = tracks.size();
+  const std::vector<TrackSetup>& setup = res.setup;
+  const std::vector<BallisticEstimate>& ball = res.ball;
+  const std::array<bool, 3>& free = res.free;
+  Params& p = res.p;
+  std::vector<std::string>& start_notes = res.start_notes;
+  std::vector<double>& phi_override = res.phi_override;
   // Orientation start of tracks whose orientation is fitted (MODEL.md §14.7: flights are
   // sensitive to it, and a start far from the truth can end in a local minimum). Each track is
   // first fitted alone from the default start (e held); when its residual scale
   // stays above twice the tracking-noise estimate, a multi-start over phi0 (the default + 90,
   // 180, 270 degrees, and the azimuth of the cross-velocity acceleration) and alpha0 (start,
   // 20 degrees) keeps the best.
-  std::vector<double> phi_override(nt, std::nan(""));
   for (std::size_t i = 0; i < nt; ++i) {
     if (!setup[i].orientation_fitted || o.phi0_given) continue;
     const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
@@ -698,6 +731,17 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       p.orient[i] = best.orient[0];
     }
   }
+}
+
+void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
+  FitState& res = *state;
+  const std::size_t nt = tracks.size();
+  std::vector<TrackSetup>& setup = res.setup;
+  std::vector<BallisticEstimate>& ball = res.ball;
+  const std::array<bool, 3>& free = res.free;
+  Params& p = res.p;
+  std::vector<std::string>& sense_notes = res.sense_notes;
+  const std::vector<double>& phi_override = res.phi_override;
   if (o.spin_sense == SpinSense::kBoth) {
     // Try both spin senses (MODEL.md §14.7). First each track alone; a track is decided when the
     // two fits differ by more than 9 in chi^2 (2 delta-cost / sigma^2). The undecided tracks then
@@ -816,20 +860,20 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
             EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air, -1.0);
       }
     }
-    pool();  // the ballistic k_M of each track now counts along its chosen sense
-    reset_coefs();
+    PoolBallistic(o, &res);  // the ballistic k_M of each track now counts along its chosen sense
+    ResetCoefficients(&res);
   }
+}
 
-  // Solve; then drop coefficients the data cannot determine (rank deficiency or huge relative
-  // standard error), hold them at their start value and solve again.
+void ProbeE(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
+  FitState& res = *state;
+  const std::vector<TrackSetup>& setup = res.setup;
+  std::array<bool, 3>& free = res.free;
+  std::array<std::string, 3>& fix_reason = res.fix_reason;
+  Params& p = res.p;
   std::vector<std::vector<double>> weights;  // sqrt of the robust-loss weights; outlives fp
   std::unique_ptr<FitProblem> fp;
   Outcome out;
-  Eigen::MatrixXd cov;
-  std::vector<double> spin_var;
-  std::vector<int> cov_coefs;
-  double sigma2 = 0;
-  bool first_solve = true;
   if (free[2]) {
     // Stage 1: e held at its start value. Induced drag is a small correction that the data often
     // cannot determine, and a solve with a free, undetermined e wanders along its bounds. At the
@@ -841,7 +885,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     res.solve_time_s += out.seconds;
     res.iterations += static_cast<int>(out.summary.iterations.size());
     res.initial_cost = out.summary.initial_cost;
-    first_solve = false;
+    res.first_solve = false;
     if (std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE) {
       FitProblem probe(tracks, o, &p, setup, free, &weights);
       Eigen::MatrixXd jtj;
@@ -862,24 +906,18 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
               "pi^2 sin^2(alpha)/e vanishes)";
         } else {
           // Predicted standard error of e from the column-scaled pseudo-inverse.
-          const Eigen::VectorXd norms = jtj.diagonal().cwiseMax(0.0).cwiseSqrt();
-          const Eigen::VectorXd inv =
-              norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
-          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(inv.asDiagonal() * jtj *
-                                                            inv.asDiagonal());
-          const Eigen::VectorXd lam = es.eigenvalues();
-          const double lmax = std::max(lam.maxCoeff(), 1e-300);
+          const JacobianAnalysis ja = AnalyzeScaledJacobian(jtj, o.rank_tolerance);
           double var = 0;
           bool singular = false;
-          for (int q = 0; q < lam.size(); ++q) {
-            const double v = es.eigenvectors()(ce, q);
-            if (lam[q] <= o.rank_tolerance * o.rank_tolerance * lmax) {
+          for (int q = 0; q < ja.eigenvalues.size(); ++q) {
+            const double v = ja.eigenvectors(ce, q);
+            if (ja.null[q]) {
               if (std::abs(v) >= 0.2) singular = true;
               continue;
             }
-            var += v * v / lam[q];
+            var += v * v / ja.eigenvalues[q];
           }
-          const double se = std::sqrt(var * s2) * inv[ce];
+          const double se = std::sqrt(var * s2) * ja.inv_norms[ce];
           if (singular) {
             free[2] = false;
             fix_reason[2] =
@@ -897,14 +935,33 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       }
     }
   }
+}
+
+FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
+  FitState& res = *state;
+  std::vector<TrackSetup>& setup = res.setup;
+  std::array<bool, 3>& free = res.free;
+  std::array<std::string, 3>& fix_reason = res.fix_reason;
+  std::vector<std::string>& spin_notes = res.spin_notes;
+  Params& p = res.p;
+  FinalFit fin;
+  // Solve; then drop coefficients the data cannot determine (rank deficiency or huge relative
+  // standard error), hold them at their start value and solve again.
+  std::vector<std::vector<double>>& weights = fin.weights;  // outlives fp
+  std::unique_ptr<FitProblem> fp;
+  Outcome out;
+  Eigen::MatrixXd& cov = fin.cov;
+  std::vector<double>& spin_var = fin.spin_var;
+  std::vector<int>& cov_coefs = fin.cov_coefs;
+  double& sigma2 = fin.sigma2;
   const Params initial = p;  // warm start for every later round
   for (int round = 0; round < 4; ++round) {
     out = RunSolve(tracks, o, &p, setup, free, &fp, &weights);
     res.solve_time_s += out.seconds;
     res.iterations += static_cast<int>(out.summary.iterations.size());
-    if (first_solve) {
+    if (res.first_solve) {
       res.initial_cost = out.summary.initial_cost;
-      first_solve = false;
+      res.first_solve = false;
     }
     if (out.summary.termination_type == ceres::FAILURE || !std::isfinite(out.summary.final_cost)) {
       throw FitError("the solver failed: " + out.summary.message +
@@ -916,10 +973,12 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     sigma2 = m > np ? 2.0 * cost / static_cast<double>(m - np) : 0.0;
     Eigen::MatrixXd jtj;
     bool changed = false;
+    std::optional<JacobianAnalysis> ja;  // of this round's optimum, for checks (2) and (3)
     if (fp->NormalMatrix(&jtj)) {
+      ja = AnalyzeScaledJacobian(jtj, o.rank_tolerance);
       const auto& cols = fp->columns();
       const double sigma = std::sqrt(std::max(sigma2, 1e-24));
-      const Eigen::VectorXd norms = jtj.diagonal().cwiseMax(0.0).cwiseSqrt();
+      const Eigen::VectorXd& norms = ja->norms;
       // (1) No measurable effect: changing the coefficient by 100 % of its value moves the
       // predictions by far less than the residual scale.
       for (std::size_t c = 0; c < cols.size(); ++c) {
@@ -950,15 +1009,10 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       }
       if (!changed) {
         // (2) Rank deficiency of the column-scaled Jacobian.
-        Eigen::VectorXd inv = norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
-        const Eigen::MatrixXd nrm = inv.asDiagonal() * jtj * inv.asDiagonal();
-        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(nrm);
-        const Eigen::VectorXd lam = es.eigenvalues();
-        const double lmax = std::max(lam.maxCoeff(), 1e-300);
-        for (int q = 0; q < lam.size(); ++q) {
-          const double ratio = std::sqrt(std::max(lam[q], 0.0) / lmax);
-          if (ratio >= o.rank_tolerance) continue;
-          const Eigen::VectorXd vec = es.eigenvectors().col(q);
+        for (int q = 0; q < ja->eigenvalues.size(); ++q) {
+          if (!ja->null[q]) continue;
+          const double ratio = ja->Ratio(q);
+          const Eigen::VectorXd vec = ja->eigenvectors.col(q);
           // Name the parameters this null direction involves.
           std::vector<std::pair<double, int>> parts;
           for (int c = 0; c < vec.size(); ++c) parts.push_back({std::abs(vec[c]), c});
@@ -990,20 +1044,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       if (!have_cov && !cov_coefs.empty()) {
         // The full problem is rank deficient in some per-track direction that does not involve
         // the coefficients (e.g. phi0 at alpha0 = 0): use the pseudo-inverse of J^T J.
-        Eigen::MatrixXd jj;
-        if (fp->NormalMatrix(&jj)) {
-          const Eigen::VectorXd norms = jj.diagonal().cwiseMax(0.0).cwiseSqrt();
-          const Eigen::VectorXd inv =
-              norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
-          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(inv.asDiagonal() * jj *
-                                                            inv.asDiagonal());
-          const Eigen::VectorXd lam = es.eigenvalues();
-          const double lmax = lam.maxCoeff();
-          Eigen::VectorXd li = lam.unaryExpr([&](double l) {
-            return l > o.rank_tolerance * o.rank_tolerance * lmax ? 1.0 / l : 0.0;
-          });
-          const Eigen::MatrixXd pinv = inv.asDiagonal() * es.eigenvectors() * li.asDiagonal() *
-                                       es.eigenvectors().transpose() * inv.asDiagonal();
+        if (ja) {
+          const Eigen::MatrixXd pinv = ja->PseudoInverse();
           cov.setZero(cov_coefs.size(), cov_coefs.size());
           std::vector<int> idx;
           for (std::size_t c = 0; c < fp->columns().size(); ++c) {
@@ -1052,14 +1094,44 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       if (!free[c]) *p.coef(c) = given[c];
     }
   }
+  fin.converged = Converged(out.summary);
+  fin.termination = out.summary.message;
+  fin.final_cost = out.summary.final_cost;
+  fin.num_residuals = fp->num_residuals();
+  fin.num_parameters = fp->columns().size();
+  return fin;
+}
 
+FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
+                         const FitState& state, const FinalFit& final_fit) {
+  const std::size_t nt = tracks.size();
+  const std::vector<TrackSetup>& setup = state.setup;
+  const std::array<bool, 3>& free = state.free;
+  const std::array<std::string, 3>& fix_reason = state.fix_reason;
+  const std::vector<std::string>& sense_notes = state.sense_notes;
+  const std::vector<std::string>& spin_notes = state.spin_notes;
+  const std::vector<std::string>& start_notes = state.start_notes;
+  const std::vector<BallisticEstimate>& ball = state.ball;
+  const Params& p = state.p;
+  const Eigen::MatrixXd& cov = final_fit.cov;
+  const std::vector<int>& cov_coefs = final_fit.cov_coefs;
+  const std::vector<double>& spin_var = final_fit.spin_var;
+  const std::vector<std::vector<double>>& weights = final_fit.weights;
+  const double sigma2 = final_fit.sigma2;
+  FitResult res;
+  res.jacobian = o.numeric_jacobian ? "central differences" : "autodiff";
+  res.start = state.start;
+  res.ballistic = state.ballistic;
+  res.notes = state.notes;
+  res.solve_time_s = state.solve_time_s;
+  res.iterations = state.iterations;
+  res.initial_cost = state.initial_cost;
   // Assemble the result.
-  const ceres::Solver::Summary& s = out.summary;
-  res.converged = Converged(s);
-  res.termination = s.message;
-  res.final_cost = s.final_cost;
-  res.num_residuals = fp->num_residuals();
-  res.num_parameters = fp->columns().size();
+  res.converged = final_fit.converged;
+  res.termination = final_fit.termination;
+  res.final_cost = final_fit.final_cost;
+  res.num_residuals = final_fit.num_residuals;
+  res.num_parameters = final_fit.num_parameters;
   res.residual_sigma_m = std::sqrt(sigma2);
   CoefficientEstimate* ce[3] = {&res.c_d, &res.c_m, &res.e};
   const double start_vals[3] = {o.start.c_d, o.start.c_m, o.start.e};
@@ -1094,7 +1166,7 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     }
   }
   if (!res.converged) {
-    res.notes.push_back("NOT CONVERGED: " + s.message);
+    res.notes.push_back("NOT CONVERGED: " + final_fit.termination);
   }
 
   // Per-track results.
@@ -1171,6 +1243,21 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
   }
   res.rms_residual_m = std::sqrt(sum2 / std::max<std::size_t>(npts, 1));
   return res;
+}
+
+}  // namespace fit_internal
+
+FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& o) {
+  o.Validate();
+  if (tracks.empty()) throw InvalidArgument("FitTracks: no tracks given");
+  for (const Track& t : tracks) t.Validate(o.min_points);
+  // The stages of fitting/fit_stages.h, in the order of the procedure in fit.h.
+  fit_internal::FitState state = fit_internal::BallisticStarts(tracks, o);
+  fit_internal::OrientationMultiStart(tracks, o, &state);
+  fit_internal::DecideSpinSense(tracks, o, &state);
+  fit_internal::ProbeE(tracks, o, &state);
+  const fit_internal::FinalFit final_fit = fit_internal::SolveIdentifiable(tracks, o, &state);
+  return fit_internal::AssembleResult(tracks, o, state, final_fit);
 }
 
 }  // namespace disc
