@@ -1,6 +1,7 @@
 add_executable(fitting_tests
   ballistic_test.cc
   fit_test.cc
+  fit_stages_test.cc
   discfit_test.cc
   sample_tracks_test.cc
 )
