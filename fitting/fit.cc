@@ -557,6 +557,8 @@ bool Converged(const ceres::Solver::Summary& s) {
 
 // ------------------------------------------------------------------------------ the stages
 
+// fitting/fit_stages.h. Inside each stage, references to the state carry the names the code had
+// as one function (res, ball, setup, p, free, ...).
 namespace fit_internal {
 
 JacobianAnalysis AnalyzeScaledJacobian(const Eigen::MatrixXd& jtj, double rank_tolerance) {
