@@ -111,6 +111,19 @@ TEST(FitStages, SpinSenseStagePicksBackspinForABackspinTrack) {
   EXPECT_EQ(s.iterations, 0);
 }
 
+TEST(FitStages, SpinSenseStagePicksTopspinForATopspinTrack) {
+  const Track t = Synthetic(Launch(3.0, 95.0), 21, true);
+  FitOptions o = Options();
+  o.spin_sense = SpinSense::kBoth;
+  o.fit_e = false;
+  FitState s = BallisticStarts({t}, o);
+  DecideSpinSense({t}, o, &s);
+  EXPECT_EQ(s.setup[0].sense, SpinSense::kTopspin) << s.sense_notes[0];
+  // The track's ballistic k_M is re-estimated along topspin's n x v and pooled again.
+  EXPECT_EQ(s.ballistic.k_m_per_m, s.ball[0].k_m_per_m);
+  EXPECT_EQ(s.p.c_m, s.start.c_m);
+}
+
 TEST(FitStages, SpinSenseStageDoesNothingForAGivenSense) {
   const Track t = Synthetic(Launch(0, 270), 3, false);
   const FitOptions o = Options();  // backspin
@@ -182,7 +195,7 @@ TEST(FitStages, IdentifiabilityStageDropsEAtZeroAngleOfAttack) {
   EXPECT_NEAR(r.correlation(0, 0), 1.0, 1e-12);
 }
 
-// J^T J of a random m x n Jacobian with the given columns replaced.
+// A random m x n Jacobian (full rank), seeded.
 Eigen::MatrixXd RandomJ(int m, int n, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g;
