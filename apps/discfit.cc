@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "apps/common/coefficients_json.h"
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "apps/fit_plots.h"
 #include "core/atomic_output.h"
@@ -124,12 +125,11 @@ json MatrixJson(const Eigen::MatrixXd& m) {
 }
 
 json BallisticJson(const BallisticEstimate& b) {
-  json j = {
-      {"valid", b.valid}, {"k_D_per_m", b.k_d_per_m}, {"k_M_per_m", b.k_m_per_m}, {"C_D", b.c_d},
-      {"C_M", b.c_m},     {"windows", b.windows}};
+  json j = {{"valid", b.valid}, {keys::kKD, b.k_d_per_m}, {keys::kKM, b.k_m_per_m},
+            {keys::kCD, b.c_d}, {keys::kCM, b.c_m},       {"windows", b.windows}};
   if (b.k_d_spread_per_m > 0 || b.k_m_spread_per_m > 0) {
-    j["k_D_half_iqr_per_m"] = b.k_d_spread_per_m;
-    j["k_M_half_iqr_per_m"] = b.k_m_spread_per_m;
+    j[keys::kKDSpread] = b.k_d_spread_per_m;
+    j[keys::kKMSpread] = b.k_m_spread_per_m;
   }
   if (b.speed_m_s > 0) j["mean_speed_m_s"] = b.speed_m_s;
   if (b.noise_m > 0) j["noise_estimate_m"] = b.noise_m;
@@ -238,7 +238,7 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
 
 int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   if (o.tracks.empty()) throw InvalidArgument("no track files given");
-  if (o.output.empty()) throw InvalidArgument("--output: a coefficient JSON path is required");
+  if (o.output.empty()) throw InvalidArgument("--out: a coefficient JSON path is required");
 
   // Morphology, air and start values: the preset, then explicit options.
   FlightSpec preset = Preset(o.preset);
@@ -345,7 +345,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
         << FormatSig(fo.disc.radius_m) << " m, thickness " << FormatSig(fo.disc.thickness_m) << " m"
         << " (from " << morph_source << ")"
         << "\n";
-    for (const std::string& n : morph_notes) out << "warning: " << n << "\n";
+    for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
     for (const Track& t : tracks) {
       if (t.spin_source.rfind("metadata", 0) != 0 && !fo.fit_spin) {
         out << "note: " << t.name << " has no spin_hz metadata: spin " << FormatSig(t.spin_hz)
@@ -501,12 +501,12 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                {"t0_s", t.t0_s},
                {"r0_m", Vec(t.r0)},
                {"v0_m_s", Vec(t.v0)},
-               {"speed0_m_s", t.v0.norm()},
+               {keys::kLaunchSpeed, t.v0.norm()},
                {"n0", Vec(t.n0)},
-               {"alpha0_deg", t.alpha0_rad / kDegToRad},
-               {"phi0_deg", t.phi0_rad / kDegToRad},
+               {keys::kAlpha0, t.alpha0_rad / kDegToRad},
+               {keys::kPhi0, t.phi0_rad / kDegToRad},
                {"orientation_fitted", t.orientation_fitted},
-               {"spin_hz", t.spin_hz},
+               {keys::kSpin, t.spin_hz},
                {"spin_source", t.spin_source},
                {"spin_sense", SpinSenseName(t.spin_sense)},
                {"ballistic", BallisticJson(t.ballistic)}};
@@ -525,9 +525,9 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   extra["ballistic"]["method"] =
       "thesis §3.1: local quadratic fits, k = a/V^2 along/across v after removing gravity, "
       "C = 2 m k / (rho A), A = 2 r d";
-  extra["start"] = {{"C_D", r.start.c_d},
-                    {"C_M", r.start.c_m},
-                    {"e", r.start.e},
+  extra["start"] = {{keys::kCD, r.start.c_d},
+                    {keys::kCM, r.start.c_m},
+                    {keys::kE, r.start.e},
                     {"source", fo.ballistic_start ? "ballistic estimates for fitted C_D, C_M; "
                                                     "preset/options otherwise"
                                                   : "preset/options"}};
@@ -568,9 +568,9 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     tab.SetMeta("tool", std::string("discfit ") + DISC_VERSION);
     tab.SetMeta("source", t.name);
     tab.SetMeta("model", FormulationName(fo.formulation));
-    tab.SetMeta("C_D", FormatDouble(r.c_d.value));
-    tab.SetMeta("C_M", FormatDouble(r.c_m.value));
-    tab.SetMeta("e", FormatDouble(r.e.value));
+    tab.SetMeta(keys::kCD, FormatDouble(r.c_d.value));
+    tab.SetMeta(keys::kCM, FormatDouble(r.c_m.value));
+    tab.SetMeta(keys::kE, FormatDouble(r.e.value));
     tab.SetMeta("rms_residual_m", FormatDouble(t.rms_residual_m));
     tab.SetMeta("converged", r.converged ? "true" : "false");
     const int d = t.dims;

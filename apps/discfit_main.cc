@@ -1,103 +1,116 @@
 // discfit: command line. Parses options into DiscfitOptions and calls RunDiscfit (apps/discfit.h).
 // Exit 0 on success, 1 on failure (bad input, fit error, unconverged fit), 2 on a usage error.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <iostream>
 
+#include "apps/cli/vocabulary.h"
 #include "apps/discfit.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
+  namespace cli = disc::cli;
   disc::DiscfitOptions o;
-  // Numeric options that default to the preset: bound to plain doubles, copied when given.
-  double mass = 0, radius = 0, thickness = 0, spin = 0, rho = 0, c_d = 0, c_m = 0, e_value = 0;
-  CLI::App app{"discfit: fit C_D, C_M and e to tracked flights by shooting the disc model"};
-  app.set_config("--config", "", "TOML file of options (keys = long option names)");
-  app.allow_config_extras(CLI::config_extras_mode::error);  // an unknown key is an error
-  app.add_option("tracks", o.tracks, "track CSV files (t_s,x_m,y_m[,z_m] or mapped with --columns)")
+  o.threads = 0;  // the vocabulary's default: every core
+  CLI::App app{
+      "discfit: fit C_D, C_M and e to tracked flights by shooting the disc model; writes the "
+      "coefficient JSON that discsim --coefficients reads.\n"
+      "Example: discfit tracks/track_001.csv --preset ruellia --spin-hz 1040 -o fit.json\n"
+      "Then predict the range with the fitted coefficients:\n"
+      "Example: discsim fly --coefficients fit.json --json"};
+  cli::AddVersionFlag(app);
+  std::string config;
+  cli::AddConfigOption(&app, &config);
+  app.add_option("tracks", o.tracks, "Track CSV files (t_s,x_m,y_m[,z_m] or mapped with --columns)")
       ->required();
-  app.add_option("-o,--output", o.output,
-                 "coefficient JSON to write (read by discsim --coefficients)")
+  cli::AddOutOption(&app, &o.output, "Coefficient JSON to write (read by discsim --coefficients)",
+                    ",--output")
       ->required();
   app.add_option("--residuals-dir", o.residuals_dir,
-                 "write per-track residual CSVs (t, observed, predicted, residual) here");
+                 "Write per-track residual CSVs (t, observed, predicted, residual) here");
   app.add_option("--plot", o.plot_prefix,
-                 "draw figures PREFIX_paths/_residuals/_correlation.png (+ .dat data, .gp script)");
+                 "Draw figures PREFIX_paths/_residuals/_correlation.png (+ .dat data, .gp script)");
   app.add_option("--plot-format", o.plot.format, "png, svg or pdf")->capture_default_str();
-  app.add_option("--plot-width", o.plot.width_px, "figure width (px)")->capture_default_str();
-  app.add_option("--plot-height", o.plot.height_px, "figure height (px)")->capture_default_str();
+  app.add_option("--plot-width", o.plot.width_px, "Figure width (px)")->capture_default_str();
+  app.add_option("--plot-height", o.plot.height_px, "Figure height (px)")->capture_default_str();
   app.add_option("--columns", o.columns,
-                 "column mapping, e.g. t=time,x=x,y=y[,z=z] (default t_s,x_m,y_m[,z_m])");
-  app.add_option("--units", o.units, "units of mapped columns: LENGTH[,TIME], m|cm|mm and s|ms");
+                 "Column mapping, e.g. t=time,x=x,y=y[,z=z] (default t_s,x_m,y_m[,z_m])");
+  app.add_option("--units", o.units, "Units of mapped columns: LENGTH[,TIME], m|cm|mm and s|ms");
   app.add_option("--dims", o.dims, "auto (3-D when a z column exists), 2 or 3")
-      ->check(CLI::IsMember({"auto", "2", "3"}));
-  app.add_option("--model", o.model, "formulation: vector, thesis or thesis-atan2")
-      ->check(CLI::IsMember({"vector", "thesis", "thesis-atan2"}));
+      ->check(CLI::IsMember({"auto", "2", "3"}))
+      ->capture_default_str();
+  app.add_option("--model", o.model, "Formulation: vector, thesis or thesis-atan2")
+      ->check(CLI::IsMember({"vector", "thesis", "thesis-atan2"}))
+      ->capture_default_str();
   app.add_option("--preset", o.preset,
-                 "morphology and start values: ruellia, ruellia-notebook, coaster")
-      ->check(CLI::IsMember({"ruellia", "ruellia-notebook", "coaster"}));
-  auto* o_mass = app.add_option("--mass", mass, "disc mass, kg (overrides the preset)");
-  auto* o_radius = app.add_option("--radius", radius, "disc radius, m");
-  auto* o_thick = app.add_option("--thickness", thickness, "disc thickness, m");
-  auto* o_spin =
-      app.add_option("--spin-hz", spin, "spin rate of tracks without '# spin_hz:' metadata, Hz");
-  auto* o_rho = app.add_option("--rho", rho, "air density, kg/m^3");
-  app.add_option("--fit", o.fit, "coefficients to fit: any of C_D,C_M,e or none (rest fixed)");
-  auto* o_cd = app.add_option("--c-d,--cd", c_d, "C_D start (fitted) or value (fixed)");
-  auto* o_cm = app.add_option("--c-m,--cm", c_m, "C_M start (fitted) or value (fixed)");
-  auto* o_e = app.add_option("--e", e_value, "e start (fitted) or value (fixed), 0 < e <= 1");
+                 "Morphology and start values: ruellia, ruellia-notebook, coaster")
+      ->check(CLI::IsMember({"ruellia", "ruellia-notebook", "coaster"}))
+      ->capture_default_str();
+  // Quantities that default to the preset: NaN until given, copied when given.
+  cli::QuantityOptions q;
+  cli::AddQuantities(&app, {"mass", "radius", "thickness", "spin-hz", "rho", "cd", "cm", "e"}, &q);
+  q.options["spin-hz"]->description("Spin rate of tracks without '# spin_hz:' metadata (Hz)");
+  for (const char* k : {"cd", "cm", "e"}) {
+    q.options[k]->description(q.options[k]->get_description() +
+                              ": start (fitted) or value (fixed); default: the preset's");
+  }
+  app.add_option("--fit", o.fit, "Coefficients to fit: any of c_d,c_m,e or none (rest fixed)")
+      ->capture_default_str();
   bool no_ballistic = false;
   app.add_flag("--no-ballistic-start", no_ballistic,
-               "start fitted C_D, C_M from the preset/options, not the ballistic estimates");
-  app.add_option("--orientation", o.orientation, "spin axis n(0): auto (fit in 3-D), fit, fixed")
-      ->check(CLI::IsMember({"auto", "fit", "fixed"}));
+               "Start fitted C_D, C_M from the preset/options, not the ballistic estimates");
+  app.add_option("--orientation", o.orientation, "Spin axis n(0): auto (fit in 3-D), fit, fixed")
+      ->check(CLI::IsMember({"auto", "fit", "fixed"}))
+      ->capture_default_str();
   app.add_option("--spin-sense", o.spin_sense,
                  "backspin, topspin or both (try both, keep the better)")
-      ->check(CLI::IsMember({"backspin", "topspin", "both"}));
-  app.add_option("--alpha0-deg", o.alpha0_deg, "initial angle of attack (fixed value or start)");
-  auto* phi = app.add_option("--phi0-deg", o.phi0_deg,
-                             "initial azimuth of n about v (default 270 backspin, 90 topspin)");
-  app.add_flag("--fit-spin", o.fit_spin, "fit each track's spin rate");
-  app.add_option("--loss", o.loss, "robust loss: none, huber, cauchy")
-      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
-  app.add_option("--loss-scale", o.loss_scale_m, "robust loss scale, m")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--rtol", o.rtol, "integrator relative tolerance")->check(CLI::PositiveNumber);
+      ->check(CLI::IsMember({"backspin", "topspin", "both"}))
+      ->capture_default_str();
+  cli::AddQuantity(&app, "alpha-deg", &o.alpha0_deg, " (fixed value or start)");
+  double phi0_deg = std::nan("");
+  auto* phi = cli::AddQuantity(&app, "phi-deg", &phi0_deg, " (default 270 backspin, 90 topspin)");
+  app.add_flag("--fit-spin", o.fit_spin, "Fit each track's spin rate");
+  app.add_option("--loss", o.loss, "Robust loss: none, huber, cauchy")
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}))
+      ->capture_default_str();
+  app.add_option("--loss-scale", o.loss_scale_m, "Robust loss scale (m)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--rtol", o.rtol, "Integrator relative tolerance")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--max-iterations", o.max_iterations, "Levenberg-Marquardt iterations")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--threads", o.threads, "threads for residual evaluation")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--min-points", o.min_points, "minimum samples per track");
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cli::AddThreadsOption(&app, &o.threads);
+  app.add_option("--min-points", o.min_points, "Minimum samples per track")->capture_default_str();
   app.add_option("--max-relative-stderr", o.max_relative_stderr,
-                 "flag a coefficient not identifiable above this relative standard error");
-  app.add_flag("--allow-mixed-fps", o.allow_mixed_fps, "allow tracks of different frame rates");
+                 "Flag a coefficient not identifiable above this relative standard error")
+      ->capture_default_str();
+  app.add_flag("--allow-mixed-fps", o.allow_mixed_fps, "Allow tracks of different frame rates");
   app.add_flag("--keep-unconverged", o.keep_unconverged,
-               "write the result (converged: false) and exit 0 even if the fit did not converge");
-  app.add_flag("-q,--quiet", o.quiet, "no summary table");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-  const std::pair<CLI::Option*, std::pair<double, std::optional<double>*>> given[] = {
-      {o_mass, {mass, &o.mass_kg}},
-      {o_radius, {radius, &o.radius_m}},
-      {o_thick, {thickness, &o.thickness_m}},
-      {o_spin, {spin, &o.spin_hz}},
-      {o_rho, {rho, &o.rho_kg_m3}},
-      {o_cd, {c_d, &o.c_d}},
-      {o_cm, {c_m, &o.c_m}},
-      {o_e, {e_value, &o.e}}};
-  for (const auto& [opt, target] : given) {
-    if (opt->count() > 0) *target.second = target.first;
-  }
-  o.phi0_given = phi->count() > 0;
-  o.ballistic_start = !no_ballistic;
-  for (int i = 0; i < argc; ++i) o.command_line += (i ? " " : "") + std::string(argv[i]);
-  try {
+               "Write the result (converged: false) and exit 0 even if the fit did not converge");
+  app.add_flag("-q,--quiet", o.quiet, "No summary table");
+
+  return cli::GuardedMain("discfit", app, argc, argv, [&]() -> int {
+    if (!config.empty()) cli::ApplyConfigFile(&app, config);
+    const std::pair<const char*, std::optional<double>*> given[] = {{"mass", &o.mass_kg},
+                                                                    {"radius", &o.radius_m},
+                                                                    {"thickness", &o.thickness_m},
+                                                                    {"spin-hz", &o.spin_hz},
+                                                                    {"rho", &o.rho_kg_m3},
+                                                                    {"cd", &o.c_d},
+                                                                    {"cm", &o.c_m},
+                                                                    {"e", &o.e}};
+    const auto values = q.Given();
+    for (const auto& [key, target] : given) {
+      if (values.count(key)) *target = values.at(key);
+    }
+    o.phi0_given = phi->count() > 0;
+    if (o.phi0_given) o.phi0_deg = phi0_deg;
+    o.ballistic_start = !no_ballistic;
+    o.threads = cli::ResolveThreads(o.threads);
+    o.command_line = cli::JoinArgs(argc, argv);
     return disc::RunDiscfit(o, std::cout, std::cerr);
-  } catch (const std::exception& e) {
-    std::cerr << "discfit: error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

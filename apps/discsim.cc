@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "apps/common/coefficients_json.h"
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "apps/sim_plots.h"
 #include "core/error.h"
@@ -100,26 +101,26 @@ std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s
       {"model", FormulationName(spec.formulation)},
       {"preset", s.preset},
       {"coefficients_file", s.coefficients_file.empty() ? "none" : s.coefficients_file},
-      {"mass_kg", FormatDouble(d.mass_kg)},
-      {"radius_m", FormatDouble(d.radius_m)},
-      {"thickness_m", FormatDouble(d.thickness_m)},
-      {"spin_hz", FormatDouble(d.spin_hz)},
-      {"c_d", FormatDouble(c.c_d)},
-      {"c_m", FormatDouble(c.c_m)},
-      {"e", FormatDouble(c.e)},
-      {"rho_kg_m3", FormatDouble(a.rho_kg_m3)},
-      {"g_m_s2", FormatDouble(a.g_m_s2)},
-      {"speed_m_s", FormatDouble(l.speed_m_s)},
-      {"beta_deg", FormatDouble(l.beta_rad / kDegToRad)},
-      {"azimuth_deg", FormatDouble(l.azimuth_rad / kDegToRad)},
-      {"height_m", FormatDouble(l.height_m)},
+      {keys::kMass, FormatDouble(d.mass_kg)},
+      {keys::kRadius, FormatDouble(d.radius_m)},
+      {keys::kThickness, FormatDouble(d.thickness_m)},
+      {keys::kSpin, FormatDouble(d.spin_hz)},
+      {keys::kCD, FormatDouble(c.c_d)},
+      {keys::kCM, FormatDouble(c.c_m)},
+      {keys::kE, FormatDouble(c.e)},
+      {keys::kRho, FormatDouble(a.rho_kg_m3)},
+      {keys::kG, FormatDouble(a.g_m_s2)},
+      {keys::kLaunchSpeed, FormatDouble(l.speed_m_s)},
+      {keys::kBeta0, FormatDouble(l.beta_rad / kDegToRad)},
+      {keys::kAzimuth, FormatDouble(l.azimuth_rad / kDegToRad)},
+      {keys::kHeight, FormatDouble(l.height_m)},
   };
   if (l.use_normal) {
     m.emplace_back("normal", FormatDouble(l.normal.x()) + " " + FormatDouble(l.normal.y()) + " " +
                                  FormatDouble(l.normal.z()));
   } else {
-    m.emplace_back("alpha0_deg", FormatDouble(l.alpha0_rad / kDegToRad));
-    m.emplace_back("phi0_deg", FormatDouble(l.phi0_rad / kDegToRad));
+    m.emplace_back(keys::kAlpha0, FormatDouble(l.alpha0_rad / kDegToRad));
+    m.emplace_back(keys::kPhi0, FormatDouble(l.phi0_rad / kDegToRad));
   }
   m.emplace_back("integrator", IntegratorName(io.kind));
   m.emplace_back("rtol", FormatDouble(io.rtol));
@@ -130,6 +131,44 @@ std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s
 }
 
 namespace {
+
+// The same parameters as DescribeSetup, for JSON: numbers as numbers.
+nlohmann::json SetupJson(const SimSetup& s, const FlightSpec& spec, const IntegratorOptions& io) {
+  const auto& d = spec.model.disc;
+  const auto& c = spec.model.coef;
+  const auto& a = spec.model.air;
+  const auto& l = spec.launch;
+  nlohmann::json j = {
+      {"model", FormulationName(spec.formulation)},
+      {"preset", s.preset},
+      {"coefficients_file",
+       s.coefficients_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.coefficients_file)},
+      {keys::kMass, d.mass_kg},
+      {keys::kRadius, d.radius_m},
+      {keys::kThickness, d.thickness_m},
+      {keys::kSpin, d.spin_hz},
+      {keys::kCD, c.c_d},
+      {keys::kCM, c.c_m},
+      {keys::kE, c.e},
+      {keys::kRho, a.rho_kg_m3},
+      {keys::kG, a.g_m_s2},
+      {keys::kLaunchSpeed, l.speed_m_s},
+      {keys::kBeta0, l.beta_rad / kDegToRad},
+      {keys::kAzimuth, l.azimuth_rad / kDegToRad},
+      {keys::kHeight, l.height_m},
+      {"integrator", IntegratorName(io.kind)},
+      {"rtol", io.rtol},
+      {"atol", io.atol},
+      {"t_max_s", io.t_max_s},
+      {"max_steps", io.max_steps}};
+  if (l.use_normal) {
+    j["normal"] = {l.normal.x(), l.normal.y(), l.normal.z()};
+  } else {
+    j[keys::kAlpha0] = l.alpha0_rad / kDegToRad;
+    j[keys::kPhi0] = l.phi0_rad / kDegToRad;
+  }
+  return j;
+}
 
 TrackTable TrajectoryTable(const FlightResult& r) {
   TrackTable t;
@@ -188,7 +227,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
   const FlightResult r = Simulate(spec, io, sampled ? &req : nullptr);
   const bool failed = !r.landed && r.status.rfind("no landing", 0) != 0;
   if (failed) {
-    err << "discsim fly: error: integration failed: " << r.status << "\n";
+    err << "discsim: error: integration failed: " << r.status << "\n";
     return 1;
   }
   const auto params = DescribeSetup(o.setup, spec, io);
@@ -236,9 +275,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     j["steps"] = r.steps;
     j["rhs_evals"] = r.rhs_evals;
     if (want_traj) j["trajectory_csv"] = o.trajectory_csv;
-    nlohmann::json p;
-    for (const auto& kv : params) p[kv.first] = kv.second;
-    j["parameters"] = p;
+    j["parameters"] = SetupJson(o.setup, spec, io);
     j["version"] = DISC_VERSION;
     out << j.dump(2) << "\n";
   } else {
@@ -266,7 +303,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
       out << "  trajectory    " << o.trajectory_csv << " (" << r.trajectory.size() << " samples)\n";
     }
   }
-  if (!r.landed) err << "discsim fly: warning: " << r.status << "\n";
+  if (!r.landed) err << "discsim: warning: " << r.status << "\n";
   return 0;
 }
 

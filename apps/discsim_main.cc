@@ -4,8 +4,10 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <string>
+#include <vector>
 
-#include "apps/cli_common.h"
+#include "apps/cli/vocabulary.h"
 #include "apps/discsim.h"
 #ifdef DISC_HAVE_RENDER
 #include "apps/render_cli.h"
@@ -13,43 +15,32 @@
 
 namespace {
 
+namespace cli = disc::cli;
+
+// Launch quantities: one value in fly, a grid in sweep.
+const std::vector<std::string> kLaunchGrid = {"phi-deg", "beta-deg", "spin-hz", "height", "speed"};
+const std::vector<std::string> kLaunchFixed = {"alpha-deg", "azimuth-deg"};
+const std::vector<std::string> kModel = {"mass", "radius", "thickness", "cd",
+                                         "cm",   "e",      "rho",       "g"};
+
 struct ModelCli {
-  std::map<std::string, double> values;
-  std::map<std::string, CLI::Option*> options;
+  cli::QuantityOptions quantities;
   std::string config_file;
 };
 
 // Options shared by fly and sweep. Parameters given explicitly (or in --config) override the
-// preset and the --coefficients file.
-void AddSetupOptions(CLI::App* sub, disc::SimSetup* s, ModelCli* m) {
-  sub->add_option("--config", m->config_file,
-                  "TOML file with the same keys as the long options (command line wins)");
+// preset and the --coefficients file. In a sweep the launch quantities of fly take grids.
+void AddSetupOptions(CLI::App* sub, disc::SimSetup* s, ModelCli* m, bool grid) {
+  cli::AddConfigOption(sub, &m->config_file);
   sub->add_option("--preset", s->preset, "Parameter preset: coaster, ruellia, ruellia-notebook")
       ->capture_default_str();
   sub->add_option("--model", s->model, "Formulation: vector, thesis, thesis-atan2")
       ->capture_default_str();
   sub->add_option("--coefficients", s->coefficients_file,
-                  "Coefficient JSON written by discfit (C_D, C_M, e, disc, spin)");
-  const std::pair<const char*, const char*> params[] = {
-      {"phi-deg", "Initial azimuth phi0 of the spin axis about V (deg; 270 backspin)"},
-      {"beta-deg", "Launch elevation beta0 (deg)"},
-      {"alpha-deg", "Initial angle of attack alpha0 (deg)"},
-      {"azimuth-deg", "Launch azimuth about +y (deg); outputs are rotated by it"},
-      {"speed", "Launch speed (m/s)"},
-      {"height", "Launch height (m)"},
-      {"spin-hz", "Spin rate (Hz)"},
-      {"mass", "Disc mass (kg)"},
-      {"radius", "Disc radius (m)"},
-      {"thickness", "Disc thickness (m)"},
-      {"cd", "Base drag coefficient C_D"},
-      {"cm", "Magnus coefficient C_M"},
-      {"e", "Induced-drag efficiency e, 0 < e <= 1"},
-      {"rho", "Air density (kg/m^3)"},
-      {"g", "Gravity (m/s^2)"}};
-  for (const auto& [name, help] : params) {
-    m->values[name] = std::nan("");
-    m->options[name] = sub->add_option(std::string("--") + name, m->values[name], help);
-  }
+                  "Coefficient JSON written by discfit (c_d, c_m, e, disc, spin)");
+  if (!grid) cli::AddQuantities(sub, kLaunchGrid, &m->quantities);
+  cli::AddQuantities(sub, kLaunchFixed, &m->quantities);
+  cli::AddQuantities(sub, kModel, &m->quantities);
   sub->add_option("--normal", s->normal, "Initial spin axis nx ny nz (lab frame; vector model)")
       ->expected(3);
   sub->add_option("--integrator", s->integrator, "rk45 (fast, default) or cvode (reference)")
@@ -68,10 +59,8 @@ void AddPlotOptions(CLI::App* sub, std::string* prefix, disc::PlotOptions* p) {
 }
 
 void CollectOverrides(CLI::App* sub, const ModelCli& m, disc::SimSetup* s) {
-  if (!m.config_file.empty()) disc::ApplyConfigFile(sub, m.config_file);
-  for (const auto& [name, opt] : m.options) {
-    if (opt->count() > 0) s->overrides[name] = m.values.at(name);
-  }
+  if (!m.config_file.empty()) cli::ApplyConfigFile(sub, m.config_file);
+  for (const auto& [name, v] : m.quantities.Given()) s->overrides[name] = v;
 }
 
 }  // namespace
@@ -84,13 +73,17 @@ int main(int argc, char** argv) {
       "  discsim merge  join sweep shards into one file\n"
       "  discsim plot   figures of a sweep file\n"
       "  discsim render a simulated flight as a high-speed camera films it"};
-  app.set_version_flag("--version", DISC_VERSION);
+  cli::AddVersionFlag(app);
   app.require_subcommand(1);
 
   disc::FlyOptions fly;
   ModelCli fly_cli;
-  CLI::App* fly_cmd = app.add_subcommand("fly", "Simulate one flight");
-  AddSetupOptions(fly_cmd, &fly.setup, &fly_cli);
+  CLI::App* fly_cmd = app.add_subcommand(
+      "fly",
+      "Simulate one flight.\n"
+      "Example: discsim fly --preset ruellia --height 0.05 --beta-deg 35 --t-max 0.06 --dt 1e-4 "
+      "--trajectory seed.csv");
+  AddSetupOptions(fly_cmd, &fly.setup, &fly_cli, false);
   fly_cmd->add_flag("--json", fly.json, "Print one JSON object instead of the summary");
   fly_cmd->add_option("--trajectory", fly.trajectory_csv,
                       "Write the trajectory (track CSV: positions, velocities, n, angles, forces)");
@@ -107,19 +100,22 @@ int main(int argc, char** argv) {
   ModelCli sweep_cli;
   CLI::App* sweep_cmd = app.add_subcommand(
       "sweep",
-      "Simulate a grid of launches. Grids: start:stop:step (stop included when on the grid), "
-      "a,b,c, or one value.\nThesis Table 4.4: discsim sweep --preset ruellia-notebook --model "
-      "thesis --phi 90:270:2.5 --beta 0:65:2 --spin 200:4000:100 --height 1,0.75,0.5");
-  AddSetupOptions(sweep_cmd, &sweep.setup, &sweep_cli);
-  sweep_cmd->add_option("--phi", sweep.phi_deg, "Grid of phi0 (deg)");
-  sweep_cmd->add_option("--beta", sweep.beta_deg, "Grid of beta0 (deg)");
-  sweep_cmd->add_option("--spin", sweep.spin_hz, "Grid of spin rates (Hz)");
-  sweep_cmd->add_option("--heights", sweep.height_m, "Grid of launch heights (m)");
-  sweep_cmd->add_option("--speeds", sweep.speed_m_s, "Grid of launch speeds (m/s)");
-  sweep_cmd->add_option("-o,--out", sweep.out, "Output CSV (rows stream to OUT.partial)")
-      ->capture_default_str();
-  sweep_cmd->add_option("-j,--threads", sweep.threads, "Worker threads (0: every core)")
-      ->capture_default_str();
+      "Simulate a grid of launches on every core. The launch options of fly take grids here:\n"
+      "start:stop:step (stop included when on the grid), a,b,c, or one value.\n"
+      "Example: discsim sweep --preset ruellia --phi-deg 90:270:10 --beta-deg 0:60:10 "
+      "--spin-hz 500,1500 -o sweep.csv\n"
+      "Thesis Table 4.4, 281,853 flights (run slices of it with --shard K/N, join them with "
+      "merge):\n"
+      "Example (long): discsim sweep --preset ruellia-notebook --model thesis --phi-deg "
+      "90:270:2.5 --beta-deg 0:65:2 --spin-hz 200:4000:100 --height 1,0.75,0.5 -o table44.csv");
+  AddSetupOptions(sweep_cmd, &sweep.setup, &sweep_cli, true);
+  cli::AddQuantityGrid(sweep_cmd, "phi-deg", &sweep.phi_deg);
+  cli::AddQuantityGrid(sweep_cmd, "beta-deg", &sweep.beta_deg);
+  cli::AddQuantityGrid(sweep_cmd, "spin-hz", &sweep.spin_hz);
+  cli::AddQuantityGrid(sweep_cmd, "height", &sweep.height_m);
+  cli::AddQuantityGrid(sweep_cmd, "speed", &sweep.speed_m_s);
+  cli::AddOutOption(sweep_cmd, &sweep.out, "Output CSV (rows stream to OUT.partial)");
+  cli::AddThreadsOption(sweep_cmd, &sweep.threads);
   sweep_cmd->add_flag("--resume", sweep.resume, "Finish an interrupted sweep (OUT.partial)");
   sweep_cmd->add_option("--shard", sweep.shard, "Compute slice K of N (index % N == K-1)")
       ->capture_default_str();
@@ -129,23 +125,30 @@ int main(int argc, char** argv) {
 
   disc::PlotSweepOptions plot;
   CLI::App* plot_cmd =
-      app.add_subcommand("plot", "Figures of a finished or merged sweep file (maps, best phi0)");
+      app.add_subcommand("plot",
+                         "Figures of a finished or merged sweep file (maps, best phi0).\n"
+                         "Example: discsim plot sweep.csv --plot sweep");
   plot_cmd->add_option("sweep", plot.sweep_csv, "Sweep CSV")->required()->check(CLI::ExistingFile);
   AddPlotOptions(plot_cmd, &plot.plot_prefix, &plot.plot);
 
   disc::MergeOptions merge;
-  CLI::App* merge_cmd = app.add_subcommand("merge", "Join the shards of a sweep into one file");
+  CLI::App* merge_cmd = app.add_subcommand(
+      "merge",
+      "Join the shards of a sweep into one file.\n"
+      "Example: discsim sweep --phi-deg 90:270:10 --beta-deg 0:60:10 --shard 1/2 -o part1.csv\n"
+      "Example: discsim sweep --phi-deg 90:270:10 --beta-deg 0:60:10 --shard 2/2 -o part2.csv\n"
+      "Example: discsim merge part1.csv part2.csv -o merged.csv");
   merge_cmd->add_option("shards", merge.inputs, "Shard files")
       ->required()
       ->check(CLI::ExistingFile);
-  merge_cmd->add_option("-o,--out", merge.out, "Output CSV")->capture_default_str();
+  cli::AddOutOption(merge_cmd, &merge.out, "Output CSV");
 
 #ifdef DISC_HAVE_RENDER
   CLI::App* render_cmd = disc::AddRenderCommand(app);
 #endif
 
-  const std::string command = disc::JoinArgs(argc, argv);
-  return disc::GuardedMain("discsim", app, argc, argv, [&]() -> int {
+  const std::string command = cli::JoinArgs(argc, argv);
+  return cli::GuardedMain("discsim", app, argc, argv, [&]() -> int {
     if (fly_cmd->parsed()) {
       CollectOverrides(fly_cmd, fly_cli, &fly.setup);
       fly.command_line = command;

@@ -16,6 +16,7 @@
 #include <regex>
 #include <sstream>
 
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "core/atomic_output.h"
 #include "core/error.h"
@@ -520,32 +521,32 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     text << "  track " << t.id << ": " << t.points.size() << " points, frames "
          << t.points.front().frame << ".." << t.points.back().frame;
     if (have_k) {
-      jt["launch_speed_m_s"] = k.launch_speed_m_s;
-      jt["launch_angle_deg"] = k.launch_angle_deg;
+      jt[keys::kLaunchSpeed] = k.launch_speed_m_s;
+      jt[keys::kBeta0] = k.launch_angle_deg;
       jt["fit_window_points"] = k.window;
       jt["fit_windows"] = k.windows;
-      jt["k_d_per_m"] = NumOrNull(k.k_d_per_m.valid ? k.k_d_per_m.value : NAN);
+      jt[keys::kKD] = NumOrNull(k.k_d_per_m.valid ? k.k_d_per_m.value : NAN);
       jt["k_d_se_per_m"] = NumOrNull(k.k_d_per_m.se);
-      jt["k_m_per_m"] = NumOrNull(k.k_m_per_m.valid ? k.k_m_per_m.value : NAN);
+      jt[keys::kKM] = NumOrNull(k.k_m_per_m.valid ? k.k_m_per_m.value : NAN);
       jt["k_m_se_per_m"] = NumOrNull(k.k_m_per_m.se);
-      tt.SetMeta("launch_speed_m_s", FormatDouble(k.launch_speed_m_s));
-      tt.SetMeta("launch_angle_deg", FormatDouble(k.launch_angle_deg));
-      tt.SetMeta("k_d_per_m",
+      tt.SetMeta(keys::kLaunchSpeed, FormatDouble(k.launch_speed_m_s));
+      tt.SetMeta(keys::kBeta0, FormatDouble(k.launch_angle_deg));
+      tt.SetMeta(keys::kKD,
                  FormatDouble(k.k_d_per_m.value) + " +- " + FormatDouble(k.k_d_per_m.se));
-      tt.SetMeta("k_m_per_m",
+      tt.SetMeta(keys::kKM,
                  FormatDouble(k.k_m_per_m.value) + " +- " + FormatDouble(k.k_m_per_m.se));
       text << ", launch " << std::setprecision(4) << k.launch_speed_m_s << " m/s at "
            << k.launch_angle_deg << " deg, k_D " << k.k_d_per_m.value << " +- " << k.k_d_per_m.se
            << " 1/m, k_M " << k.k_m_per_m.value << " +- " << k.k_m_per_m.se << " 1/m";
       if (want_c) {
         const double f = 2.0 * o.mass_kg / (o.rho_kg_m3 * area_m2);
-        jt["c_d"] = NumOrNull(f * k.k_d_per_m.value);
-        jt["c_d_se"] = NumOrNull(f * k.k_d_per_m.se);
-        jt["c_m"] = NumOrNull(f * k.k_m_per_m.value);
-        jt["c_m_se"] = NumOrNull(f * k.k_m_per_m.se);
-        tt.SetMeta("c_d",
+        jt[keys::kCD] = NumOrNull(f * k.k_d_per_m.value);
+        jt[keys::kCDStderr] = NumOrNull(f * k.k_d_per_m.se);
+        jt[keys::kCM] = NumOrNull(f * k.k_m_per_m.value);
+        jt[keys::kCMStderr] = NumOrNull(f * k.k_m_per_m.se);
+        tt.SetMeta(keys::kCD,
                    FormatDouble(f * k.k_d_per_m.value) + " +- " + FormatDouble(f * k.k_d_per_m.se));
-        tt.SetMeta("c_m",
+        tt.SetMeta(keys::kCM,
                    FormatDouble(f * k.k_m_per_m.value) + " +- " + FormatDouble(f * k.k_m_per_m.se));
         tt.SetMeta("c_area", "edge-on 2 r d = " + FormatDouble(area_m2) + " m^2");
         text << ", C_D " << f * k.k_d_per_m.value << " +- " << f * k.k_d_per_m.se << ", C_M "

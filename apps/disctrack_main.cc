@@ -3,7 +3,7 @@
 #include <cstdlib>
 #include <iostream>
 
-#include "apps/cli_common.h"
+#include "apps/cli/vocabulary.h"
 #include "apps/disctrack.h"
 #include "core/error.h"
 
@@ -17,16 +17,15 @@ int main(int argc, char** argv) {
       "(OUT/track_NNN.csv),\n"
       "a QA picture (OUT/qa.png) and a summary with launch speed and angle, k_D and k_M (thesis "
       "3.1).\n"
-      "Example: disctrack flight.mkv --fps 2000 --scale 2e-4 --out tracks --json"};
-  app.set_version_flag("--version", DISC_VERSION);
+      "Example: disctrack flight.mkv --fps 2000 --scale 6e-4 --origin 40 600 -o tracks --mass "
+      "1.7e-6 --radius 0.00125 --thickness 0.00046 --json"};
+  disc::cli::AddVersionFlag(app);
   std::string config;
-  app.add_option("--config", config,
-                 "TOML file with the long option names as keys (command line wins)");
+  disc::cli::AddConfigOption(&app, &config);
   app.add_option("input", o.input,
                  "Video (AVI, MOV, MP4, MKV, .cine), image folder, or pattern like f_%05d.png")
       ->required();
-  app.add_option("-o,--out", o.out_dir, "Output folder for track_NNN.csv and qa.png")
-      ->capture_default_str();
+  disc::cli::AddOutOption(&app, &o.out_dir, "Output folder for track_NNN.csv and qa.png");
   app.add_option("--fps", o.fps,
                  "Camera frame rate (frames/s); default: the container's, with a warning");
   auto* scale = app.add_option("--scale", o.scale_m_per_px, "Calibration: metres per pixel");
@@ -87,37 +86,24 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--fit-window", o.fit_window, "Points per local polynomial fit (0: automatic)")
       ->capture_default_str();
-  app.add_option("--g", o.g_m_s2, "Gravity removed from the acceleration (m/s^2)")
-      ->capture_default_str();
-  app.add_option("--rho", o.rho_kg_m3, "Air density for C_D, C_M (kg/m^3)")->capture_default_str();
-  app.add_option("--mass", o.mass_kg,
-                 "Seed mass (kg); with --radius and --thickness gives C_D, C_M");
-  app.add_option("--radius", o.radius_m, "Seed radius r (m); C uses the edge-on area 2 r d");
-  app.add_option("--thickness", o.thickness_m, "Seed thickness d (m)");
+  disc::cli::AddQuantity(&app, "g", &o.g_m_s2, "; removed from the acceleration");
+  disc::cli::AddQuantity(&app, "rho", &o.rho_kg_m3, "; for C_D, C_M");
+  disc::cli::AddQuantity(&app, "mass", &o.mass_kg,
+                         "; with --radius and --thickness gives C_D, C_M (0: not known)");
+  disc::cli::AddQuantity(&app, "radius", &o.radius_m, "; C uses the edge-on area 2 r d");
+  disc::cli::AddQuantity(&app, "thickness", &o.thickness_m);
   app.add_flag("--json", o.json, "Print one JSON object instead of the text summary");
   app.add_option("--qa-video", o.qa_video,
                  "Also write an annotated video (FFV1 .mkv/.avi) of every frame");
   bool no_qa = false;
   app.add_flag("--no-qa", no_qa, "Do not write OUT/qa.png");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-  try {
-    if (!config.empty()) disc::ApplyConfigFile(&app, config);
+  return disc::cli::GuardedMain("disctrack", app, argc, argv, [&]() -> int {
+    if (!config.empty()) disc::cli::ApplyConfigFile(&app, config);
     o.qa = !no_qa;
     o.raw_fast_path = !no_fast_raw;
-    o.command_line = disc::JoinArgs(argc, argv);
+    o.command_line = disc::cli::JoinArgs(argc, argv);
     disc::RunDisctrack(o, std::cout, std::cerr);
     return 0;
-  } catch (const disc::Error& e) {
-    std::cerr << "disctrack: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "disctrack: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

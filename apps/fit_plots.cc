@@ -5,6 +5,7 @@
 #include <ostream>
 #include <sstream>
 
+#include "apps/common/json_keys.h"
 #include "core/error.h"
 #include "core/format.h"
 
@@ -13,9 +14,12 @@ namespace {
 
 std::string CoefficientLine(const nlohmann::json& fit) {
   std::string s;
-  for (const char* k : {"C_D", "C_M", "e"}) {
-    const auto& c = fit.at("coefficients").at(k);
-    s += std::string(s.empty() ? "" : ", ") + k + " " + FormatSig(c.at("value").get<double>(), 4);
+  const std::pair<const char*, const char*> names[] = {
+      {keys::kCD, "C_D"}, {keys::kCM, "C_M"}, {keys::kE, "e"}};
+  for (const auto& [key, label] : names) {
+    const auto& c = fit.at("coefficients").at(key);
+    s += std::string(s.empty() ? "" : ", ") + label + " " +
+         FormatSig(c.at("value").get<double>(), 4);
     if (c.contains("stderr") && c.at("stderr").is_number()) {
       s += " ± " + FormatSig(c.at("stderr").get<double>(), 2);
     } else if (!c.value("fitted", false)) {

@@ -4,6 +4,7 @@
 #include <iostream>
 #include <memory>
 
+#include "apps/cli/vocabulary.h"
 #include "apps/render.h"
 
 namespace disc {
@@ -14,22 +15,33 @@ CLI::App* AddRenderCommand(CLI::App& app) {
       "render",
       "Render trajectory CSVs as a high-speed camera would film them (orthographic view along -z,\n"
       "image x = lab x, image y down = lab -y), with a ground-truth CSV beside the output.\n"
-      "Example: discsim render traj.csv -o flight.mkv --scale 2e-4 --fps 2000 --exposure 1e-4");
+      "Example: discsim render seed.csv -o flight.mkv --frame-width 1024 --frame-height 640 "
+      "--scale 6e-4 --origin 40 600 --fps 2000 --exposure 5e-5");
   sub->add_option(
          "trajectories", o->trajectories,
          "Trajectory CSVs (t_s,x_m,y_m; optional vx_m_s,vy_m_s and nx,ny,nz), one per seed")
       ->required();
-  sub->add_option("-o,--out", o->output,
-                  "Video .mkv/.avi (FFmpeg) or image pattern such as frames/f_%05d.png (or .tif)")
+  cli::AddOutOption(sub, &o->output,
+                    "Video .mkv/.avi (FFmpeg) or image pattern such as frames/f_%05d.png (or .tif)")
       ->required();
   sub->add_option("--truth", o->truth,
                   "Ground-truth CSV (default OUT_STEM.truth.csv; sequences DIR/truth.csv)");
   sub->add_option("--codec", o->codec, "Video codec: ffv1 (lossless) or raw (uncompressed)")
       ->capture_default_str();
-  sub->add_option("--width", o->width, "Frame width (px)")->capture_default_str();
-  sub->add_option("--height", o->height, "Frame height (px)")->capture_default_str();
+  sub->add_option("--frame-width,--width", o->width, "Frame width (px)")->capture_default_str();
+  sub->add_option("--frame-height", o->height, "Frame height (px)")->capture_default_str();
+  // --height is the launch height (m) in fly and sweep; the frame's is --frame-height.
+  sub->add_option_function<std::string>(
+         "--height",
+         [](const std::string&) {
+           throw CLI::ValidationError("--height",
+                                      "the frame height is --frame-height (px); --height is the "
+                                      "launch height (m) of fly and sweep");
+         })
+      ->group("");
   sub->add_option("--scale", o->scale_m_per_px, "Pixel scale (m/px)")->capture_default_str();
-  sub->add_option("--origin", o->origin_px, "Pixel x y of the lab origin (default 32, height-32)")
+  sub->add_option("--origin", o->origin_px,
+                  "Pixel x y of the lab origin (default 32, frame height - 32)")
       ->expected(2);
   sub->add_option("--fps", o->fps, "Camera frame rate (frames/s)")->capture_default_str();
   sub->add_option(

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "core/error.h"
 #include "core/format.h"
@@ -105,8 +106,8 @@ SweepData LoadSweep(const std::string& path) {
   s.coefficients =
       "C_D " + t.Meta("c_d", "?") + ", C_M " + t.Meta("c_m", "?") + ", e " + t.Meta("e", "?");
   std::set<double> h, p, w, b, v;
-  const int ih = t.Column("height_m"), ip = t.Column("phi0_deg"), iw = t.Column("spin_hz"),
-            ib = t.Column("beta0_deg"), iv = t.Column("speed_m_s"), il = t.Column("landed"),
+  const int ih = t.Column(keys::kHeight), ip = t.Column(keys::kPhi0), iw = t.Column(keys::kSpin),
+            ib = t.Column(keys::kBeta0), iv = t.Column(keys::kLaunchSpeed), il = t.Column("landed"),
             ir = t.Column("range_m");
   if (std::min({ih, ip, iw, ib, iv, il, ir}) < 0)
     throw InputError(path, 0, "missing sweep columns");

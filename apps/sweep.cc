@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include "apps/cli/option_message.h"
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "apps/discsim.h"
 #include "apps/sim_plots.h"
@@ -52,9 +54,10 @@ struct Grid {
   }
 };
 
-const char* const kColumns[] = {
-    "index",         "phi0_deg", "beta0_deg",   "spin_hz",   "height_m",      "speed_m_s", "landed",
-    "flight_time_s", "range_m",  "downrange_m", "lateral_m", "apex_height_m", "status"};
+const char* const kColumns[] = {"index",       keys::kPhi0,        keys::kBeta0, keys::kSpin,
+                                keys::kHeight, keys::kLaunchSpeed, "landed",     "flight_time_s",
+                                "range_m",     "downrange_m",      "lateral_m",  "apex_height_m",
+                                "status"};
 constexpr int kNumColumns = 13;
 
 Grid MakeGrid(const SweepOptions& o, const FlightSpec& base) {
@@ -69,25 +72,31 @@ Grid MakeGrid(const SweepOptions& o, const FlightSpec& base) {
     return a;
   };
   Grid g;
-  g.axes.push_back(axis("height_m", "height", o.height_m, base.launch.height_m));
-  g.axes.push_back(axis("phi0_deg", "phi-deg", o.phi_deg, base.launch.phi0_rad / kDegToRad));
-  g.axes.push_back(axis("spin_hz", "spin-hz", o.spin_hz, base.model.disc.spin_hz));
-  g.axes.push_back(axis("beta0_deg", "beta-deg", o.beta_deg, base.launch.beta_rad / kDegToRad));
-  g.axes.push_back(axis("speed_m_s", "speed", o.speed_m_s, base.launch.speed_m_s));
+  g.axes.push_back(axis(keys::kHeight, "height", o.height_m, base.launch.height_m));
+  g.axes.push_back(axis(keys::kPhi0, "phi-deg", o.phi_deg, base.launch.phi0_rad / kDegToRad));
+  g.axes.push_back(axis(keys::kSpin, "spin-hz", o.spin_hz, base.model.disc.spin_hz));
+  g.axes.push_back(axis(keys::kBeta0, "beta-deg", o.beta_deg, base.launch.beta_rad / kDegToRad));
+  g.axes.push_back(axis(keys::kLaunchSpeed, "speed", o.speed_m_s, base.launch.speed_m_s));
   // Validate every grid value through the model's own rules before any work starts.
   for (const Axis& a : g.axes) {
     for (double v : a.values) {
       FlightSpec s = base;
       const std::string n = a.name;
-      if (n == "height_m") s.launch.height_m = v;
-      if (n == "spin_hz") s.model.disc.spin_hz = v;
-      if (n == "beta0_deg") s.launch.beta_rad = v * kDegToRad;
-      if (n == "speed_m_s") s.launch.speed_m_s = v;
+      if (n == keys::kHeight) s.launch.height_m = v;
+      if (n == keys::kSpin) s.model.disc.spin_hz = v;
+      if (n == keys::kBeta0) s.launch.beta_rad = v * kDegToRad;
+      if (n == keys::kLaunchSpeed) s.launch.speed_m_s = v;
       try {
         s.Validate();
       } catch (const InvalidArgument& e) {
-        throw InvalidArgument("--" + std::string(a.option) + " value " + FormatDouble(v) + ": " +
-                              e.what());
+        // Restate the model's rule for the grid value as typed, in the option's units.
+        std::string field, rule;
+        double si = 0;
+        if (!cli::SplitFieldMessage(e.what(), &field, &si, &rule)) rule = e.what();
+        const bool degrees = n == keys::kBeta0 || n == keys::kPhi0;
+        throw InvalidArgument(
+            cli::OptionMessage("--" + std::string(a.option), FormatDouble(v), rule, degrees) +
+            " (in grid '" + a.spec + "')");
       }
     }
   }
@@ -115,7 +124,9 @@ Meta IdentityMeta(const Grid& g, const Meta& params) {
     m.emplace_back(std::string("grid_") + a.name,
                    a.spec + " (" + std::to_string(a.values.size()) + " values)");
   }
-  m.emplace_back("grid_order", "height_m, phi0_deg, spin_hz, beta0_deg, speed_m_s (last fastest)");
+  m.emplace_back("grid_order", std::string(keys::kHeight) + ", " + keys::kPhi0 + ", " +
+                                   keys::kSpin + ", " + keys::kBeta0 + ", " + keys::kLaunchSpeed +
+                                   " (last fastest)");
   m.emplace_back("grid_size", std::to_string(g.size()));
   for (const auto& kv : params) m.push_back(kv);
   return m;
@@ -240,7 +251,8 @@ void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vect
       f.stream() << "# " << kv.first << ": " << kv.second << "\n";
     }
   }
-  f.stream() << "beta0_deg,spin_hz,height_m,speed_m_s,best_phi0_deg,max_range_m,failures\n";
+  f.stream() << keys::kBeta0 << "," << keys::kSpin << "," << keys::kHeight << ","
+             << keys::kLaunchSpeed << ",best_phi0_deg,max_range_m,failures\n";
   double top = -1, top_phi = 0, top_beta = 0, top_spin = 0, top_h = 0;
   for (const auto& [key, v] : best) {
     const auto [spin, h, speed, beta] = key;
@@ -293,7 +305,8 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
 
   Meta params = DescribeSetup(o.setup, base, io);
   // Swept quantities vary per row; keep their base values out of the header to avoid confusion.
-  const std::set<std::string> swept = {"height_m", "phi0_deg", "spin_hz", "beta_deg", "speed_m_s"};
+  const std::set<std::string> swept = {keys::kHeight, keys::kPhi0, keys::kSpin, keys::kBeta0,
+                                       keys::kLaunchSpeed};
   Meta fixed;
   for (const auto& kv : params) {
     if (!swept.count(kv.first)) fixed.push_back(kv);

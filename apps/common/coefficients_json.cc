@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "apps/common/json_keys.h"
 #include "core/atomic_output.h"
 #include "core/error.h"
 
@@ -58,15 +59,16 @@ nlohmann::json ToJson(const CoefficientFile& f) {
   json j = f.extra.is_object() ? f.extra : json::object();
   j["format"] = "discflight-coefficients";
   j["format_version"] = 1;
-  j["coefficients"] = {
-      {"C_D", EntryToJson(f.c_d)}, {"C_M", EntryToJson(f.c_m)}, {"e", EntryToJson(f.e)}};
+  j["coefficients"] = {{keys::kCD, EntryToJson(f.c_d)},
+                       {keys::kCM, EntryToJson(f.c_m)},
+                       {keys::kE, EntryToJson(f.e)}};
   if (f.has_disc) {
-    j["disc"] = {{"mass_kg", f.disc.mass_kg},
-                 {"radius_m", f.disc.radius_m},
-                 {"thickness_m", f.disc.thickness_m},
-                 {"spin_hz", f.disc.spin_hz}};
+    j["disc"] = {{keys::kMass, f.disc.mass_kg},
+                 {keys::kRadius, f.disc.radius_m},
+                 {keys::kThickness, f.disc.thickness_m},
+                 {keys::kSpin, f.disc.spin_hz}};
   }
-  if (f.has_air) j["air"] = {{"rho_kg_m3", f.air.rho_kg_m3}, {"g_m_s2", f.air.g_m_s2}};
+  if (f.has_air) j["air"] = {{keys::kRho, f.air.rho_kg_m3}, {keys::kG, f.air.g_m_s2}};
   j["model"] = f.model;
   j["converged"] = f.converged;
   return j;
@@ -79,24 +81,27 @@ CoefficientFile FromJson(const nlohmann::json& j, const std::string& path) {
   }
   CoefficientFile f;
   const json& c = j.at("coefficients");
-  for (const char* k : {"C_D", "C_M", "e"}) {
+  // Files of earlier versions name the coefficients C_D and C_M.
+  auto entry = [&](const char* key, const char* legacy) {
+    const char* k = c.contains(key) || legacy == nullptr || !c.contains(legacy) ? key : legacy;
     if (!c.contains(k)) throw InputError(path, 0, std::string("missing member coefficients.") + k);
-  }
-  f.c_d = EntryFromJson(c.at("C_D"), "C_D", path);
-  f.c_m = EntryFromJson(c.at("C_M"), "C_M", path);
-  f.e = EntryFromJson(c.at("e"), "e", path);
+    return EntryFromJson(c.at(k), k, path);
+  };
+  f.c_d = entry(keys::kCD, keys::kLegacyCD);
+  f.c_m = entry(keys::kCM, keys::kLegacyCM);
+  f.e = entry(keys::kE, nullptr);
   if (j.contains("disc")) {
     const json& d = j.at("disc");
     f.has_disc = true;
-    f.disc.mass_kg = Number(d, "mass_kg", "disc", path);
-    f.disc.radius_m = Number(d, "radius_m", "disc", path);
-    f.disc.thickness_m = Number(d, "thickness_m", "disc", path);
-    f.disc.spin_hz = Number(d, "spin_hz", "disc", path);
+    f.disc.mass_kg = Number(d, keys::kMass, "disc", path);
+    f.disc.radius_m = Number(d, keys::kRadius, "disc", path);
+    f.disc.thickness_m = Number(d, keys::kThickness, "disc", path);
+    f.disc.spin_hz = Number(d, keys::kSpin, "disc", path);
   }
   if (j.contains("air")) {
     f.has_air = true;
-    f.air.rho_kg_m3 = Number(j.at("air"), "rho_kg_m3", "air", path);
-    f.air.g_m_s2 = Number(j.at("air"), "g_m_s2", "air", path);
+    f.air.rho_kg_m3 = Number(j.at("air"), keys::kRho, "air", path);
+    f.air.g_m_s2 = Number(j.at("air"), keys::kG, "air", path);
   }
   if (j.contains("model") && j.at("model").is_string()) f.model = j.at("model").get<std::string>();
   if (j.contains("converged") && j.at("converged").is_boolean()) {

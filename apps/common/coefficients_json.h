@@ -3,9 +3,9 @@
 // {
 //   "format": "discflight-coefficients", "format_version": 1,
 //   "coefficients": {
-//     "C_D": {"value": 0.30, "stderr": 0.01, "fitted": true, "identifiable": true,
+//     "c_d": {"value": 0.30, "stderr": 0.01, "fitted": true, "identifiable": true,
 //             "ci95": [0.28, 0.32], "note": ""},
-//     "C_M": {...}, "e": {...}
+//     "c_m": {...}, "e": {...}
 //   },
 //   "disc": {"mass_kg": ..., "radius_m": ..., "thickness_m": ..., "spin_hz": ...},
 //   "air":  {"rho_kg_m3": ..., "g_m_s2": ...},
@@ -14,7 +14,8 @@
 //   ...any further members (tracks, covariance, options, provenance) are kept as they are
 // }
 //
-// "stderr" is null for a fixed or not-identifiable coefficient.
+// "stderr" is null for a fixed or not-identifiable coefficient. Keys: apps/common/json_keys.h;
+// the reader also accepts the "C_D" and "C_M" that earlier versions wrote.
 #pragma once
 
 #include <nlohmann/json.hpp>

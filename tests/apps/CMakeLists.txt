@@ -4,11 +4,26 @@ add_executable(apps_tests
   discsim_test.cc
   discsim_cli_test.cc
   plot_test.cc
+  cli_vocabulary_test.cc
+  help_examples_test.cc
 )
 target_link_libraries(apps_tests PRIVATE disc_sim_app disc_app_common GTest::gtest_main)
 target_compile_definitions(apps_tests PRIVATE DISCSIM_EXE="$<TARGET_FILE:discsim>"
                                              DISC_SHARED_DATA_DIR="${DISC_SHARED_DATA_DIR}")
+target_compile_definitions(apps_tests PRIVATE DISC_APPS_DIR="${PROJECT_SOURCE_DIR}/apps")
 add_dependencies(apps_tests discsim)
+# The CLI tests run every tool that is built.
+if(TARGET disctrack)
+  target_compile_definitions(apps_tests PRIVATE DISCTRACK_EXE="$<TARGET_FILE:disctrack>")
+  add_dependencies(apps_tests disctrack)
+endif()
+if(TARGET discfit)
+  target_compile_definitions(apps_tests PRIVATE DISCFIT_EXE="$<TARGET_FILE:discfit>")
+  add_dependencies(apps_tests discfit)
+endif()
+if(TARGET disc_render_app)
+  target_compile_definitions(apps_tests PRIVATE DISCSIM_HAS_RENDER=1)
+endif()
 gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60)
 
 # The README's main job end to end; needs every tool.

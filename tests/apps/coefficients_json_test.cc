@@ -31,7 +31,20 @@ TEST(CoefficientJson, RoundTrip) {
   EXPECT_EQ(g.extra["tracks"][0]["file"], "a.csv");
   const nlohmann::json j = nlohmann::json::parse(testing::Slurp(p));
   EXPECT_TRUE(j["coefficients"]["e"]["stderr"].is_null());
-  EXPECT_NEAR(j["coefficients"]["C_D"]["ci95"][0].get<double>(), 0.31 - 1.96 * 0.01, 1e-4);
+  EXPECT_NEAR(j["coefficients"]["c_d"]["ci95"][0].get<double>(), 0.31 - 1.96 * 0.01, 1e-4);
+  EXPECT_FALSE(j["coefficients"].contains("C_D"));
+}
+
+TEST(CoefficientJson, ReadsFilesWithTheOldKeys) {
+  const auto dir = testing::TempDir();
+  const std::string p = (dir / "old.json").string();
+  std::ofstream(p) << R"({"coefficients": {"C_D": {"value": 0.3, "fitted": true},
+                                           "C_M": {"value": 0.04, "fitted": true},
+                                           "e": {"value": 0.5, "fitted": false}}})";
+  const CoefficientFile f = ReadCoefficientFile(p);
+  EXPECT_EQ(f.c_d.value, 0.3);
+  EXPECT_EQ(f.c_m.value, 0.04);
+  EXPECT_EQ(f.e.value, 0.5);
 }
 
 TEST(CoefficientJson, BadFilesNameTheMember) {
@@ -48,7 +61,7 @@ TEST(CoefficientJson, BadFilesNameTheMember) {
   };
   expect("{", "not valid JSON");
   expect("{}", "missing object member 'coefficients'");
-  expect(R"({"coefficients": {"C_D": {"value": 1, "fitted": true}}})", "coefficients.C_M");
+  expect(R"({"coefficients": {"C_D": {"value": 1, "fitted": true}}})", "coefficients.c_m");
   expect(R"({"coefficients": {"C_D": {"value": "x", "fitted": true}, "C_M": {}, "e": {}}})",
          "coefficients.C_D.value must be a finite number");
   EXPECT_THROW(ReadCoefficientFile((dir / "none.json").string()), InputError);
