@@ -23,7 +23,7 @@ for launch in "0.05 35 270 0.1 10" "0.10 45 255 8 11" "0.15 55 285 12 9"; do
 done
 
 echo "== 2. render a 2000 frames/s video (1024x640 px, 0.6 mm/px, 50 us exposure, noise)"
-$B/discsim render "$OUT"/truth/seed*.csv -o "$OUT/video.mkv" --width 1024 --height 640 \
+$B/discsim render "$OUT"/truth/seed*.csv -o "$OUT/video.mkv" --frame-width 1024 --frame-height 640 \
     --scale 6e-4 --origin 40 600 --fps 2000 --exposure 5e-5 --noise 0.01
 
 echo "== 3. disctrack (the Matroska container cannot store 2000 frames/s: give --fps)"

@@ -186,8 +186,9 @@ void ApplyConfigFile(CLI::App* app, const std::string& path) {
     }
     CLI::Option* opt = app->get_option_no_throw("--" + item.name);
     if (opt == nullptr || item.name == "config" || item.name == "help" || item.name == "version") {
+      const std::string of = app->get_parent() ? " of " + app->get_name() : "";
       throw InvalidArgument("--config " + path + ": unknown key '" + item.name +
-                            "' (keys are the long options of " + app->get_name() + ")");
+                            "' (keys are the long option names" + of + ")");
     }
     if (opt->count() > 0) continue;  // the command line wins
     try {

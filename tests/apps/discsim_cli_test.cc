@@ -33,7 +33,7 @@ TEST(DiscsimCli, ConfigFileUsesTheOptionNames) {
   EXPECT_NEAR(nlohmann::json::parse(r.out)["range_m"].get<double>(), 13.8068, 1e-4);
   std::ofstream(dir / "bad.toml") << "preset = \"coaster\"\nspin = 3\n";
   r = testing::Run(kExe + " fly --config " + (dir / "bad.toml").string(), dir);
-  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.exit_code, 2);  // a usage error, as in every tool
   EXPECT_NE(r.err.find("unknown key 'spin'"), std::string::npos) << r.err;
 }
 
@@ -45,13 +45,13 @@ struct BadCase {
 
 TEST(DiscsimCli, BadInputGivesAClearErrorAndLeavesNoFile) {
   const BadCase cases[] = {
-      {"fly --mass -1", 2, "DiscParams.mass_kg = -1: must be a finite number > 0"},
-      {"fly --mass 0", 2, "mass_kg = 0"},
-      {"fly --radius 0", 2, "radius_m = 0"},
-      {"fly --thickness -0.001", 2, "thickness_m = -0.001"},
-      {"fly --spin-hz 0", 2, "spin_hz = 0"},
-      {"fly --model thesis --spin-hz 0", 2, "spin_hz = 0"},
-      {"fly --e 0", 2, "Coefficients.e = 0"},
+      {"fly --mass -1", 2, "--mass -1: must be a finite number > 0"},
+      {"fly --mass 0", 2, "--mass 0"},
+      {"fly --radius 0", 2, "--radius 0"},
+      {"fly --thickness -0.001", 2, "--thickness -0.001"},
+      {"fly --spin-hz 0", 2, "--spin-hz 0"},
+      {"fly --model thesis --spin-hz 0", 2, "--spin-hz 0"},
+      {"fly --e 0", 2, "--e 0: must lie in (0, 1]"},
       {"fly --speed nan", 2, "--speed"},
       {"fly --speed 12x", 2, "--speed"},
       {"fly --preset frisbee", 2, "unknown preset 'frisbee'"},
@@ -61,10 +61,10 @@ TEST(DiscsimCli, BadInputGivesAClearErrorAndLeavesNoFile) {
       {"fly --coefficients missing.json", 1, "missing.json: cannot open"},
       {"fly --model thesis --beta-deg 90", 1, "vertical velocity"},
       {"fly --bogus 1", 2, "--bogus"},
-      {"sweep --phi 90:270", 2, "--phi-deg '90:270': a range needs exactly start:stop:step"},
+      {"sweep --phi 90:270", 2, "--phi '90:270': a range needs exactly start:stop:step"},
       {"sweep --phi 90:270:0", 2, "step must be > 0"},
       {"sweep --beta 10,x", 2, "'x' is not a finite number"},
-      {"sweep --spin 0:100:50", 2, "spin_hz = 0"},
+      {"sweep --spin 0:100:50", 2, "--spin 0: must be a finite number > 0"},
       {"sweep --shard 3/2", 2, "--shard '3/2'"},
       {"merge nothere.csv", 2, "nothere.csv"},
       {"", 2, "subcommand"},

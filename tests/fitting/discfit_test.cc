@@ -85,7 +85,7 @@ TEST_F(DiscfitTest, WritesCoefficientJsonAndResidualCsvs) {
   EXPECT_EQ(j["format"], "discflight-coefficients");
   EXPECT_EQ(j["converged"], true);
   EXPECT_EQ(j["model"], "vector");
-  const auto& cd = j["coefficients"]["C_D"];
+  const auto& cd = j["coefficients"]["c_d"];
   EXPECT_NEAR(cd["value"].get<double>(), 0.301, 3 * cd["stderr"].get<double>());
   EXPECT_TRUE(cd["fitted"].get<bool>());
   EXPECT_TRUE(cd["identifiable"].get<bool>());
@@ -137,8 +137,8 @@ TEST_F(DiscfitTest, ColumnMappingAndUnitsForTrackerExports) {
   o.columns = "t=time,x=x,y=y";
   o.units = "cm,ms";
   ASSERT_EQ(RunDiscfit(o, out, err), 0);
-  const double a = ReadJson(P("si.json"))["coefficients"]["C_D"]["value"];
-  const double b = ReadJson(P("tracker.json"))["coefficients"]["C_D"]["value"];
+  const double a = ReadJson(P("si.json"))["coefficients"]["c_d"]["value"];
+  const double b = ReadJson(P("tracker.json"))["coefficients"]["c_d"]["value"];
   EXPECT_NEAR(a, b, 1e-6 * a);
 }
 
@@ -239,15 +239,15 @@ TEST_F(DiscfitTest, CliBadInputTable) {
       {P("few.csv"), 1, "5 samples: need at least 10"},
       {P("backwards.csv"), 1, "backwards.csv:14: column t_s: time"},
       {P("good.csv") + " " + P("good1000.csv"), 1, "different frame rates"},
-      {P("good.csv") + " --mass -1", 1, "mass_kg"},
-      {P("good.csv") + " --thickness 0.01 --radius -0.001", 1, "radius_m"},
-      {P("good.csv") + " --e 2", 1, "start.e"},
+      {P("good.csv") + " --mass -1", 2, "--mass -1: must be a finite number > 0"},
+      {P("good.csv") + " --thickness 0.01 --radius -0.001", 2, "--radius -0.001"},
+      {P("good.csv") + " --e 2", 2, "--e 2: must be in (0, 1]"},
       {P("good.csv") + " --columns t=time,x=x,y=y", 1, "missing column time"},
-      {P("good.csv") + " --columns q=time", 1, "unknown name 'q'"},
-      {P("good.csv") + " --units furlong", 1, "furlong"},
-      {P("good.csv") + " --fit C_D,Q", 1, "unknown coefficient 'Q'"},
+      {P("good.csv") + " --columns q=time", 2, "unknown name 'q'"},
+      {P("good.csv") + " --units furlong", 2, "furlong"},
+      {P("good.csv") + " --fit C_D,Q", 2, "unknown coefficient 'Q'"},
       {P("missing_file.csv"), 1, "missing_file.csv"},
-      {P("good.csv") + " --mass 0", 1, "mass_kg = 0"},
+      {P("good.csv") + " --mass 0", 2, "--mass 0"},
       {P("good.csv") + " --no-such-option", 2, "no-such-option"},
       {P("good.csv") + " --model newton", 2, "newton"},
       {P("good.csv") + " --config " + P("unknown_key.toml"), 2, "bogus"},
@@ -259,9 +259,7 @@ TEST_F(DiscfitTest, CliBadInputTable) {
     const std::string msg = Slurp(P("err.txt"));
     EXPECT_EQ(rc, c.exit_code) << msg;
     EXPECT_NE(msg.find(c.message), std::string::npos) << msg;
-    if (c.exit_code == 1) {
-      EXPECT_EQ(msg.rfind("discfit: error: ", 0), 0u) << msg;
-    }
+    EXPECT_EQ(msg.rfind("discfit: error: ", 0), 0u) << msg;  // usage errors (2) too
     EXPECT_FALSE(fs::exists(out_json));
     EXPECT_FALSE(fs::exists(res_dir));
   }

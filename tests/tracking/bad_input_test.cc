@@ -91,18 +91,18 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
       {"frames of different sizes", "--fps 2000 --scale 2e-4", dir / "sizes", 1,
        "frames of different sizes"},
       {"no seed", "--fps 2000 --scale 2e-4", dir / "empty_scene.mkv", 1, "no seed found"},
-      {"negative scale", "--fps 2000 --scale -1", good, 1, "--scale = -1"},
-      {"zero scale", "--fps 2000 --scale 0", good, 1, "--scale"},
-      {"no calibration", "--fps 2000", good, 1, "a calibration is required"},
-      {"coincident points", "--fps 2000 --calib-points 10 10 10 10 --calib-distance 0.01", good, 1,
+      {"negative scale", "--fps 2000 --scale -1", good, 2, "--scale = -1"},
+      {"zero scale", "--fps 2000 --scale 0", good, 2, "--scale"},
+      {"no calibration", "--fps 2000", good, 2, "a calibration is required"},
+      {"coincident points", "--fps 2000 --calib-points 10 10 10 10 --calib-distance 0.01", good, 2,
        "at least 1 pixel apart"},
-      {"negative distance", "--fps 2000 --calib-points 0 0 100 0 --calib-distance -2", good, 1,
+      {"negative distance", "--fps 2000 --calib-points 0 0 100 0 --calib-distance -2", good, 2,
        "calibration distance = -2"},
-      {"roi outside", "--fps 2000 --scale 2e-4 --roi 100 0 64 64", good, 1, "--roi"},
-      {"sequence without fps", "--scale 2e-4", dir / "sizes", 1, "--fps"},
-      {"bad polarity", "--fps 2000 --scale 2e-4 --polarity sideways", good, 1,
+      {"roi outside", "--fps 2000 --scale 2e-4 --roi 100 0 64 64", good, 2, "--roi"},
+      {"sequence without fps", "--scale 2e-4", dir / "sizes", 2, "--fps"},
+      {"bad polarity", "--fps 2000 --scale 2e-4 --polarity sideways", good, 2,
        "--polarity = sideways"},
-      {"frame range", "--fps 2000 --scale 2e-4 --first-frame 10 --last-frame 5", good, 1,
+      {"frame range", "--fps 2000 --scale 2e-4 --first-frame 10 --last-frame 5", good, 2,
        "--last-frame = 5"},
       {"range past the end", "--fps 2000 --scale 2e-4 --first-frame 5000", good, 1,
        "no frame in the range"},
@@ -116,9 +116,9 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
     const ExeRun r = Disctrack(dir, "'" + c.input + "' --out '" + out + "' " + c.args);
     EXPECT_EQ(r.code, c.code) << c.name << ": " << r.err;
     EXPECT_NE(r.err.find(c.message), std::string::npos) << c.name << ": got \"" << r.err << "\"";
-    if (c.code == 1) {
-      EXPECT_EQ(r.err.rfind("disctrack: error: ", 0), 0u) << c.name << ": " << r.err;
-    }
+    // One policy in every tool: 2 for a usage error (a bad option value), 1 for a failure;
+    // both print "disctrack: error: ...".
+    EXPECT_EQ(r.err.rfind("disctrack: error: ", 0), 0u) << c.name << ": " << r.err;
     EXPECT_FALSE(std::filesystem::exists(out)) << c.name << ": output left behind";
     std::filesystem::remove_all(out);
   }
