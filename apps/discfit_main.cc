@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli::AddQuantity(&app, "alpha-deg", &o.alpha0_deg, " (fixed value or start)");
   double phi0_deg = std::nan("");
-  auto* phi = cli::AddQuantity(&app, "phi-deg", &phi0_deg, " (default 270 backspin, 90 topspin)");
+  auto* phi = cli::AddQuantity(&app, "phi-deg", &phi0_deg);  // default by --spin-sense
   app.add_flag("--fit-spin", o.fit_spin, "Fit each track's spin rate");
   app.add_option("--loss", o.loss, "Robust loss: none, huber, cauchy")
       ->check(CLI::IsMember({"none", "huber", "cauchy"}))
