@@ -244,7 +244,7 @@ std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
       if (dt > hi) hi = dt, hi_name = t.name;
     }
     if (hi > lo * 1.01) {
-      throw InvalidArgument("tracks of different frame rates: " + lo_name + " at " +
+      throw Error("tracks of different frame rates: " + lo_name + " at " +
                             FormatSig(1.0 / lo, 5) + " frames/s, " + hi_name + " at " +
                             FormatSig(1.0 / hi, 5) +
                             " frames/s; fit them separately or pass --allow-mixed-fps");
@@ -273,8 +273,7 @@ std::vector<std::string> ResidualPaths(const DiscfitOptions& o, std::size_t num_
 
 // The summary table on `out` (nothing with --quiet).
 void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
-                  const std::vector<std::string>& morph_notes, const std::vector<Track>& tracks,
-                  const FitResult& r, std::ostream& out) {
+                  const std::vector<Track>& tracks, const FitResult& r, std::ostream& out) {
   // ---------------------------------------------------------------- summary on stdout
   if (!o.quiet) {
     out << "discfit " << DISC_VERSION << ": " << tracks.size() << " track(s), model "
@@ -284,7 +283,6 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
         << FormatSig(fo.disc.radius_m) << " m, thickness " << FormatSig(fo.disc.thickness_m) << " m"
         << " (from " << morph_source << ")"
         << "\n";
-    for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
     for (const Track& t : tracks) {
       if (t.spin_source.rfind("metadata", 0) != 0 && !fo.fit_spin) {
         out << "note: " << t.name << " has no spin_hz metadata: spin " << FormatSig(t.spin_hz)
@@ -613,7 +611,8 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
 
   const FitResult r = FitTracks(tracks, fo);
 
-  PrintSummary(o, fo, setup.morph_source, morph_notes, tracks, r, out);
+  for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
+  PrintSummary(o, fo, setup.morph_source, tracks, r, out);
   // Misfit check: the residuals should be at the tracking noise. Much larger residuals mean the
   // model, its fixed parts (orientation, spin, morphology) or outliers bias the coefficients,
   // and the standard errors do not mean what they say.

@@ -75,7 +75,9 @@ TEST(HelpExamples, EveryExampleRunsAsPrinted) {
     const auto r = testing::Run(exe + sub + " --help", dir);
     ASSERT_EQ(r.exit_code, 0) << h << " --help: " << r.err;
     const auto found = ExamplesOf(h, r.out);
-    if (h != "discsim") EXPECT_FALSE(found.empty()) << h << " --help prints no example";
+    if (h != "discsim") {
+      EXPECT_FALSE(found.empty()) << h << " --help prints no example";
+    }
     examples.insert(examples.end(), found.begin(), found.end());
   }
   for (const Example& e : examples) {
