@@ -50,6 +50,7 @@ set(DISC_VERSION ${PROJECT_VERSION})
 add_compile_definitions(DISC_VERSION="${PROJECT_VERSION}")
 
 add_subdirectory(core)
+add_subdirectory(ballistic)
 add_subdirectory(model)
 if(DISC_WITH_TRACKING)
   add_subdirectory(tracking)

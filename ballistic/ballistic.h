@@ -32,7 +32,7 @@ struct BallisticEstimate {
   bool valid = false;
   std::string note;  // why not valid, or remarks (outliers dropped, residuals above the noise)
   double k_d_per_m = 0, k_m_per_m = 0;
-  double k_d_stderr_per_m = -1, k_m_stderr_per_m = -1;  // < 0: not available
+  double k_d_stderr_per_m = -1, k_m_stderr_per_m = -1;                         // < 0: not available
   Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();  // at t_s[0]
   double launch_speed_m_s = 0, launch_angle_deg = 0;  // |v0| and its elevation above +x
   double mean_speed_m_s = 0;                          // over the fitted points

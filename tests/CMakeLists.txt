@@ -1,5 +1,5 @@
 include(GoogleTest)
-foreach(module core model apps tracking fitting)
+foreach(module core ballistic model apps tracking fitting)
   if(module STREQUAL "tracking" AND NOT DISC_WITH_TRACKING)
     continue()
   endif()
@@ -16,6 +16,7 @@ find_program(CLANG_FORMAT_EXE NAMES clang-format-14 clang-format)
 if(CLANG_FORMAT_EXE)
   file(GLOB_RECURSE DISC_FORMATTED_SOURCES CONFIGURE_DEPENDS
        ${PROJECT_SOURCE_DIR}/core/*.h ${PROJECT_SOURCE_DIR}/core/*.cc
+       ${PROJECT_SOURCE_DIR}/ballistic/*.h ${PROJECT_SOURCE_DIR}/ballistic/*.cc
        ${PROJECT_SOURCE_DIR}/model/*.h ${PROJECT_SOURCE_DIR}/model/*.cc
        ${PROJECT_SOURCE_DIR}/tracking/*.h ${PROJECT_SOURCE_DIR}/tracking/*.cc
        ${PROJECT_SOURCE_DIR}/fitting/*.h ${PROJECT_SOURCE_DIR}/fitting/*.cc

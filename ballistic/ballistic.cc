@@ -1,0 +1,438 @@
+#include "ballistic/ballistic.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <limits>
+
+#include "core/error.h"
+#include "core/format.h"
+#include "core/robust.h"
+#include "core/units.h"
+
+namespace disc {
+namespace {
+
+constexpr std::size_t kMinPoints = 8;
+constexpr double kRejectSigma = 4.0;
+constexpr int kRejectRounds = 4;
+
+// The point-mass model of the header, integrated with fixed-step RK4 between the observation
+// times. Parameters: r0 (dims), v0 (dims), k_D and the Magnus vector w = k_M m (in 2-D its z
+// component, k_M itself). The push s |v| (w x v) is linear in w, where k_M and two angles of m
+// would make a curved valley (k_M against the tilt of m towards v) that stalls Gauss-Newton;
+// k_M = |w| and m = w / |w| are read off after the fit.
+class PointMassProblem {
+ public:
+  PointMassProblem(const std::vector<double>& t, const std::vector<Eigen::Vector3d>& r, int dims,
+                   const BallisticOptions& o)
+      : t_(t), r_(r), dims_(dims), g_(o.g_m_s2), s_(o.spin_axis_sign) {
+    keep_.assign(t.size(), 1);
+  }
+
+  int NumParams() const { return dims_ == 3 ? 10 : 6; }
+  int KdIndex() const { return 2 * dims_; }
+  int WIndex() const { return 2 * dims_ + 1; }  // w (3-D) or k_M (2-D)
+  std::vector<char>& keep() { return keep_; }
+  std::size_t NumKept() const {
+    return static_cast<std::size_t>(std::count(keep_.begin(), keep_.end(), 1));
+  }
+
+  Eigen::Vector3d MagnusVector(const Eigen::VectorXd& p) const {
+    if (dims_ == 2) return Eigen::Vector3d(0, 0, p[WIndex()]);
+    return p.segment<3>(WIndex());
+  }
+  void Unpack(const Eigen::VectorXd& p, Eigen::Vector3d* r0, Eigen::Vector3d* v0) const {
+    r0->setZero();
+    v0->setZero();
+    for (int d = 0; d < dims_; ++d) {
+      (*r0)[d] = p[d];
+      (*v0)[d] = p[dims_ + d];
+    }
+  }
+
+  // Positions and speeds at every observation time (kept or not).
+  void Predict(const Eigen::VectorXd& p, std::vector<Eigen::Vector3d>* pos,
+               std::vector<double>* speed) const {
+    Eigen::Vector3d r, v;
+    Unpack(p, &r, &v);
+    const double k_d = p[KdIndex()];
+    const Eigen::Vector3d w = MagnusVector(p);
+    const Eigen::Vector3d g(0, -g_, 0);
+    auto accel = [&](const Eigen::Vector3d& vel) -> Eigen::Vector3d {
+      const double speed_v = vel.norm();
+      return g - k_d * speed_v * vel + s_ * speed_v * w.cross(vel);
+    };
+    // Step: RK4's global error scales as (h / tau)^4 with tau the shortest time scale of the
+    // velocity (drag and Magnus 1/(k V), gravity turning V/g); h <= tau / 100 and <= 1 ms puts
+    // it below 1e-8 of the displacement, far below any tracking noise.
+    const double v_scale = std::max(v.norm(), 1e-3);
+    const double rate = (std::abs(k_d) + w.norm()) * v_scale + g_ / v_scale;
+    const double h_max = std::min(1e-3, 0.01 / std::max(rate, 1e-9));
+    pos->resize(t_.size());
+    if (speed) speed->resize(t_.size());
+    (*pos)[0] = r;
+    if (speed) (*speed)[0] = v.norm();
+    for (std::size_t i = 1; i < t_.size(); ++i) {
+      const double dt = t_[i] - t_[i - 1];
+      const int steps = std::max(1, static_cast<int>(std::ceil(dt / h_max)));
+      const double h = dt / steps;
+      for (int k = 0; k < steps; ++k) {
+        const Eigen::Vector3d a1 = accel(v);
+        const Eigen::Vector3d v2 = v + 0.5 * h * a1;
+        const Eigen::Vector3d a2 = accel(v2);
+        const Eigen::Vector3d v3 = v + 0.5 * h * a2;
+        const Eigen::Vector3d a3 = accel(v3);
+        const Eigen::Vector3d v4 = v + h * a3;
+        const Eigen::Vector3d a4 = accel(v4);
+        r += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
+        v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+      }
+      (*pos)[i] = r;
+      if (speed) (*speed)[i] = v.norm();
+    }
+  }
+
+  // Residuals (model - data) of the kept points, dims per point.
+  Eigen::VectorXd Residuals(const Eigen::VectorXd& p) const {
+    std::vector<Eigen::Vector3d> pos;
+    Predict(p, &pos, nullptr);
+    Eigen::VectorXd res(dims_ * NumKept());
+    Eigen::Index j = 0;
+    for (std::size_t i = 0; i < t_.size(); ++i) {
+      if (!keep_[i]) continue;
+      for (int d = 0; d < dims_; ++d) res[j++] = pos[i][d] - r_[i][d];
+    }
+    return res;
+  }
+
+  // Forward differences, steps sqrt(eps) of each parameter's typical size (1 m, 1 m/s; 0.1 1/m
+  // for k_D and w).
+  Eigen::MatrixXd Jacobian(const Eigen::VectorXd& p, const Eigen::VectorXd& res0) const {
+    Eigen::MatrixXd jac(res0.size(), p.size());
+    for (Eigen::Index j = 0; j < p.size(); ++j) {
+      const double scale = j >= KdIndex() ? 0.1 : 1.0;
+      const double h = 1.5e-8 * std::max(std::abs(p[j]), scale);
+      Eigen::VectorXd q = p;
+      q[j] += h;
+      jac.col(j) = (Residuals(q) - res0) / (q[j] - p[j]);
+    }
+    return jac;
+  }
+
+ private:
+  const std::vector<double>& t_;
+  const std::vector<Eigen::Vector3d>& r_;
+  int dims_;
+  double g_, s_;
+  std::vector<char> keep_;
+};
+
+// Levenberg-Marquardt on the column-scaled Jacobian (Marquardt's diagonal damping). Returns
+// false when the cost is not finite.
+bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations) {
+  Eigen::VectorXd res = prob->Residuals(*p);
+  double cost = res.squaredNorm();
+  if (!std::isfinite(cost)) return false;
+  double lambda = 1e-4;
+  for (int it = 0; it < max_iterations; ++it) {
+    const Eigen::MatrixXd jac = prob->Jacobian(*p, res);
+    Eigen::VectorXd col = jac.colwise().norm().transpose();
+    for (Eigen::Index j = 0; j < col.size(); ++j) {
+      if (!(col[j] > 0)) col[j] = 1;
+    }
+    const Eigen::MatrixXd js = jac * col.cwiseInverse().asDiagonal();
+    const Eigen::MatrixXd a = js.transpose() * js;
+    const Eigen::VectorXd grad = js.transpose() * res;
+    bool accepted = false, converged = false;
+    for (int tries = 0; tries < 12 && !accepted; ++tries) {
+      Eigen::MatrixXd damped = a;
+      damped.diagonal() += lambda * a.diagonal();
+      const Eigen::VectorXd step_s = -damped.ldlt().solve(grad);
+      const Eigen::VectorXd step = step_s.cwiseQuotient(col);
+      Eigen::VectorXd q = *p + step;
+      const Eigen::VectorXd res_q = prob->Residuals(q);
+      const double cost_q = res_q.squaredNorm();
+      if (std::isfinite(cost_q) && cost_q <= cost) {
+        converged = cost - cost_q <= 1e-12 * cost ||
+                    step_s.norm() <= 1e-10 * (1.0 + (p->cwiseProduct(col)).norm());
+        *p = q;
+        res = res_q;
+        cost = cost_q;
+        lambda = std::max(lambda / 10, 1e-12);
+        accepted = true;
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!accepted || converged) break;
+  }
+  return true;
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / v.size();
+}
+
+// Tracking-noise scale: residuals of local cubics over short non-overlapping windows, robust
+// (MAD) per coordinate and corrected for the degrees of freedom the fits take; the root mean
+// square over the coordinates.
+double NoiseEstimate(const std::vector<double>& t, const std::vector<Eigen::Vector3d>& r,
+                     int dims) {
+  const std::size_t n = t.size();
+  const std::size_t w = std::min<std::size_t>(n, 15);
+  const int degree = w >= 10 ? 3 : 2;
+  double sum2 = 0;
+  for (int d = 0; d < dims; ++d) {
+    std::vector<double> res;
+    for (std::size_t i0 = 0; i0 + w <= n; i0 += w) {
+      std::vector<double> tt(t.begin() + i0, t.begin() + i0 + w), yy;
+      for (std::size_t i = i0; i < i0 + w; ++i) yy.push_back(r[i][d]);
+      const double tc = 0.5 * (tt.front() + tt.back());
+      const Polynomial poly = FitPolynomial(tt, yy, degree, tc);
+      for (std::size_t i = 0; i < w; ++i) res.push_back(yy[i] - poly.Value(tt[i]));
+    }
+    const double sigma = MedianAbsDeviation(res) * std::sqrt(double(w) / double(w - degree - 1));
+    sum2 += sigma * sigma;
+  }
+  return std::sqrt(sum2 / dims);
+}
+
+}  // namespace
+
+void BallisticOptions::Validate() const {
+  auto fail = [](const std::string& field, double v, const std::string& rule) {
+    throw InvalidArgument("BallisticOptions." + field + " = " + FormatSig(v) + ": " + rule);
+  };
+  if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) fail("g_m_s2", g_m_s2, "must be finite and >= 0");
+  if (spin_axis_sign != 1.0 && spin_axis_sign != -1.0) {
+    fail("spin_axis_sign", spin_axis_sign, "must be +1 or -1");
+  }
+  if (max_iterations < 1) fail("max_iterations", max_iterations, "must be >= 1");
+}
+
+double CoefficientFromBallistic(double k_per_m, double mass_kg, double area_m2, double rho_kg_m3) {
+  // Thesis eqs. 3.1-3.4: C = 2 m k / (rho A).
+  return 2.0 * mass_kg * k_per_m / (rho_kg_m3 * area_m2);
+}
+
+double EdgeOnArea(double radius_m, double thickness_m) { return 2.0 * radius_m * thickness_m; }
+
+BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
+                                    const std::vector<Eigen::Vector3d>& r_m, bool has_z,
+                                    const BallisticOptions& options) {
+  options.Validate();
+  if (t_s.size() != r_m.size()) {
+    throw InvalidArgument("EstimateBallistic: " + std::to_string(t_s.size()) + " times but " +
+                          std::to_string(r_m.size()) + " positions");
+  }
+  BallisticEstimate b;
+  const std::size_t n = t_s.size();
+  const int dims = has_z ? 3 : 2;
+  if (n < kMinPoints) {
+    b.note = "too few points (" + std::to_string(n) + " < " + std::to_string(kMinPoints) + ")";
+    return b;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(t_s[i]) || !r_m[i].allFinite() || (i > 0 && !(t_s[i] > t_s[i - 1]))) {
+      b.note = "times must be finite and increasing and positions finite (point " +
+               std::to_string(i) + ")";
+      return b;
+    }
+  }
+  const double t0 = t_s.front();
+  const double s = options.spin_axis_sign;
+  const Eigen::Vector3d g(0, -options.g_m_s2, 0);
+
+  // Start values from robust polynomial fits: r0 and v0 from a cubic (quadratic for short
+  // tracks) over the first 50 ms, k_D and k_M from local quadratics (thesis §3.1's route).
+  Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+  double kd_start = 0, km_start = 0;
+  try {
+    auto coord = [&](std::size_t i0, std::size_t i1, int d) {
+      std::vector<double> tt(t_s.begin() + i0, t_s.begin() + i1), yy;
+      for (std::size_t i = i0; i < i1; ++i) yy.push_back(r_m[i][d]);
+      return std::make_pair(tt, yy);
+    };
+    std::size_t m0 = 0;
+    while (m0 < n && t_s[m0] - t0 <= 0.05) ++m0;
+    m0 = std::max(m0, std::min<std::size_t>(n, 12));
+    const int deg0 = m0 >= 12 ? 3 : 2;
+    for (int d = 0; d < dims; ++d) {
+      const auto [tt, yy] = coord(0, m0, d);
+      const Polynomial poly = FitPolynomial(tt, yy, deg0, t0);
+      r0[d] = poly.Value(t0);
+      v0[d] = poly.Derivative(t0, 1);
+    }
+    const std::size_t w = std::clamp<std::size_t>(n / 2, 7, 61);
+    const std::size_t stride = std::max<std::size_t>(1, w / 4);
+    std::vector<Eigen::Vector3d> us, perps;
+    std::vector<double> kd, speeds;
+    Eigen::Vector3d axis_sum = Eigen::Vector3d::Zero();
+    for (std::size_t i0 = 0; i0 + w <= n; i0 += stride) {
+      const double tc = 0.5 * (t_s[i0] + t_s[i0 + w - 1]);
+      Eigen::Vector3d v = Eigen::Vector3d::Zero(), a = Eigen::Vector3d::Zero();
+      for (int d = 0; d < dims; ++d) {
+        const auto [tt, yy] = coord(i0, i0 + w, d);
+        const Polynomial poly = FitPolynomial(tt, yy, 2, tc);
+        v[d] = poly.Derivative(tc, 1);
+        a[d] = poly.Derivative(tc, 2);
+      }
+      const double speed = v.norm();
+      if (!(speed > 0)) continue;
+      const Eigen::Vector3d u = v / speed;
+      const Eigen::Vector3d aero = a - g;  // thesis §3.1: subtract gravity
+      const double a_par = -aero.dot(u);
+      const Eigen::Vector3d perp = aero + a_par * u;
+      // perp = s k_M V^2 (m x u) for m perpendicular to u, so u x perp points along s k_M m.
+      axis_sum += u.cross(perp);
+      kd.push_back(a_par / (speed * speed));
+      us.push_back(u);
+      perps.push_back(perp / (speed * speed));
+    }
+    if (kd.empty()) {
+      b.note = "no window for the local polynomial fits (is the track moving?)";
+      return b;
+    }
+    if (dims == 3) {
+      const Eigen::Vector3d lift_axis = v0.cross(Eigen::Vector3d::UnitY());
+      axis = axis_sum.norm() > 0    ? axis_sum.normalized()
+             : lift_axis.norm() > 0 ? lift_axis.normalized()
+                                    : Eigen::Vector3d::UnitZ();
+    }
+    std::vector<double> km;
+    for (std::size_t i = 0; i < us.size(); ++i) km.push_back(s * perps[i].dot(axis.cross(us[i])));
+    kd_start = Median(kd);
+    km_start = Median(km);
+    b.noise_m = NoiseEstimate(t_s, r_m, dims);
+  } catch (const InvalidArgument& e) {
+    b.note = std::string("polynomial fits for the start failed: ") + e.what();
+    return b;
+  }
+  if (!(v0.norm() > 0)) {
+    b.note = "no start velocity from the polynomial fit (is the track moving?)";
+    return b;
+  }
+
+  PointMassProblem prob(t_s, r_m, dims, options);
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(prob.NumParams());
+  for (int d = 0; d < dims; ++d) {
+    p[d] = r0[d];
+    p[dims + d] = v0[d];
+  }
+  p[prob.KdIndex()] = std::isfinite(kd_start) ? kd_start : 0.0;
+  const double km0 = std::isfinite(km_start) ? km_start : 0.0;
+  if (dims == 3) {
+    p.segment<3>(prob.WIndex()) = km0 * axis;
+  } else {
+    p[prob.WIndex()] = km0;
+  }
+
+  // Fit, drop points beyond 4 robust sigmas of the fit (all points are re-examined each round,
+  // so a point dropped by an early, pulled fit can come back), refit.
+  std::vector<Eigen::Vector3d> pos;
+  std::vector<double> speed;
+  const int rounds = options.reject_outliers ? kRejectRounds : 0;
+  for (int round = 0;; ++round) {
+    if (!Solve(&prob, &p, options.max_iterations)) {
+      b.note = "point-mass fit failed (non-finite cost)";
+      return b;
+    }
+    if (round >= rounds) break;
+    prob.Predict(p, &pos, nullptr);
+    std::vector<double> coord_res;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!prob.keep()[i]) continue;
+      for (int d = 0; d < dims; ++d) coord_res.push_back(pos[i][d] - r_m[i][d]);
+    }
+    // A floor of 1 nm: noise-free (synthetic) tracks must not lose points to rounding.
+    const double sigma = MedianAbsDeviation(coord_res);
+    std::vector<char> keep(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d e = pos[i] - r_m[i];
+      const double norm = dims == 3 ? e.norm() : e.head<2>().norm();
+      keep[i] = norm <= kRejectSigma * std::max(sigma, 1e-9);
+    }
+    if (keep == prob.keep()) break;
+    if (static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1)) < kMinPoints) break;
+    prob.keep() = keep;
+  }
+
+  const std::size_t kept = prob.NumKept();
+  const Eigen::Index np = prob.NumParams();
+  const Eigen::VectorXd res = prob.Residuals(p);
+  const double ssr = res.squaredNorm();
+  const double m_obs = static_cast<double>(res.size());
+  b.points = kept;
+  b.outliers = n - kept;
+  b.rms_residual_m = std::sqrt(ssr / m_obs);
+  b.k_d_per_m = p[prob.KdIndex()];
+  prob.Unpack(p, &b.r0, &b.v0);
+  // k_M = |w|, m = w / |w|, signed in 3-D: (m, k_M) and (-m, -k_M) are the same push, and m is
+  // taken on the side of the backspin lift axis v0 x y_hat, so that k_M > 0 lifts (as in 2-D
+  // for a flight to +x). d k_M / d w = m, for the standard error.
+  const Eigen::Vector3d w = prob.MagnusVector(p);
+  Eigen::VectorXd grad_km = Eigen::VectorXd::Zero(np);
+  if (dims == 3) {
+    const double sign = w.dot(b.v0.cross(Eigen::Vector3d::UnitY())) < 0 ? -1.0 : 1.0;
+    b.k_m_per_m = sign * w.norm();
+    if (w.norm() > 0) b.magnus_axis = w / b.k_m_per_m;
+    grad_km.segment<3>(prob.WIndex()) = b.magnus_axis;
+  } else {
+    b.k_m_per_m = w.z();
+    grad_km[prob.WIndex()] = 1;
+  }
+
+  // Standard errors: (J^T J)^-1 sigma^2 with sigma^2 = SSR / (m - p), column-scaled.
+  if (m_obs > np) {
+    const Eigen::MatrixXd jac = prob.Jacobian(p, res);
+    const Eigen::VectorXd col = jac.colwise().norm().transpose();
+    bool ok = (col.array() > 0).all();
+    if (ok) {
+      const Eigen::MatrixXd js = jac * col.cwiseInverse().asDiagonal();
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(js.transpose() * js);
+      const Eigen::VectorXd ev = eig.eigenvalues();
+      ok = ev.minCoeff() > 1e-14 * ev.maxCoeff();
+      if (ok) {
+        const double sigma2 = ssr / (m_obs - np);
+        const Eigen::MatrixXd inv_s =
+            eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+        const Eigen::MatrixXd cov =
+            sigma2 * col.cwiseInverse().asDiagonal() * inv_s * col.cwiseInverse().asDiagonal();
+        b.k_d_stderr_per_m = std::sqrt(cov(prob.KdIndex(), prob.KdIndex()));
+        b.k_m_stderr_per_m = std::sqrt(grad_km.dot(cov * grad_km));
+      }
+    }
+    if (!ok) b.note = "covariance singular: no standard errors";
+  }
+
+  prob.Predict(p, &pos, &speed);
+  std::vector<double> kept_speed;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (prob.keep()[i]) kept_speed.push_back(speed[i]);
+  }
+  b.mean_speed_m_s = Mean(kept_speed);
+  b.launch_speed_m_s = b.v0.norm();
+  b.launch_angle_deg = std::atan2(b.v0.y(), std::hypot(b.v0.x(), b.v0.z())) * kRadToDeg;
+
+  auto remark = [&](const std::string& text) { b.note += (b.note.empty() ? "" : "; ") + text; };
+  if (b.outliers > 0) remark(std::to_string(b.outliers) + " outlying point(s) dropped");
+  b.model_follows = !(b.noise_m > 0) || b.rms_residual_m <= 2.0 * b.noise_m;
+  if (!b.model_follows) {
+    remark("residuals " + FormatSig(b.rms_residual_m, 3) + " m above twice the tracking noise " +
+           FormatSig(b.noise_m, 3) +
+           " m: the constant-k point mass does not follow the track (biased k, standard errors "
+           "too small)");
+  }
+  b.valid = std::isfinite(b.k_d_per_m) && std::isfinite(b.k_m_per_m) && b.v0.allFinite();
+  if (!b.valid) remark("non-finite estimate");
+  return b;
+}
+
+}  // namespace disc
