@@ -123,16 +123,27 @@ json MatrixJson(const Eigen::MatrixXd& m) {
   return a;
 }
 
-json BallisticJson(const BallisticEstimate& b) {
-  json j = {
-      {"valid", b.valid}, {"k_D_per_m", b.k_d_per_m}, {"k_M_per_m", b.k_m_per_m}, {"C_D", b.c_d},
-      {"C_M", b.c_m},     {"windows", b.windows}};
-  if (b.k_d_spread_per_m > 0 || b.k_m_spread_per_m > 0) {
-    j["k_D_half_iqr_per_m"] = b.k_d_spread_per_m;
-    j["k_M_half_iqr_per_m"] = b.k_m_spread_per_m;
-  }
-  if (b.speed_m_s > 0) j["mean_speed_m_s"] = b.speed_m_s;
-  if (b.noise_m > 0) j["noise_estimate_m"] = b.noise_m;
+// C = 2 m k / (rho A) with the edge-on area (ballistic/ballistic.h).
+double BallisticCoefficient(double k_per_m, const FitOptions& fo) {
+  return CoefficientFromBallistic(k_per_m, fo.disc.mass_kg,
+                                  EdgeOnArea(fo.disc.radius_m, fo.disc.thickness_m),
+                                  fo.air.rho_kg_m3);
+}
+
+json BallisticJson(const BallisticEstimate& b, const FitOptions& fo) {
+  json j = {{"valid", b.valid},
+            {"k_D_per_m", b.k_d_per_m},
+            {"k_M_per_m", b.k_m_per_m},
+            {"C_D", BallisticCoefficient(b.k_d_per_m, fo)},
+            {"C_M", BallisticCoefficient(b.k_m_per_m, fo)},
+            {"points", b.points},
+            {"outliers", b.outliers},
+            {"rms_residual_m", b.rms_residual_m},
+            {"model_follows", b.model_follows}};
+  if (b.k_d_stderr_per_m >= 0) j["k_D_stderr_per_m"] = b.k_d_stderr_per_m;
+  if (b.k_m_stderr_per_m >= 0) j["k_M_stderr_per_m"] = b.k_m_stderr_per_m;
+  if (b.mean_speed_m_s > 0) j["mean_speed_m_s"] = b.mean_speed_m_s;
+  if (b.noise_m > 0) j["noise_m"] = b.noise_m;
   if (!b.note.empty()) j["note"] = b.note;
   return j;
 }
@@ -358,7 +369,8 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
         << "ballistic" << std::setw(12) << "start"
         << "  status\n";
     const CoefficientEstimate* cs[3] = {&r.c_d, &r.c_m, &r.e};
-    const double ball[3] = {r.ballistic.c_d, r.ballistic.c_m, NAN};
+    const double ball[3] = {BallisticCoefficient(r.ballistic.k_d_per_m, fo),
+                            BallisticCoefficient(r.ballistic.k_m_per_m, fo), NAN};
     const double start[3] = {r.start.c_d, r.start.c_m, r.start.e};
     for (int i = 0; i < 3; ++i) {
       const CoefficientEstimate& c = *cs[i];
@@ -389,10 +401,17 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     }
     out << "\nballistic route (thesis §3.1, A = 2 r d = "
         << FormatSig(2 * fo.disc.radius_m * fo.disc.thickness_m)
-        << " m^2): k_D = " << FormatSig(r.ballistic.k_d_per_m, 4)
-        << " 1/m, k_M = " << FormatSig(r.ballistic.k_m_per_m, 4)
-        << " 1/m -> C_D = " << FormatSig(r.ballistic.c_d, 4)
-        << ", C_M = " << FormatSig(r.ballistic.c_m, 4) << " (" << r.ballistic.note << ")\n";
+        << " m^2): k_D = " << FormatSig(r.ballistic.k_d_per_m, 4) << " +- "
+        << FormatSig(r.ballistic.k_d_stderr_per_m, 2)
+        << " 1/m, k_M = " << FormatSig(r.ballistic.k_m_per_m, 4) << " +- "
+        << FormatSig(r.ballistic.k_m_stderr_per_m, 2)
+        << " 1/m -> C_D = " << FormatSig(BallisticCoefficient(r.ballistic.k_d_per_m, fo), 4)
+        << ", C_M = " << FormatSig(BallisticCoefficient(r.ballistic.k_m_per_m, fo), 4) << " ("
+        << r.ballistic.points << " points, " << r.ballistic.outliers << " outliers, rms "
+        << FormatSig(r.ballistic.rms_residual_m, 3) << " m, noise "
+        << FormatSig(r.ballistic.noise_m, 3) << " m"
+        << (r.ballistic.model_follows ? "" : ", MODEL DOES NOT FOLLOW") << "; " << r.ballistic.note
+        << ")\n";
     out << "\n"
         << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
         << std::setw(5) << "dim" << std::setw(12) << "rms_m" << std::setw(12) << "max_m"
@@ -509,7 +528,7 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
                {"spin_hz", t.spin_hz},
                {"spin_source", t.spin_source},
                {"spin_sense", SpinSenseName(t.spin_sense)},
-               {"ballistic", BallisticJson(t.ballistic)}};
+               {"ballistic", BallisticJson(t.ballistic, fo)}};
     if (t.spin_stderr_hz >= 0) tj["spin_stderr_hz"] = t.spin_stderr_hz;
     if (!t.spin_sense_note.empty()) tj["spin_sense_note"] = t.spin_sense_note;
     if (!t.start_note.empty()) tj["start_note"] = t.start_note;
@@ -520,11 +539,11 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   extra["tracks"] = tracks_json;
   extra["covariance"] = {{"parameters", r.cov_names}, {"matrix", MatrixJson(r.covariance)}};
   extra["correlation"] = {{"parameters", r.cov_names}, {"matrix", MatrixJson(r.correlation)}};
-  extra["ballistic"] = BallisticJson(r.ballistic);
-  extra["ballistic"]["area_m2"] = 2 * fo.disc.radius_m * fo.disc.thickness_m;
+  extra["ballistic"] = BallisticJson(r.ballistic, fo);
+  extra["ballistic"]["area_m2"] = EdgeOnArea(fo.disc.radius_m, fo.disc.thickness_m);
   extra["ballistic"]["method"] =
-      "thesis §3.1: local quadratic fits, k = a/V^2 along/across v after removing gravity, "
-      "C = 2 m k / (rho A), A = 2 r d";
+      "thesis §3.1: whole-track fit of a point mass with constant k_D, k_M (k = a/V^2 along/across "
+      "v after removing gravity), C = 2 m k / (rho A), A = 2 r d";
   extra["start"] = {{"C_D", r.start.c_d},
                     {"C_M", r.start.c_m},
                     {"e", r.start.e},

@@ -36,7 +36,9 @@ struct BallisticEstimate {
   Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();  // at t_s[0]
   double launch_speed_m_s = 0, launch_angle_deg = 0;  // |v0| and its elevation above +x
   double mean_speed_m_s = 0;                          // over the fitted points
-  // Unit axis m of the Magnus push (z_hat in 2-D); the push is along m x v.
+  // Unit axis m of the Magnus push (z_hat in 2-D); the push is along m x v. In 3-D, (m, k_M)
+  // and (-m, -k_M) are the same push: m is taken on the side of v0 x y_hat (the backspin lift
+  // axis), so that k_M > 0 lifts, as in 2-D for a flight to +x.
   Eigen::Vector3d magnus_axis = Eigen::Vector3d::UnitZ();
   std::size_t points = 0, outliers = 0;
   double rms_residual_m = 0;  // per coordinate, over the points kept

@@ -443,6 +443,13 @@ class FitProblem {
 
 double SenseSign(SpinSense s) { return s == SpinSense::kTopspin ? -1.0 : 1.0; }
 
+BallisticOptions BallisticOpts(const FitOptions& o, double spin_axis_sign) {
+  BallisticOptions b;
+  b.g_m_s2 = o.air.g_m_s2;
+  b.spin_axis_sign = spin_axis_sign;
+  return b;
+}
+
 double StartPhi(const FitOptions& o, SpinSense s) {
   if (o.phi0_given) return o.phi0_rad;
   return (s == SpinSense::kTopspin ? 90.0 : 270.0) * kDegToRad;  // MODEL.md §2
@@ -584,14 +591,15 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     setup[i].spin_fitted = o.fit_spin;
     setup[i].sense =
         o.spin_sense == SpinSense::kTopspin ? SpinSense::kTopspin : SpinSense::kBackspin;
-    ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air,
-                                SenseSign(setup[i].sense));
+    ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z,
+                                BallisticOpts(o, SenseSign(setup[i].sense)));
     if (!(ball[i].v0.norm() > 0)) {
       throw FitError("track " + tracks[i].name +
                      ": no start velocity from the polynomial fit (is the track moving?)");
     }
   }
   // Pooled ballistic estimate (medians over the tracks) and the start values taken from it.
+  double ball_c_d = 0;
   auto pool = [&]() {
     res.ballistic = BallisticEstimate();
     res.start = o.start;
@@ -606,26 +614,34 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       std::sort(v.begin(), v.end());
       return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
     };
-    if (!kd.empty()) {
+    if (kd.size() == 1) {
+      for (const auto& b : ball) {
+        if (b.valid) res.ballistic = b;  // one track: its estimate, standard errors and all
+      }
+    } else if (!kd.empty()) {
       res.ballistic.valid = true;
       res.ballistic.k_d_per_m = median(kd);
       res.ballistic.k_m_per_m = median(km);
-      const double area = 2.0 * o.disc.radius_m * o.disc.thickness_m;
-      res.ballistic.c_d = 2.0 * o.disc.mass_kg * res.ballistic.k_d_per_m / (o.air.rho_kg_m3 * area);
-      res.ballistic.c_m = 2.0 * o.disc.mass_kg * res.ballistic.k_m_per_m / (o.air.rho_kg_m3 * area);
-      res.ballistic.windows = static_cast<int>(kd.size());
+      for (const auto& b : ball) {
+        if (b.valid) res.ballistic.points += b.points, res.ballistic.outliers += b.outliers;
+      }
       res.ballistic.note = "median over " + std::to_string(kd.size()) + " track(s)";
     } else {
       res.ballistic.note = "no track gave a ballistic estimate";
     }
-    if (o.ballistic_start && o.fit_c_d && res.ballistic.valid && res.ballistic.c_d > 0) {
-      res.start.c_d = res.ballistic.c_d;
+    const double area = EdgeOnArea(o.disc.radius_m, o.disc.thickness_m);
+    ball_c_d =
+        CoefficientFromBallistic(res.ballistic.k_d_per_m, o.disc.mass_kg, area, o.air.rho_kg_m3);
+    const double ball_c_m =
+        CoefficientFromBallistic(res.ballistic.k_m_per_m, o.disc.mass_kg, area, o.air.rho_kg_m3);
+    if (o.ballistic_start && o.fit_c_d && res.ballistic.valid && ball_c_d > 0) {
+      res.start.c_d = ball_c_d;
     }
-    if (o.ballistic_start && o.fit_c_m && res.ballistic.valid) res.start.c_m = res.ballistic.c_m;
+    if (o.ballistic_start && o.fit_c_m && res.ballistic.valid) res.start.c_m = ball_c_m;
   };
   pool();
-  if (o.ballistic_start && o.fit_c_d && !(res.ballistic.valid && res.ballistic.c_d > 0)) {
-    res.notes.push_back("ballistic C_D estimate unusable (" + FormatSig(res.ballistic.c_d) +
+  if (o.ballistic_start && o.fit_c_d && !(res.ballistic.valid && ball_c_d > 0)) {
+    res.notes.push_back("ballistic C_D estimate unusable (" + FormatSig(ball_c_d) +
                         "); C_D started at " + FormatSig(o.start.c_d));
   }
 
@@ -675,7 +691,16 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
     double best_cost = cost0;
     std::vector<double> phis;
     for (int k = 1; k < 4; ++k) phis.push_back(p.orient[i][1] + k * kPi / 2);
-    if (ball[i].phi_valid) phis.push_back(ball[i].phi_magnus_rad);
+    if (ball[i].valid && ball[i].k_m_stderr_per_m > 0 &&
+        std::abs(ball[i].k_m_per_m) > 2.0 * ball[i].k_m_stderr_per_m) {
+      // Azimuth of the spin axis whose Magnus force (C_M > 0, n x v) is the fitted push
+      // s k_M (m x v) (MODEL.md §14.2 at alpha 0), in the V-aligned axes at v0 (MODEL.md §14.1).
+      const double push_sign = SenseSign(setup[i].sense) * ball[i].k_m_per_m;
+      double alpha_m = 0, phi_m = 0;
+      AnglesFromNormal(ball[i].v0, push_sign >= 0 ? ball[i].magnus_axis : -ball[i].magnus_axis,
+                       &alpha_m, &phi_m);
+      phis.push_back(phi_m);
+    }
     for (double alpha : {p.orient[i][0], 20.0 * kDegToRad}) {
       for (double phi : phis) {
         Params q;
@@ -812,8 +837,8 @@ FitResult FitTracks(const std::vector<Track>& tracks_in, const FitOptions& o) {
       p.orient[i] = best[i][pick[i]].orient[0];
       p.spin[i] = best[i][pick[i]].spin[0];
       if (setup[i].sense == SpinSense::kTopspin) {
-        ball[i] =
-            EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z, o.disc, o.air, -1.0);
+        ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z,
+                                    BallisticOpts(o, -1.0));
       }
     }
     pool();  // the ballistic k_M of each track now counts along its chosen sense

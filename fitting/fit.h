@@ -36,7 +36,7 @@
 #include <string>
 #include <vector>
 
-#include "fitting/ballistic.h"
+#include "ballistic/ballistic.h"
 #include "model/params.h"
 
 namespace disc {

@@ -66,7 +66,11 @@ TEST(Fit, RecoversPlanarSeedWithinThreeSigma) {
   EXPECT_NEAR(r.tracks[0].v0.norm(), 12.0, 0.05);
   // The ballistic route is reported beside the fit and lands in the right region.
   EXPECT_TRUE(r.ballistic.valid);
-  EXPECT_NEAR(r.ballistic.c_d, kTrueCd, 0.1);
+  const FitOptions o = SeedOptions();
+  EXPECT_NEAR(
+      CoefficientFromBallistic(r.ballistic.k_d_per_m, o.disc.mass_kg,
+                               EdgeOnArea(o.disc.radius_m, o.disc.thickness_m), o.air.rho_kg_m3),
+      kTrueCd, 0.1);
 }
 
 TEST(Fit, EIsNotIdentifiableAtZeroAngleOfAttack) {
@@ -387,8 +391,11 @@ TEST(FitRealTrack, ConvergesFromAutomaticStartWithResidualsAtTrackingNoise) {
       "real track: C_D %.4f +- %.4f, C_M %.4f +- %.4f, rms %.3g m, inlier rms %.3g m "
       "(%zu down-weighted), noise estimate %.3g m/coord, ballistic C_D %.4f C_M %.4f\n",
       r.c_d.value, r.c_d.std_error, r.c_m.value, r.c_m.std_error, tf.rms_residual_m,
-      tf.rms_inlier_residual_m, tf.n_downweighted, tf.ballistic.noise_m, r.ballistic.c_d,
-      r.ballistic.c_m);
+      tf.rms_inlier_residual_m, tf.n_downweighted, tf.ballistic.noise_m,
+      CoefficientFromBallistic(r.ballistic.k_d_per_m, o.disc.mass_kg,
+                               EdgeOnArea(o.disc.radius_m, o.disc.thickness_m), o.air.rho_kg_m3),
+      CoefficientFromBallistic(r.ballistic.k_m_per_m, o.disc.mass_kg,
+                               EdgeOnArea(o.disc.radius_m, o.disc.thickness_m), o.air.rho_kg_m3));
   EXPECT_TRUE(r.c_d.identifiable);
   EXPECT_GT(r.c_d.value, 0.3);
   EXPECT_LT(r.c_d.value, 0.6);
