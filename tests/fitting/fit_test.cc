@@ -319,6 +319,10 @@ TEST(Fit, UnconvergedFitIsReported) {
   const Track t = Synthetic(SeedSpec(12.0, 42.0), 51);
   FitOptions o = SeedOptions();
   o.max_iterations = 1;
+  // Start C_D, C_M from the far preset values (0.6, 0.01): the whole-track ballistic start is
+  // exact at alpha 0, so the fit would converge in its one iteration and there would be
+  // nothing to report.
+  o.ballistic_start = false;
   const FitResult r = FitTracks({t}, o);
   EXPECT_FALSE(r.converged);
   ASSERT_FALSE(r.notes.empty());
