@@ -211,8 +211,6 @@ void DisctrackOptions::Validate() const {
   if (!(max_step_px > 0)) bad("--max-step", FormatDouble(max_step_px), "must be > 0 pixels");
   if (max_gap < 0) bad("--max-gap", std::to_string(max_gap), "must be >= 0");
   if (min_length < 5) bad("--min-length", std::to_string(min_length), "must be >= 5");
-  if (fit_window != 0 && fit_window < 5)
-    bad("--fit-window", std::to_string(fit_window), "must be 0 or >= 5");
   if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) bad("--g", FormatDouble(g_m_s2), "must be >= 0");
   if (!(std::isfinite(rho_kg_m3) && rho_kg_m3 > 0))
     bad("--rho", FormatDouble(rho_kg_m3), "must be > 0");
@@ -258,7 +256,6 @@ TrackingOptions ToTrackingOptions(const DisctrackOptions& o) {
   t.max_step_px = o.max_step_px;
   t.max_gap = o.max_gap;
   t.min_length = o.min_length;
-  t.fit_window = o.fit_window;
   t.g_m_s2 = o.g_m_s2;
   return t;
 }
@@ -341,7 +338,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
 
   // Tables, coefficients and summary (all in memory; written only when everything is ready).
   const bool want_c = o.mass_kg > 0 && o.radius_m > 0 && o.thickness_m > 0;
-  const double area_m2 = 2.0 * o.radius_m * o.thickness_m;  // edge-on area A = 2 r d
+  const double area_m2 = EdgeOnArea(o.radius_m, o.thickness_m);
   nlohmann::json js;
   js["tool"] = "disctrack";
   js["version"] = DISC_VERSION;
@@ -382,8 +379,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
                          p.det.y_px, p.det.area_px, p.det.intensity, p.det.semi_major_px,
                          p.det.semi_minor_px, p.det.angle_deg, static_cast<double>(p.det.quality)});
     }
-    const Kinematics& k = t.kinematics;
-    const bool have_k = t.has_kinematics;
+    const BallisticEstimate& k = t.ballistic;
+    const bool have_k = k.valid;
     tt.metadata = {
         {"format", "discflight-track 1"},
         {"tool", "disctrack"},
@@ -431,36 +428,46 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     text << "  track " << t.id << ": " << t.points.size() << " points, frames "
          << t.points.front().frame << ".." << t.points.back().frame;
     if (have_k) {
+      const auto pm = [](double v, double se) {
+        return FormatDouble(v) + " +- " + (se >= 0 ? FormatDouble(se) : std::string("nan"));
+      };
+      const double k_d_se = k.k_d_stderr_per_m, k_m_se = k.k_m_stderr_per_m;
       jt[keys::kLaunchSpeed] = k.launch_speed_m_s;
       jt[keys::kBeta0] = k.launch_angle_deg;
-      jt["fit_window_points"] = k.window;
-      jt["fit_windows"] = k.windows;
-      jt[keys::kKD] = NumOrNull(k.k_d_per_m.valid ? k.k_d_per_m.value : NAN);
-      jt["k_d_se_per_m"] = NumOrNull(k.k_d_per_m.se);
-      jt[keys::kKM] = NumOrNull(k.k_m_per_m.valid ? k.k_m_per_m.value : NAN);
-      jt["k_m_se_per_m"] = NumOrNull(k.k_m_per_m.se);
+      jt[keys::kKD] = NumOrNull(k.k_d_per_m);
+      jt[keys::kKDStderr] = NumOrNull(k_d_se >= 0 ? k_d_se : NAN);
+      jt[keys::kKM] = NumOrNull(k.k_m_per_m);
+      jt[keys::kKMStderr] = NumOrNull(k_m_se >= 0 ? k_m_se : NAN);
+      jt["ballistic_points"] = k.points;
+      jt["ballistic_outliers"] = k.outliers;
+      jt["rms_residual_m"] = k.rms_residual_m;
+      jt["noise_m"] = k.noise_m;
+      jt["model_follows"] = k.model_follows;
+      if (!k.note.empty()) jt["note"] = k.note;
       tt.SetMeta(keys::kLaunchSpeed, FormatDouble(k.launch_speed_m_s));
       tt.SetMeta(keys::kBeta0, FormatDouble(k.launch_angle_deg));
-      tt.SetMeta(keys::kKD,
-                 FormatDouble(k.k_d_per_m.value) + " +- " + FormatDouble(k.k_d_per_m.se));
-      tt.SetMeta(keys::kKM,
-                 FormatDouble(k.k_m_per_m.value) + " +- " + FormatDouble(k.k_m_per_m.se));
+      tt.SetMeta(keys::kKD, pm(k.k_d_per_m, k_d_se));
+      tt.SetMeta(keys::kKM, pm(k.k_m_per_m, k_m_se));
+      tt.SetMeta("ballistic_method",
+                 "whole-track fit of a point mass with constant k_D, k_M (ballistic/ballistic.h)");
       text << ", launch " << std::setprecision(4) << k.launch_speed_m_s << " m/s at "
-           << k.launch_angle_deg << " deg, k_D " << k.k_d_per_m.value << " +- " << k.k_d_per_m.se
-           << " 1/m, k_M " << k.k_m_per_m.value << " +- " << k.k_m_per_m.se << " 1/m";
+           << k.launch_angle_deg << " deg, k_D " << k.k_d_per_m << " +- " << k_d_se << " 1/m, k_M "
+           << k.k_m_per_m << " +- " << k_m_se << " 1/m";
+      if (!k.model_follows)
+        text << " (the point-mass model does not follow this track: " << k.note << ")";
       if (want_c) {
-        const double f = 2.0 * o.mass_kg / (o.rho_kg_m3 * area_m2);
-        jt[keys::kCD] = NumOrNull(f * k.k_d_per_m.value);
-        jt[keys::kCDStderr] = NumOrNull(f * k.k_d_per_m.se);
-        jt[keys::kCM] = NumOrNull(f * k.k_m_per_m.value);
-        jt[keys::kCMStderr] = NumOrNull(f * k.k_m_per_m.se);
-        tt.SetMeta(keys::kCD,
-                   FormatDouble(f * k.k_d_per_m.value) + " +- " + FormatDouble(f * k.k_d_per_m.se));
-        tt.SetMeta(keys::kCM,
-                   FormatDouble(f * k.k_m_per_m.value) + " +- " + FormatDouble(f * k.k_m_per_m.se));
+        const auto c = [&](double kk) {
+          return CoefficientFromBallistic(kk, o.mass_kg, area_m2, o.rho_kg_m3);
+        };
+        jt[keys::kCD] = NumOrNull(c(k.k_d_per_m));
+        jt[keys::kCDStderr] = NumOrNull(k_d_se >= 0 ? c(k_d_se) : NAN);
+        jt[keys::kCM] = NumOrNull(c(k.k_m_per_m));
+        jt[keys::kCMStderr] = NumOrNull(k_m_se >= 0 ? c(k_m_se) : NAN);
+        tt.SetMeta(keys::kCD, pm(c(k.k_d_per_m), k_d_se >= 0 ? c(k_d_se) : -1));
+        tt.SetMeta(keys::kCM, pm(c(k.k_m_per_m), k_m_se >= 0 ? c(k_m_se) : -1));
         tt.SetMeta("c_area", "edge-on 2 r d = " + FormatDouble(area_m2) + " m^2");
-        text << ", C_D " << f * k.k_d_per_m.value << " +- " << f * k.k_d_per_m.se << ", C_M "
-             << f * k.k_m_per_m.value << " +- " << f * k.k_m_per_m.se << " (edge-on area 2 r d)";
+        text << ", C_D " << c(k.k_d_per_m) << " +- " << c(k_d_se) << ", C_M " << c(k.k_m_per_m)
+             << " +- " << c(k_m_se) << " (edge-on area 2 r d)";
       }
     } else {
       bool merged = true;

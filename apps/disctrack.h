@@ -35,7 +35,6 @@ struct DisctrackOptions {
   double gate_px = 4, max_step_px = 40;
   int max_gap = 8, min_length = 8;
   // Coefficients.
-  int fit_window = 0;  // points per local fit window; 0: automatic
   double g_m_s2 = 9.81, rho_kg_m3 = 1.225;
   double mass_kg = 0, radius_m = 0, thickness_m = 0;  // all three > 0: C_D and C_M too
   bool json = false;

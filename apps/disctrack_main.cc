@@ -84,8 +84,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--min-length", o.min_length, "Shorter tracks are dropped (points)")
       ->capture_default_str();
-  app.add_option("--fit-window", o.fit_window, "Points per local polynomial fit (0: automatic)")
-      ->capture_default_str();
+  int fit_window = 0;  // accepted for old scripts; the ballistic estimate has no window any more
+  app.add_option("--fit-window", fit_window,
+                 "Ignored (k_D and k_M now come from a whole-track fit); kept for old scripts");
   disc::cli::AddQuantity(&app, "g", &o.g_m_s2, "; removed from the acceleration");
   disc::cli::AddQuantity(&app, "rho", &o.rho_kg_m3, "; for C_D, C_M");
   disc::cli::AddQuantity(&app, "mass", &o.mass_kg,
@@ -103,6 +104,10 @@ int main(int argc, char** argv) {
     o.qa = !no_qa;
     o.raw_fast_path = !no_fast_raw;
     o.command_line = disc::cli::JoinArgs(argc, argv);
+    if (fit_window != 0) {
+      std::cerr << "disctrack: warning: --fit-window is ignored: k_D and k_M come from a "
+                   "whole-track fit (ballistic/ballistic.h)\n";
+    }
     disc::RunDisctrack(o, std::cout, std::cerr);
     return 0;
   });

@@ -131,27 +131,21 @@ void TrackingOptions::Validate() const {
   if (!(max_step_px > 0)) Bad("max_step_px", FormatDouble(max_step_px), "must be > 0 pixels");
   if (max_gap < 0) Bad("max_gap", std::to_string(max_gap), "must be >= 0");
   if (min_length < 5) Bad("min_length", std::to_string(min_length), "must be >= 5");
-  if (fit_window != 0 && fit_window < 5)
-    Bad("fit_window", std::to_string(fit_window), "must be 0 or >= 5");
   if (!(std::isfinite(g_m_s2) && g_m_s2 >= 0)) Bad("g_m_s2", FormatDouble(g_m_s2), "must be >= 0");
 }
 
-void EstimateTrackKinematics(const TrackingOptions& options, VideoTrack* track) {
-  std::vector<double> t, x, y;
+void EstimateTrackBallistic(const TrackingOptions& options, VideoTrack* track) {
+  std::vector<double> t;
+  std::vector<Eigen::Vector3d> r;
   for (std::size_t i = 0; i < track->points.size(); ++i) {
     if (track->points[i].det.quality != 0) continue;
     t.push_back(track->t_s[i]);
-    x.push_back(track->x_m[i]);
-    y.push_back(track->y_m[i]);
+    r.emplace_back(track->x_m[i], track->y_m[i], 0.0);
   }
   track->clean_points = static_cast<int>(t.size());
-  track->has_kinematics = t.size() >= 5;
-  track->kinematics = Kinematics();
-  if (!track->has_kinematics) return;
-  KinematicsOptions ko;
-  ko.window = options.fit_window;
-  ko.g_m_s2 = options.g_m_s2;
-  track->kinematics = EstimateKinematics(t, x, y, ko);
+  BallisticOptions bo;
+  bo.g_m_s2 = options.g_m_s2;
+  track->ballistic = EstimateBallistic(t, r, /*has_z=*/false, bo);
 }
 
 TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
@@ -282,7 +276,7 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
       vt.x_m.push_back(m.x);
       vt.y_m.push_back(m.y);
     }
-    EstimateTrackKinematics(o, &vt);
+    EstimateTrackBallistic(o, &vt);
     result.tracks.push_back(std::move(vt));
   }
   return result;

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "ballistic/ballistic.h"
 #include "tracking/background.h"
 #include "tracking/calibration.h"
 #include "tracking/detector.h"
 #include "tracking/frame_source.h"
-#include "tracking/kinematics.h"
 #include "tracking/linker.h"
 
 namespace disc {
@@ -39,8 +39,7 @@ struct TrackingOptions {
   // Linking.
   double gate_px = 4, max_step_px = 40;
   int max_gap = 8, min_length = 8;
-  // Kinematics.
-  int fit_window = 0;  // points per local fit window; 0: automatic
+  // Ballistic estimate (ballistic/ballistic.h).
   double g_m_s2 = 9.81;
 
   // Throws TrackingOptionError naming the field, value and rule
@@ -56,9 +55,10 @@ struct VideoTrack {
   std::vector<PixelTrackPoint> points;  // image pixels (OpenCV coordinates)
   std::vector<double> t_s;              // frame / fps
   std::vector<double> x_m, y_m;         // lab metres (calibration of the result)
-  int clean_points = 0;                 // points with quality 0 (the kinematics use only these)
-  bool has_kinematics = false;          // false with fewer than 5 clean points
-  Kinematics kinematics;
+  int clean_points = 0;  // points with quality 0 (the ballistic estimate uses only these)
+  // Launch state, k_D and k_M from the clean points (ballistic/ballistic.h: the same estimator
+  // discfit reports); valid = false with too few clean points, the reason in its note.
+  BallisticEstimate ballistic;
 };
 
 struct TrackingResult {
@@ -91,8 +91,7 @@ using TrackingProgress = std::function<void(long frame, long frames_done)>;
 TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& options,
                           const TrackingProgress& progress = nullptr);
 
-// Per-track kinematics from the clean points of `track` (t_s, x_m, y_m filled); the one place
-// that chooses the estimator. Sets has_kinematics and kinematics.
-void EstimateTrackKinematics(const TrackingOptions& options, VideoTrack* track);
+// The ballistic estimate of `track` from its clean points (t_s, x_m, y_m filled).
+void EstimateTrackBallistic(const TrackingOptions& options, VideoTrack* track);
 
 }  // namespace disc

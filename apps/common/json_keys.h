@@ -15,8 +15,8 @@ inline constexpr const char* kCMStderr = "c_m_se";
 // Ballistic route (thesis §3.1): k = a / V^2 along and across v.
 inline constexpr const char* kKD = "k_d_per_m";
 inline constexpr const char* kKM = "k_m_per_m";
-inline constexpr const char* kKDSpread = "k_d_half_iqr_per_m";
-inline constexpr const char* kKMSpread = "k_m_half_iqr_per_m";
+inline constexpr const char* kKDStderr = "k_d_se_per_m";
+inline constexpr const char* kKMStderr = "k_m_se_per_m";
 // Launch: speed |v0|, elevation beta0, angle of attack alpha0, azimuth phi0 of n about v, height.
 inline constexpr const char* kLaunchSpeed = "launch_speed_m_s";
 inline constexpr const char* kBeta0 = "beta0_deg";

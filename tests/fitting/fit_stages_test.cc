@@ -61,7 +61,7 @@ TEST(FitStages, BallisticStartsGiveTheLaunchStateAndCoefficientStarts) {
   EXPECT_NEAR(std::atan2(v0.y(), v0.x()) / kDegToRad, 42.0, 1.0);
   // Fitted C_D starts from the ballistic route, not from o.start; e keeps its start value.
   ASSERT_TRUE(s.ballistic.valid);
-  EXPECT_EQ(s.start.c_d, s.ballistic.c_d);
+  EXPECT_EQ(s.start.c_d, BallisticCoefficient(s.ballistic.k_d_per_m, o));
   EXPECT_NEAR(s.start.c_d, kTrueCd, 0.1);
   EXPECT_EQ(s.start.e, 0.8);
   EXPECT_EQ(s.p.c_d, s.start.c_d);

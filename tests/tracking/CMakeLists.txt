@@ -1,7 +1,6 @@
 add_executable(tracking_tests
   background_test.cc
   calibration_test.cc
-  kinematics_test.cc
   render_test.cc
   render_cli_test.cc
   disctrack_test.cc

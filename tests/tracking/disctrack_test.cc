@@ -11,10 +11,10 @@
 
 #include "apps/common/track_csv.h"
 #include "apps/render.h"
+#include "ballistic/ballistic.h"
 #include "model/params.h"
 #include "model/simulate.h"
 #include "test_util.h"
-#include "tracking/kinematics.h"
 
 namespace disc {
 namespace {
@@ -152,7 +152,6 @@ TEST(Disctrack, DragCoefficientOfARenderedFlight) {
   t.fps = fps;
   t.scale_m_per_px = 5e-4;
   t.origin_px = {16, 176};
-  t.fit_window = 60;  // four independent windows of 15 ms
   t.mass_kg = spec.model.disc.mass_kg;
   t.radius_m = 2e-3;
   t.thickness_m = 5e-4;
@@ -162,24 +161,23 @@ TEST(Disctrack, DragCoefficientOfARenderedFlight) {
   ASSERT_EQ(r.tracks, 1) << out.str();
   const auto tracks = ReadTracks(dir / "tracks");
   const auto truth = ReadTruth(dir / "seed.truth.csv", 1);
-  std::vector<double> tt, tx, ty, mt, mx, my;
+  std::vector<double> tt, mt;
+  std::vector<Eigen::Vector3d> tr_m, mr_m;
   for (const auto& row : tracks[0].rows) {
     if (row[tracks[0].Column("quality")] != 0) continue;
     const auto& tr = truth.at(std::lround(row[0]));
-    tt.push_back(tr.t_s), tx.push_back(tr.x_m), ty.push_back(tr.y_m);
-    mt.push_back(row[1]), mx.push_back(row[2]), my.push_back(row[3]);
+    tt.push_back(tr.t_s), tr_m.emplace_back(tr.x_m, tr.y_m, 0.0);
+    mt.push_back(row[1]), mr_m.emplace_back(row[2], row[3], 0.0);
   }
-  KinematicsOptions ko;
-  ko.window = 60;
-  const Kinematics k_truth = EstimateKinematics(tt, tx, ty, ko);
-  const Kinematics k_track = EstimateKinematics(mt, mx, my, ko);
-  std::cout << "k_D tracked " << k_track.k_d_per_m.value << " +- " << k_track.k_d_per_m.se
-            << ", from truth " << k_truth.k_d_per_m.value << ", model force " << k_model
-            << " (1/m); error " << 100 * (k_track.k_d_per_m.value / k_truth.k_d_per_m.value - 1)
-            << " %\n";
+  const BallisticEstimate k_truth = EstimateBallistic(tt, tr_m, false);
+  const BallisticEstimate k_track = EstimateBallistic(mt, mr_m, false);
+  ASSERT_TRUE(k_truth.valid && k_track.valid) << k_truth.note << " / " << k_track.note;
+  std::cout << "k_D tracked " << k_track.k_d_per_m << " +- " << k_track.k_d_stderr_per_m
+            << ", from truth " << k_truth.k_d_per_m << ", model force " << k_model
+            << " (1/m); error " << 100 * (k_track.k_d_per_m / k_truth.k_d_per_m - 1) << " %\n";
   EXPECT_GE(tt.size(), 230u);
-  EXPECT_NEAR(k_track.k_d_per_m.value / k_truth.k_d_per_m.value, 1.0, 0.02);
-  EXPECT_NEAR(k_truth.k_d_per_m.value / k_model, 1.0, 0.02);
+  EXPECT_NEAR(k_track.k_d_per_m / k_truth.k_d_per_m, 1.0, 0.02);
+  EXPECT_NEAR(k_truth.k_d_per_m / k_model, 1.0, 0.02);
   EXPECT_NEAR(k_track.launch_speed_m_s, 3.0, 0.03);
   // The JSON summary reports the same numbers and C_D with the edge-on area.
   const std::string js = out.str();

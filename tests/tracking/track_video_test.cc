@@ -124,10 +124,10 @@ TEST(TrackVideo, InMemoryFlightMatchesTheTruthInPixelsAndMetres) {
   EXPECT_LT(std::sqrt(px2 / n), 0.1);          // px
   EXPECT_LT(std::sqrt(m2 / n), 0.1 * kScale);  // the same in metres: calibration is exact
   // Launch state of the analytic flight: v(0) = (0.8, 0.3) m/s.
-  ASSERT_TRUE(t.has_kinematics);
+  ASSERT_TRUE(t.ballistic.valid) << t.ballistic.note;
   EXPECT_EQ(t.clean_points, static_cast<int>(t.points.size()));
-  EXPECT_NEAR(t.kinematics.launch_speed_m_s, std::hypot(0.8, 0.3), 0.02);
-  EXPECT_NEAR(t.kinematics.launch_angle_deg, std::atan2(0.3, 0.8) * 180 / std::acos(-1.0), 1.5);
+  EXPECT_NEAR(t.ballistic.launch_speed_m_s, std::hypot(0.8, 0.3), 0.02);
+  EXPECT_NEAR(t.ballistic.launch_angle_deg, std::atan2(0.3, 0.8) * 180 / std::acos(-1.0), 1.5);
 }
 
 TEST(TrackVideo, ContainerRateIsUsedWithAWarningAndOriginFromTheFirstDetection) {
