@@ -124,13 +124,6 @@ json MatrixJson(const Eigen::MatrixXd& m) {
   return a;
 }
 
-// C = 2 m k / (rho A) with the edge-on area (ballistic/ballistic.h).
-double BallisticCoefficient(double k_per_m, const FitOptions& fo) {
-  return CoefficientFromBallistic(k_per_m, fo.disc.mass_kg,
-                                  EdgeOnArea(fo.disc.radius_m, fo.disc.thickness_m),
-                                  fo.air.rho_kg_m3);
-}
-
 json BallisticJson(const BallisticEstimate& b, const FitOptions& fo) {
   json j = {{"valid", b.valid},
             {keys::kKD, b.k_d_per_m},
@@ -336,19 +329,23 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
         out << "\n";
       }
     }
+    const BallisticEstimate& b = r.ballistic;
+    const auto pm = [](double v, double se) {
+      return FormatSig(v, 4) + (se >= 0 ? " +- " + FormatSig(se, 2) : std::string());
+    };
     out << "\nballistic route (thesis §3.1, A = 2 r d = "
-        << FormatSig(2 * fo.disc.radius_m * fo.disc.thickness_m)
-        << " m^2): k_D = " << FormatSig(r.ballistic.k_d_per_m, 4) << " +- "
-        << FormatSig(r.ballistic.k_d_stderr_per_m, 2)
-        << " 1/m, k_M = " << FormatSig(r.ballistic.k_m_per_m, 4) << " +- "
-        << FormatSig(r.ballistic.k_m_stderr_per_m, 2)
-        << " 1/m -> C_D = " << FormatSig(BallisticCoefficient(r.ballistic.k_d_per_m, fo), 4)
-        << ", C_M = " << FormatSig(BallisticCoefficient(r.ballistic.k_m_per_m, fo), 4) << " ("
-        << r.ballistic.points << " points, " << r.ballistic.outliers << " outliers, rms "
-        << FormatSig(r.ballistic.rms_residual_m, 3) << " m, noise "
-        << FormatSig(r.ballistic.noise_m, 3) << " m"
-        << (r.ballistic.model_follows ? "" : ", MODEL DOES NOT FOLLOW") << "; " << r.ballistic.note
-        << ")\n";
+        << FormatSig(EdgeOnArea(fo.disc.radius_m, fo.disc.thickness_m))
+        << " m^2): k_D = " << pm(b.k_d_per_m, b.k_d_stderr_per_m)
+        << " 1/m, k_M = " << pm(b.k_m_per_m, b.k_m_stderr_per_m)
+        << " 1/m -> C_D = " << FormatSig(BallisticCoefficient(b.k_d_per_m, fo), 4)
+        << ", C_M = " << FormatSig(BallisticCoefficient(b.k_m_per_m, fo), 4) << " (" << b.points
+        << " points, " << b.outliers << " outliers";
+    if (b.noise_m > 0) {  // one track; a pool over tracks has no single residual or noise
+      out << ", rms " << FormatSig(b.rms_residual_m, 3) << " m, noise " << FormatSig(b.noise_m, 3)
+          << " m";
+    }
+    out << (b.model_follows ? "" : ", THE POINT-MASS MODEL DOES NOT FOLLOW THE TRACK")
+        << (b.note.empty() ? "" : "; " + b.note) << ")\n";
     out << "\n"
         << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
         << std::setw(5) << "dim" << std::setw(12) << "rms_m" << std::setw(12) << "max_m"

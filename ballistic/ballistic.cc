@@ -374,15 +374,20 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
   b.rms_residual_m = std::sqrt(ssr / m_obs);
   b.k_d_per_m = p[prob.KdIndex()];
   prob.Unpack(p, &b.r0, &b.v0);
-  // k_M = |w|, m = w / |w|, signed in 3-D: (m, k_M) and (-m, -k_M) are the same push, and m is
-  // taken on the side of the backspin lift axis v0 x y_hat, so that k_M > 0 lifts (as in 2-D
-  // for a flight to +x). d k_M / d w = m, for the standard error.
+  // In 3-D only the part of w across the velocity pushes (w x v): its component along v0 is
+  // barely determined (v turns little over a track) and must not count. So k_M = |w_perp| with
+  // w_perp = w - (w . u) u, u = v0 / |v0|, m = w_perp / k_M, signed: (m, k_M) and (-m, -k_M) are
+  // the same push, and m is taken on the side of the backspin lift axis v0 x y_hat, so that
+  // k_M > 0 lifts (as in 2-D for a flight to +x). d k_M / d w = m (to first order), for the
+  // standard error.
   const Eigen::Vector3d w = prob.MagnusVector(p);
   Eigen::VectorXd grad_km = Eigen::VectorXd::Zero(np);
   if (dims == 3) {
-    const double sign = w.dot(b.v0.cross(Eigen::Vector3d::UnitY())) < 0 ? -1.0 : 1.0;
-    b.k_m_per_m = sign * w.norm();
-    if (w.norm() > 0) b.magnus_axis = w / b.k_m_per_m;
+    const Eigen::Vector3d u = b.v0.norm() > 0 ? b.v0.normalized() : Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d w_perp = w - w.dot(u) * u;
+    const double sign = w_perp.dot(b.v0.cross(Eigen::Vector3d::UnitY())) < 0 ? -1.0 : 1.0;
+    b.k_m_per_m = sign * w_perp.norm();
+    if (w_perp.norm() > 0) b.magnus_axis = w_perp / b.k_m_per_m;
     grad_km.segment<3>(prob.WIndex()) = b.magnus_axis;
   } else {
     b.k_m_per_m = w.z();

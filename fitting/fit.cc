@@ -74,8 +74,6 @@ std::string LossKindName(LossKind k) {
   return "?";
 }
 
-namespace {}  // namespace
-
 void Track::Validate(std::size_t min_points) const {
   const std::string who = "track " + (name.empty() ? std::string("(unnamed)") : name);
   if (t_s.size() != r_m.size()) {
@@ -565,6 +563,12 @@ bool Converged(const ceres::Solver::Summary& s) {
 
 // ------------------------------------------------------------------------------ the stages
 
+// C = 2 m k / (rho A) with the edge-on area (ballistic/ballistic.h).
+double BallisticCoefficient(double k_per_m, const FitOptions& o) {
+  return CoefficientFromBallistic(k_per_m, o.disc.mass_kg,
+                                  EdgeOnArea(o.disc.radius_m, o.disc.thickness_m), o.air.rho_kg_m3);
+}
+
 // fitting/fit_stages.h. Inside each stage, references to the state carry the names the code had
 // as one function (res, ball, setup, p, free, ...).
 namespace fit_internal {
@@ -594,12 +598,6 @@ Eigen::MatrixXd JacobianAnalysis::PseudoInverse() const {
   for (int q = 0; q < li.size(); ++q) li[q] = null[q] ? 0.0 : 1.0 / eigenvalues[q];
   return inv_norms.asDiagonal() * eigenvectors * li.asDiagonal() * eigenvectors.transpose() *
          inv_norms.asDiagonal();
-}
-
-// C = 2 m k / (rho A) with the edge-on area (ballistic/ballistic.h).
-double BallisticCoefficient(double k_per_m, const FitOptions& o) {
-  return CoefficientFromBallistic(k_per_m, o.disc.mass_kg,
-                                  EdgeOnArea(o.disc.radius_m, o.disc.thickness_m), o.air.rho_kg_m3);
 }
 
 void PoolBallistic(const FitOptions& o, FitState* state) {

@@ -162,6 +162,10 @@ struct FitResult {
   std::string jacobian;  // "autodiff" or "central differences"
 };
 
+// C = 2 m k / (rho A) of the ballistic route (ballistic/ballistic.h) with the options' disc
+// (mass, edge-on area 2 r d) and air density.
+double BallisticCoefficient(double k_per_m, const FitOptions& options);
+
 // Runs the fit. Throws InvalidArgument for bad options or tracks, FitError when the fit cannot
 // start (every start integration fails). A fit that ran but did not converge returns
 // converged = false.

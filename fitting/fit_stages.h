@@ -62,10 +62,6 @@ struct FitState {
 // a start velocity.
 FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o);
 
-// C = 2 m k / (rho A) of the ballistic route with the options' disc and air
-// (ballistic/ballistic.h).
-double BallisticCoefficient(double k_per_m, const FitOptions& o);
-
 // Pools state->ball into state->ballistic (medians over the tracks) and sets state->start.
 void PoolBallistic(const FitOptions& o, FitState* state);
 

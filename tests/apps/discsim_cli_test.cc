@@ -112,13 +112,20 @@ const char* kGrid = " sweep -q --preset ruellia --phi 90:270:5 --beta 0:60:4 --s
 TEST(DiscsimCli, KilledSweepResumesToTheSameResult) {
   const auto dir = testing::TempDir();
   const std::string full = (dir / "full.csv").string(), part = (dir / "part.csv").string();
-  // 16,833 flights: about 2 s on one core, so a kill after 0.5 s lands mid-sweep.
+  // 16,833 flights: about 2 s on one core; the second run is killed as soon as its partial file
+  // holds 200 rows (polled, not after a fixed time: on a loaded machine a fixed delay may end
+  // before the first row or after the last), so the kill lands mid-sweep.
   const std::string kLongGrid =
       " sweep -q --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 ";
   auto r = testing::Run(kExe + kLongGrid + "-o " + full, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // Kill a second run hard part way; what it finished stays in part.csv.partial.
-  r = testing::Run("timeout -s KILL 0.5 " + kExe + kLongGrid + "-j 1 -o " + part, dir);
+  const std::string partial = part + ".partial";
+  r = testing::Run("(" + kExe + kLongGrid + "-j 1 -o " + part + " & pid=$!; n=0; " +
+                       "while kill -0 $pid 2>/dev/null && [ \"$(grep -c . '" + partial +
+                       "' 2>/dev/null || echo 0)\" -lt 200 ]; do sleep 0.02; n=$((n+1)); " +
+                       "[ $n -gt 3000 ] && break; done; kill -KILL $pid; wait $pid)",
+                   dir);
   ASSERT_TRUE(std::filesystem::exists(part + ".partial"));
   EXPECT_FALSE(std::filesystem::exists(part));
   // Without --resume the partial file is not overwritten.

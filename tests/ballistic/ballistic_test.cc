@@ -152,6 +152,19 @@ TEST(Ballistic, PositiveMagnusPushesLeftOfTheVelocityAndTheSpinSignFlipsIt) {
   EXPECT_NEAR(EstimateBallistic(d.t, d.r, false).k_m_per_m, -0.05, 1e-6);
 }
 
+// The k_M and Magnus axis the estimator reports for a flight (ballistic/ballistic.h): only the
+// part of k_M m across the launch velocity pushes, signed to the side of v0 x y_hat.
+struct PerpMagnus {
+  double k_m;
+  Eigen::Vector3d axis;
+};
+PerpMagnus ExpectedMagnus(const Flight& f) {
+  const Eigen::Vector3d u = f.v0.normalized(), m = f.axis.normalized();
+  const Eigen::Vector3d w = f.k_m * (m - m.dot(u) * u);
+  const double sign = w.dot(f.v0.cross(Eigen::Vector3d::UnitY())) < 0 ? -1.0 : 1.0;
+  return {sign * w.norm(), w / (sign * w.norm())};
+}
+
 TEST(Ballistic, RecoversCoefficientsAndMagnusAxisIn3D) {
   Flight f;
   f.planar = false;
@@ -161,9 +174,11 @@ TEST(Ballistic, RecoversCoefficientsAndMagnusAxisIn3D) {
   const Data d = Simulate(f);
   const BallisticEstimate b = EstimateBallistic(d.t, d.r, true);
   ASSERT_TRUE(b.valid) << b.note;
+  const PerpMagnus truth = ExpectedMagnus(f);  // the axis is 58 degrees from v0
+  EXPECT_NEAR(truth.k_m, f.k_m * std::sin(std::acos(f.axis.dot(f.v0.normalized()))), 1e-12);
   EXPECT_NEAR(b.k_d_per_m, f.k_d, 1e-5 * f.k_d);
-  EXPECT_NEAR(b.k_m_per_m, f.k_m, 1e-4 * f.k_m);
-  EXPECT_LT((b.magnus_axis - f.axis).norm(), 1e-4);
+  EXPECT_NEAR(b.k_m_per_m, truth.k_m, 1e-4 * truth.k_m);
+  EXPECT_LT((b.magnus_axis - truth.axis).norm(), 1e-4);
   EXPECT_NEAR(b.magnus_axis.norm(), 1.0, 1e-12);
   EXPECT_LT((b.v0 - f.v0).norm(), 1e-6);
   // (-m, -k_M) is the same push: the estimate keeps m on the side of v0 x y_hat.
@@ -172,8 +187,8 @@ TEST(Ballistic, RecoversCoefficientsAndMagnusAxisIn3D) {
   g.k_m = -f.k_m;
   const Data dg = Simulate(g);
   const BallisticEstimate bg = EstimateBallistic(dg.t, dg.r, true);
-  EXPECT_NEAR(bg.k_m_per_m, f.k_m, 1e-4 * f.k_m);
-  EXPECT_LT((bg.magnus_axis - f.axis).norm(), 1e-4);
+  EXPECT_NEAR(bg.k_m_per_m, truth.k_m, 1e-4 * truth.k_m);
+  EXPECT_LT((bg.magnus_axis - truth.axis).norm(), 1e-4);
   // A planar flight read as 3-D gives the 2-D answer (axis z, same sign).
   const Data planar = Simulate(Flight{});
   const BallisticEstimate bp = EstimateBallistic(planar.t, planar.r, true);
@@ -240,6 +255,7 @@ TEST(Ballistic, FlagsATrackThePointMassCannotFollow) {
 void CheckCoverage(const Flight& f, bool has_z, int replicas, double max_rel_se_d,
                    double max_rel_se_m) {
   const Data clean = Simulate(f);
+  const double k_m_true = has_z ? ExpectedMagnus(f).k_m : f.k_m;
   int cover_d = 0, cover_m = 0;
   double se_d = 0, se_m = 0, z_mean = 0, z2 = 0;
   for (int k = 0; k < replicas; ++k) {
@@ -249,7 +265,7 @@ void CheckCoverage(const Flight& f, bool has_z, int replicas, double max_rel_se_
     ASSERT_GT(b.k_d_stderr_per_m, 0);
     ASSERT_GT(b.k_m_stderr_per_m, 0);
     cover_d += std::abs(b.k_d_per_m - f.k_d) <= 1.96 * b.k_d_stderr_per_m;
-    cover_m += std::abs(b.k_m_per_m - f.k_m) <= 1.96 * b.k_m_stderr_per_m;
+    cover_m += std::abs(b.k_m_per_m - k_m_true) <= 1.96 * b.k_m_stderr_per_m;
     const double z = (b.k_d_per_m - f.k_d) / b.k_d_stderr_per_m;
     z_mean += z / replicas;
     z2 += z * z / replicas;
@@ -262,13 +278,13 @@ void CheckCoverage(const Flight& f, bool has_z, int replicas, double max_rel_se_
       "coverage (%s, %d replicas): k_D %.3f (mean SE %.3g, %.2f %%), k_M %.3f (mean SE "
       "%.3g, %.2f %%)\n",
       has_z ? "3-D" : "2-D", replicas, frac_d, se_d, 100 * se_d / f.k_d, frac_m, se_m,
-      100 * se_m / std::abs(f.k_m));
+      100 * se_m / std::abs(k_m_true));
   EXPECT_GE(frac_d, 0.90);
   EXPECT_LE(frac_d, 0.985);
   EXPECT_GE(frac_m, 0.90);
   EXPECT_LE(frac_m, 0.985);
   EXPECT_LT(se_d / f.k_d, max_rel_se_d);
-  EXPECT_LT(se_m / std::abs(f.k_m), max_rel_se_m);
+  EXPECT_LT(se_m / std::abs(k_m_true), max_rel_se_m);
 }
 
 TEST(Ballistic, IntervalsCoverTheTruthIn2D) {
@@ -285,9 +301,9 @@ TEST(Ballistic, IntervalsCoverTheTruthIn3D) {
   f.v0 = Eigen::Vector3d(10, 7, 2.5);
   f.axis = Eigen::Vector3d(0.3, 0.2, 1).normalized();
   f.k_m = 0.06;
-  // Measured mean SEs: k_D 0.0076 %, k_M 1.2 % (k_M of a 3-D axis tilted 58 degrees from v0
-  // carries the weakly determined tilt); bounds 1.5 times that.
-  CheckCoverage(f, true, 200, 1.2e-4, 0.018);
+  // Measured mean SEs: k_D 0.0096 %, k_M 0.04 % (k_M counts only the push across v0); bounds
+  // 1.5 times that.
+  CheckCoverage(f, true, 200, 1.5e-4, 6e-4);
 }
 
 TEST(Ballistic, BadInput) {

@@ -174,9 +174,12 @@ TEST(Fit, SpinRateFittedFromPrecession) {
 }
 
 // A sidespin-like launch (phi0 = 200°) far from the backspin default start, over a whole
-// second of flight: the default start ends in a local minimum (alpha0 39°, C_M -0.10, residuals
-// 14x the noise, measured); the multi-start finds the truth.
-TEST(Fit, MultiStartEscapesTheLocalMinimumOfAFarOrientation) {
+// second of flight. With the windowed ballistic start the default start ended in a local minimum
+// (alpha0 39°, C_M -0.10, residuals 14x the noise) and only the multi-start found the truth; from
+// the whole-track ballistic start (ballistic/ballistic.h: r0, v0 and the Magnus azimuth) the fit
+// reaches the truth even from alpha0 starts of -40°, 39° and 60° (measured), so no multi-start is
+// needed.
+TEST(Fit, FarOrientationReachesTheTruthFromTheDefaultStart) {
   FlightSpec spec = SeedSpec(10.0, 40.0, 0.1, 200.0);
   SyntheticTrackOptions so;
   so.seed = 5;
@@ -185,17 +188,21 @@ TEST(Fit, MultiStartEscapesTheLocalMinimumOfAFarOrientation) {
   so.fps = 500;
   so.noise_m = 1e-3;
   const Track t = MakeSyntheticTrack(spec, so, "sidespin");
-  const FitResult r = FitTracks({t}, SeedOptions());
-  ASSERT_TRUE(r.converged);
-  std::printf("multi-start: %s\n", r.tracks[0].start_note.c_str());
-  EXPECT_NE(r.tracks[0].start_note.find("multi-start"), std::string::npos);
-  EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
-  EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
-  EXPECT_NEAR(r.residual_sigma_m, 1e-3, 0.15e-3);
-  // A whole second at up to 40° angle of attack determines e as well.
-  ASSERT_TRUE(r.e.identifiable) << r.e.note;
-  EXPECT_NEAR(r.e.value, kTrueE, 3 * r.e.std_error);
-  EXPECT_NEAR(std::remainder(r.tracks[0].phi0_rad / kDegToRad - 200.0, 360.0), 0.0, 5.0);
+  for (double alpha0_deg : {0.0, 39.0}) {
+    FitOptions fo = SeedOptions();
+    fo.alpha0_rad = alpha0_deg * kDegToRad;
+    const FitResult r = FitTracks({t}, fo);
+    ASSERT_TRUE(r.converged);
+    std::printf("alpha0 start %g deg: start note '%s'\n", alpha0_deg,
+                r.tracks[0].start_note.c_str());
+    EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
+    EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
+    EXPECT_NEAR(r.residual_sigma_m, 1e-3, 0.15e-3);
+    // A whole second at up to 40° angle of attack determines e as well.
+    ASSERT_TRUE(r.e.identifiable) << r.e.note;
+    EXPECT_NEAR(r.e.value, kTrueE, 3 * r.e.std_error);
+    EXPECT_NEAR(std::remainder(r.tracks[0].phi0_rad / kDegToRad - 200.0, 360.0), 0.0, 5.0);
+  }
 }
 
 TEST(Fit, ThreeDTrackFitsOrientation) {
