@@ -50,8 +50,7 @@ else()
   message(WARNING "Shared measured data not found (../shared/data): real-data tests will skip")
 endif()
 
-set(DISC_VERSION ${PROJECT_VERSION})
-add_compile_definitions(DISC_VERSION="${PROJECT_VERSION}")
+# The version (with git describe) comes from core/version.h, generated at build time.
 
 add_subdirectory(core)
 add_subdirectory(ballistic)

@@ -17,6 +17,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/version.h"
 
 namespace disc {
 namespace {
@@ -280,7 +281,7 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
                   const std::vector<Track>& tracks, const FitResult& r, std::ostream& out) {
   // ---------------------------------------------------------------- summary on stdout
   if (!o.quiet) {
-    out << "discfit " << DISC_VERSION << ": " << tracks.size() << " track(s), model "
+    out << "discfit " << disc::Version() << ": " << tracks.size() << " track(s), model "
         << FormulationName(fo.formulation) << ", jacobian " << r.jacobian << ", loss "
         << LossKindName(fo.loss) << "\n";
     out << "morphology: mass " << FormatSig(fo.disc.mass_kg) << " kg, radius "
@@ -481,7 +482,7 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
                       {"ballistic_start", o.ballistic_start},
                       {"max_relative_stderr", o.max_relative_stderr}};
   extra["provenance"] = {{"tool", "discfit"},
-                         {"version", DISC_VERSION},
+                         {"version", disc::Version()},
                          {"command", o.command_line},
                          {"tracks", o.tracks},
                          {"time_utc", UtcNow()}};
@@ -492,7 +493,7 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
   for (std::size_t i = 0; i < r.tracks.size(); ++i) {
     const TrackFit& t = r.tracks[i];
     TrackTable tab;
-    tab.SetMeta("tool", std::string("discfit ") + DISC_VERSION);
+    tab.SetMeta("tool", std::string("discfit ") + disc::Version());
     tab.SetMeta("source", t.name);
     tab.SetMeta("model", FormulationName(fo.formulation));
     tab.SetMeta(keys::kCD, FormatDouble(r.c_d.value));

@@ -12,6 +12,7 @@
 #include "apps/sim_plots.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/version.h"
 
 namespace disc {
 
@@ -235,7 +236,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     TrackTable t = TrajectoryTable(r);
     t.metadata = {{"format", "discflight-track 1"},
                   {"tool", "discsim fly"},
-                  {"version", DISC_VERSION},
+                  {"version", disc::Version()},
                   {"command", o.command_line},
                   {"frame", "lab: x downrange (azimuth 0), y up, z lateral; origin below launch"}};
     for (const auto& kv : params) t.metadata.push_back(kv);
@@ -276,7 +277,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     j["rhs_evals"] = r.rhs_evals;
     if (want_traj) j["trajectory_csv"] = o.trajectory_csv;
     j["parameters"] = SetupJson(o.setup, spec, io);
-    j["version"] = DISC_VERSION;
+    j["version"] = disc::Version();
     out << j.dump(2) << "\n";
   } else {
     out << std::fixed;

@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/format.h"
 #include "core/units.h"
+#include "core/version.h"
 #include "tracking/frame_source.h"
 #include "tracking/track_video.h"
 
@@ -341,7 +342,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   const double area_m2 = EdgeOnArea(o.radius_m, o.thickness_m);
   nlohmann::json js;
   js["tool"] = "disctrack";
-  js["version"] = DISC_VERSION;
+  js["version"] = disc::Version();
   js["source"] = o.input;
   js["frames"] = frames;
   js["fps"] = fps;
@@ -384,7 +385,7 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
     tt.metadata = {
         {"format", "discflight-track 1"},
         {"tool", "disctrack"},
-        {"version", DISC_VERSION},
+        {"version", disc::Version()},
         {"command", o.command_line},
         {"source", o.input},
         {"track", std::to_string(t.id)},

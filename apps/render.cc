@@ -15,6 +15,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/version.h"
 #include "tracking/synthetic_camera.h"
 
 namespace disc {
@@ -231,7 +232,7 @@ RenderSummary RunRender(const RenderOptions& o) {
   truth.metadata = {
       {"format", "discflight-render-truth 1"},
       {"tool", "discsim render"},
-      {"version", DISC_VERSION},
+      {"version", disc::Version()},
       {"output", o.output},
       {"fps", FormatDouble(o.fps)},
       {"container_fps", FormatDouble(stored_fps)},

@@ -23,6 +23,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/version.h"
 
 namespace disc {
 namespace {
@@ -315,7 +316,7 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   identity.emplace_back("shard", std::to_string(shard_k) + "/" + std::to_string(shard_n));
   Meta meta = {{"format", "discflight-sweep 1"},
                {"tool", "discsim sweep"},
-               {"version", DISC_VERSION},
+               {"version", disc::Version()},
                {"command", o.command_line}};
   for (const auto& kv : identity) meta.push_back(kv);
 

@@ -6,6 +6,7 @@
 
 #include "apps/cli/option_message.h"
 #include "core/format.h"
+#include "core/version.h"
 
 namespace disc::cli {
 namespace {
@@ -113,7 +114,7 @@ void ReplaceOption(std::string* s, const std::string& from, const std::string& t
 
 }  // namespace
 
-void AddVersionFlag(CLI::App& app) { app.set_version_flag("--version", DISC_VERSION); }
+void AddVersionFlag(CLI::App& app) { app.set_version_flag("--version", disc::Version()); }
 
 CLI::Option* AddConfigOption(CLI::App* app, std::string* path) {
   return app->add_option("--config", *path,

@@ -18,7 +18,7 @@
 
 namespace disc::cli {
 
-// --version: prints DISC_VERSION, the version the build defines.
+// --version: prints disc::Version() (core/version.h): the project version and git describe.
 void AddVersionFlag(CLI::App& app);
 // --config FILE.toml (applied by ApplyConfigFile after parsing).
 CLI::Option* AddConfigOption(CLI::App* app, std::string* path);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 
+#include "core/version.h"
 #include "test_util.h"
 
 namespace disc {
@@ -35,7 +36,7 @@ TEST(CliVocabulary, EveryToolPrintsTheBuildVersion) {
   for (const std::string& exe : Exes()) {
     const auto r = testing::Run(exe + " --version", dir);
     EXPECT_EQ(r.exit_code, 0) << exe << ": " << r.err;
-    EXPECT_TRUE(Has(r.out, DISC_VERSION)) << exe << ": " << r.out;
+    EXPECT_TRUE(Has(r.out, disc::Version())) << exe << ": " << r.out;
   }
 }
 
