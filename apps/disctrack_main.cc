@@ -1,4 +1,6 @@
 // disctrack: track seeds in high-speed video (issue 5). Parses options and calls RunDisctrack.
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <iostream>
@@ -15,16 +17,25 @@ int main(int argc, char** argv) {
   CLI::App app{
       "disctrack: find every seed in a high-speed video, write one track CSV per seed "
       "(OUT/track_NNN.csv),\n"
-      "a QA picture (OUT/qa.png) and a summary with launch speed and angle, k_D and k_M (thesis "
-      "3.1).\n"
+      "a QA picture (OUT/qa.png), OUT/summary.csv and a summary with launch speed and angle, k_D "
+      "and k_M (thesis 3.1).\n"
+      "Several videos (or a folder of videos): one folder per video, OUT/NAME/track_NNN.csv, and "
+      "one OUT/summary.csv.\n"
+      "Without --scale or --calib-points (or --calibration FILE) the tracks are in pixels only.\n"
       "Example: disctrack flight.mkv --fps 2000 --scale 6e-4 --origin 40 600 -o tracks --mass "
-      "1.7e-6 --radius 0.00125 --thickness 0.00046 --json"};
+      "1.7e-6 --radius 0.00125 --thickness 0.00046 --spin-hz 1000 --json\n"
+      "Batch (one camera setup): disctrack videos/ --calibration camera.toml -o tracks"};
   disc::cli::AddVersionFlag(app);
   std::string config;
   disc::cli::AddConfigOption(&app, &config);
-  app.add_option("input", o.input,
-                 "Video (AVI, MOV, MP4, MKV, .cine), image folder, or pattern like f_%05d.png")
+  app.add_option("input", o.inputs,
+                 "Video (AVI, MOV, MP4, MKV, .cine), image folder, or pattern like f_%05d.png; "
+                 "several, or a folder of videos, for a batch")
       ->required();
+  std::string calibration;
+  app.add_option("--calibration", calibration,
+                 "TOML file of a camera setup with keys scale, calib-points, calib-distance, "
+                 "origin, rotation-deg, fps (as the options; the command line wins)");
   disc::cli::AddOutOption(&app, &o.out_dir, "Output folder for track_NNN.csv and qa.png");
   app.add_option("--fps", o.fps,
                  "Camera frame rate (frames/s); default: the container's, with a warning");
@@ -93,6 +104,10 @@ int main(int argc, char** argv) {
                          "; with --radius and --thickness gives C_D, C_M (0: not known)");
   disc::cli::AddQuantity(&app, "radius", &o.radius_m, "; C uses the edge-on area 2 r d");
   disc::cli::AddQuantity(&app, "thickness", &o.thickness_m);
+  disc::cli::AddQuantity(&app, "spin-hz", &o.spin_hz,
+                         "; written into every track file for discfit (not given: not written)");
+  bool quiet = false;
+  app.add_flag("-q,--quiet", quiet, "No progress line on stderr");
   app.add_flag("--json", o.json, "Print one JSON object instead of the text summary");
   app.add_option("--qa-video", o.qa_video,
                  "Also write an annotated video (FFV1 .mkv/.avi) of every frame");
@@ -100,7 +115,17 @@ int main(int argc, char** argv) {
   app.add_flag("--no-qa", no_qa, "Do not write OUT/qa.png");
 
   return disc::cli::GuardedMain("disctrack", app, argc, argv, [&]() -> int {
+    if (!calibration.empty()) {
+      disc::cli::ApplyConfigFile(
+          &app, calibration, "--calibration",
+          {"scale", "calib-points", "calib-distance", "origin", "rotation-deg", "fps"});
+    }
     if (!config.empty()) disc::cli::ApplyConfigFile(&app, config);
+    // 0 is "not given" inside; given as 0 it is a bad value, not a request for pixels.
+    if (scale->count() > 0 && o.scale_m_per_px == 0) {
+      throw disc::InvalidArgument("--scale = 0: must be a finite number of metres per pixel > 0");
+    }
+    o.progress = quiet ? 0 : (isatty(STDERR_FILENO) ? 2 : 1);
     o.qa = !no_qa;
     o.raw_fast_path = !no_fast_raw;
     o.command_line = disc::cli::JoinArgs(argc, argv);
@@ -108,7 +133,12 @@ int main(int argc, char** argv) {
       std::cerr << "disctrack: warning: --fit-window is ignored: k_D and k_M come from a "
                    "whole-track fit (ballistic/ballistic.h)\n";
     }
-    disc::RunDisctrack(o, std::cout, std::cerr);
+    const disc::DisctrackResult r = disc::RunDisctrack(o, std::cout, std::cerr);
+    if (r.failed > 0) {
+      std::cerr << "disctrack: error: " << r.failed << " of " << r.videos
+                << " videos failed (rows marked failed in " << r.summary_csv << ")\n";
+      return 1;
+    }
     return 0;
   });
 }

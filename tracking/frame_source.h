@@ -17,6 +17,7 @@ struct FrameSourceInfo {
   int depth = CV_8U;         // CV_8U or CV_16U
   int channels = 1;          // 1 or 3 (FFmpeg delivers BGR even for grey video)
   double container_fps = 0;  // rate stored in the container; 0 when there is none
+  long frame_count = -1;     // frames in the source as its container states them; -1 unknown
   bool grey_bgr = false;     // 3 channels that are equal in frame 0 (grey video decoded as BGR)
   bool raw_packets = false;  // frames are the container's packets (uncompressed 8-bit grey)
   std::string codec;         // FourCC text reported by FFmpeg ("" for image sequences)

@@ -75,10 +75,6 @@ void TrackingOptions::Validate() const {
     Bad("scale_m_per_px", FormatDouble(scale_m_per_px),
         "give either scale_m_per_px or calib_points_px with calib_distance_m, not both");
   }
-  if (!has_scale && !has_points) {
-    Bad("scale_m_per_px", "0",
-        "a calibration is required: scale_m_per_px, or calib_points_px with calib_distance_m");
-  }
   if (has_scale && !(std::isfinite(scale_m_per_px) && scale_m_per_px > 0)) {
     Bad("scale_m_per_px", FormatDouble(scale_m_per_px),
         "must be a finite number of metres per pixel > 0");
@@ -173,7 +169,10 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
 
   // Calibration (the origin may wait for the first detection).
   Calibration& cal = result.calibration;
-  if (o.scale_m_per_px != 0) {
+  result.calibrated = o.Calibrated();
+  if (!result.calibrated) {
+    cal.scale_m_per_px = 0;  // pixels only: no metres, no ballistic estimate
+  } else if (o.scale_m_per_px != 0) {
     cal.scale_m_per_px = o.scale_m_per_px;
   } else {
     cal.scale_m_per_px =
@@ -264,19 +263,26 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     cal.origin_px = {tracks[0].points[0].det.x_px, tracks[0].points[0].det.y_px};
     result.origin_from_detection = true;
   }
-  cal.Validate();
+  if (result.calibrated) cal.Validate();
 
   for (PixelTrack& t : tracks) {
     VideoTrack vt;
     vt.id = t.id;
     vt.points = std::move(t.points);
     for (const PixelTrackPoint& p : vt.points) {
-      const cv::Point2d m = cal.ToMetres({p.det.x_px, p.det.y_px});
       vt.t_s.push_back(static_cast<double>(p.frame) / fps);
+      if (!result.calibrated) continue;
+      const cv::Point2d m = cal.ToMetres({p.det.x_px, p.det.y_px});
       vt.x_m.push_back(m.x);
       vt.y_m.push_back(m.y);
     }
-    EstimateTrackBallistic(o, &vt);
+    if (result.calibrated) {
+      EstimateTrackBallistic(o, &vt);
+    } else {
+      for (const PixelTrackPoint& p : vt.points) vt.clean_points += p.det.quality == 0;
+      vt.ballistic.valid = false;
+      vt.ballistic.note = "uncalibrated: launch speed, k_D and k_M need metres";
+    }
     result.tracks.push_back(std::move(vt));
   }
   return result;

@@ -21,6 +21,7 @@ namespace disc {
 struct TrackingOptions {
   double fps = 0;  // camera rate (frames/s); 0: the container's (a warning says so)
   // Calibration: scale_m_per_px, or two image points (x1 y1 x2 y2) and the distance between them.
+  // Neither: the video is tracked in pixels only (TrackingResult.calibrated = false).
   double scale_m_per_px = 0;
   std::vector<double> calib_points_px;
   double calib_distance_m = 0;
@@ -42,6 +43,7 @@ struct TrackingOptions {
   // Ballistic estimate (ballistic/ballistic.h).
   double g_m_s2 = 9.81;
 
+  bool Calibrated() const { return scale_m_per_px != 0 || !calib_points_px.empty(); }
   // Throws TrackingOptionError naming the field, value and rule
   // ("TrackingOptions.gate_px = 0: must be > 0 pixels"), or the calibration's own message.
   void Validate() const;
@@ -54,8 +56,8 @@ struct VideoTrack {
   int id = 0;                           // 1-based, in order of the first frame
   std::vector<PixelTrackPoint> points;  // image pixels (OpenCV coordinates)
   std::vector<double> t_s;              // frame / fps
-  std::vector<double> x_m, y_m;         // lab metres (calibration of the result)
-  int clean_points = 0;  // points with quality 0 (the ballistic estimate uses only these)
+  std::vector<double> x_m, y_m;  // lab metres (calibration of the result); empty uncalibrated
+  int clean_points = 0;          // points with quality 0 (the ballistic estimate uses only these)
   // Launch state, k_D and k_M from the clean points (ballistic/ballistic.h: the same estimator
   // discfit reports); valid = false with too few clean points, the reason in its note.
   BallisticEstimate ballistic;
@@ -67,6 +69,8 @@ struct TrackingResult {
   double fps = 0;
   FpsSource fps_source = FpsSource::kOptions;
   double container_fps = 0;  // the source's stored rate (0: none)
+  bool calibrated = true;    // false: no calibration given, tracks in pixels only (x_m, y_m empty,
+                             // ballistic.valid = false), calibration.scale_m_per_px = 0
   Calibration calibration;   // origin: options.origin_px, else the first detection of track 1
   bool origin_from_detection = false;
   cv::Rect roi;

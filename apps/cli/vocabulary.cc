@@ -1,5 +1,6 @@
 #include "apps/cli/vocabulary.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <thread>
@@ -170,24 +171,35 @@ void AddQuantities(CLI::App* app, const std::vector<std::string>& keys, Quantity
 }
 
 void ApplyConfigFile(CLI::App* app, const std::string& path) {
+  ApplyConfigFile(app, path, "--config", {});
+}
+
+void ApplyConfigFile(CLI::App* app, const std::string& path, const std::string& option,
+                     const std::vector<std::string>& keys) {
   std::ifstream in(path);
-  if (!in) throw InvalidArgument("--config " + path + ": cannot open the file");
+  if (!in) throw InvalidArgument(option + " " + path + ": cannot open the file");
   std::vector<CLI::ConfigItem> items;
   try {
     items = CLI::ConfigTOML().from_config(in);
   } catch (const CLI::Error& e) {
-    throw InvalidArgument("--config " + path + ": not a valid TOML file: " + e.what());
+    throw InvalidArgument(option + " " + path + ": not a valid TOML file: " + e.what());
   }
   for (const CLI::ConfigItem& item : items) {
     if (item.name == "++" || item.name == "--") continue;  // section markers
     if (!item.parents.empty()) {
-      throw InvalidArgument("--config " + path + ": sections are not supported: key '" +
+      throw InvalidArgument(option + " " + path + ": sections are not supported: key '" +
                             item.fullname() + "'");
+    }
+    if (!keys.empty() && std::find(keys.begin(), keys.end(), item.name) == keys.end()) {
+      std::string list;
+      for (const std::string& k : keys) list += (list.empty() ? "" : ", ") + k;
+      throw InvalidArgument(option + " " + path + ": unknown key '" + item.name +
+                            "' (the keys are " + list + ")");
     }
     CLI::Option* opt = app->get_option_no_throw("--" + item.name);
     if (opt == nullptr || item.name == "config" || item.name == "help" || item.name == "version") {
       const std::string of = app->get_parent() ? " of " + app->get_name() : "";
-      throw InvalidArgument("--config " + path + ": unknown key '" + item.name +
+      throw InvalidArgument(option + " " + path + ": unknown key '" + item.name +
                             "' (keys are the long option names" + of + ")");
     }
     if (opt->count() > 0) continue;  // the command line wins
@@ -199,7 +211,7 @@ void ApplyConfigFile(CLI::App* app, const std::string& path) {
       }
       opt->run_callback();
     } catch (const CLI::Error& e) {
-      throw InvalidArgument("--config " + path + ": key '" + item.name + "': " + e.what());
+      throw InvalidArgument(option + " " + path + ": key '" + item.name + "': " + e.what());
     }
   }
 }

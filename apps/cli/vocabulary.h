@@ -54,6 +54,10 @@ void AddQuantities(CLI::App* app, const std::vector<std::string>& keys, Quantity
 // usage error (InvalidArgument naming the file and the key). CLI11 2.1 does not process config
 // files of subcommands itself, hence this one implementation for every tool and subcommand.
 void ApplyConfigFile(CLI::App* app, const std::string& path);
+// The same for a file restricted to some keys (e.g. disctrack --calibration FILE: the camera
+// setup): `option` names the file's option in messages; a key outside `keys` is a usage error.
+void ApplyConfigFile(CLI::App* app, const std::string& path, const std::string& option,
+                     const std::vector<std::string>& keys);
 
 // The command line as one string, for provenance in output files.
 std::string JoinArgs(int argc, char** argv);

@@ -18,11 +18,11 @@ std::string Trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-std::vector<std::string> SplitComma(const std::string& line) {
+std::vector<std::string> Split(const std::string& line, char sep) {
   std::vector<std::string> out;
   std::string cur;
   for (char c : line) {
-    if (c == ',') {
+    if (c == sep) {
       out.push_back(Trim(cur));
       cur.clear();
     } else {
@@ -83,6 +83,43 @@ TrackTable ReadTrackCsv(std::istream& in, const std::string& name) {
   std::string line;
   long ln = 0;
   bool have_header = false;
+  char sep = ',';
+  // OSP Tracker's data export starts with a line holding only the track's name ("mass A"): a
+  // first line without a separator that is not a number, followed by a line with separators.
+  std::string pending_name;
+  long pending_line = 0;
+  const auto set_header = [&](const std::string& s, long at) {
+    sep = s.find('\t') != std::string::npos ? '\t' : ',';
+    t.columns = Split(s, sep);
+    for (std::size_t i = 0; i < t.columns.size(); ++i) {
+      if (t.columns[i].empty()) throw InputError(name, at, "empty column name in header");
+      for (std::size_t j = 0; j < i; ++j) {
+        if (t.columns[i] == t.columns[j]) {
+          throw InputError(name, at, "duplicate column " + t.columns[i]);
+        }
+      }
+    }
+    have_header = true;
+  };
+  const auto add_row = [&](const std::string& s, long at) {
+    const std::vector<std::string> f = Split(s, sep);
+    if (f.size() != t.columns.size()) {
+      throw InputError(name, at,
+                       "expected " + std::to_string(t.columns.size()) + " fields, got " +
+                           std::to_string(f.size()) +
+                           (sep == '\t' ? " (tab-separated)" : " (comma-separated)"));
+    }
+    std::vector<double> row(f.size());
+    for (std::size_t j = 0; j < f.size(); ++j) {
+      if (!ParseFiniteDouble(f[j], &row[j])) {
+        throw InputError(
+            name, at,
+            "column " + t.columns[j] + ": expected a finite number, got \"" + f[j] + "\"");
+      }
+    }
+    t.rows.push_back(std::move(row));
+    t.row_lines.push_back(at);
+  };
   while (std::getline(in, line)) {
     ++ln;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -99,37 +136,29 @@ TrackTable ReadTrackCsv(std::istream& in, const std::string& name) {
       }
       continue;
     }
-    if (!have_header) {
-      t.columns = SplitComma(s);
-      for (std::size_t i = 0; i < t.columns.size(); ++i) {
-        if (t.columns[i].empty()) throw InputError(name, ln, "empty column name in header");
-        for (std::size_t j = 0; j < i; ++j) {
-          if (t.columns[i] == t.columns[j]) {
-            throw InputError(name, ln, "duplicate column " + t.columns[i]);
-          }
-        }
+    const bool separated = s.find_first_of(",\t") != std::string::npos;
+    if (!have_header && pending_name.empty()) {
+      double v = 0;
+      if (!separated && !ParseFiniteDouble(s, &v) && t.rows.empty()) {
+        pending_name = s;  // a name line, or the header of a one-column table
+        pending_line = ln;
+        continue;
       }
-      have_header = true;
+      set_header(s, ln);
       continue;
     }
-    const std::vector<std::string> f = SplitComma(s);
-    if (f.size() != t.columns.size()) {
-      throw InputError(name, ln,
-                       "expected " + std::to_string(t.columns.size()) + " fields, got " +
-                           std::to_string(f.size()));
-    }
-    std::vector<double> row(f.size());
-    for (std::size_t j = 0; j < f.size(); ++j) {
-      if (!ParseFiniteDouble(f[j], &row[j])) {
-        throw InputError(
-            name, ln,
-            "column " + t.columns[j] + ": expected a finite number, got \"" + f[j] + "\"");
+    if (!have_header) {  // the line after a candidate name line
+      if (separated) {
+        t.SetMeta("track_name", pending_name);
+        set_header(s, ln);
+        continue;
       }
+      set_header(pending_name, pending_line);  // one column: the first line was its header
     }
-    t.rows.push_back(std::move(row));
-    t.row_lines.push_back(ln);
+    add_row(s, ln);
   }
   if (in.bad()) throw InputError(name, ln, "read error");
+  if (!have_header && !pending_name.empty()) set_header(pending_name, pending_line);
   if (!have_header) throw InputError(name, 0, "no header row (file empty?)");
   return t;
 }

@@ -6,6 +6,11 @@
 //   0,0.0,1.0,...         one row per sample, all numeric, finite
 //
 // Readers are locale-independent, consume every token fully and report path:line.
+//
+// The reader also takes OSP Tracker's data exports (File > Export > Data): a first line with the
+// track's name only (kept as metadata `track_name`), then a header such as `t x y` and the rows,
+// separated by tabs or commas (the header's separator: a tab if it holds one, else a comma).
+// Units are the user's to state (discfit --units cm).
 #pragma once
 
 #include <iosfwd>

@@ -62,6 +62,39 @@ TEST(TrackCsv, ReadsTheRealSeedTrack) {
   EXPECT_EQ(t.columns.size(), 3u);
 }
 
+// OSP Tracker's data export: a name line, then a tab- or comma-separated table (issue 9, part 7).
+TEST(TrackCsv, ReadsTrackerExportsWithANameLineAndTabsOrCommas) {
+  for (const char* text : {"mass A\nt\tx\ty\n0.0000\t0.000\t0.000\n0.0015\t-0.397\t-0.178\n",
+                           "mass A\r\nt,x,y\r\n0.0000,0.000,0.000\r\n0.0015,-0.397,-0.178\r\n"}) {
+    std::istringstream in(text);
+    const TrackTable t = ReadTrackCsv(in, "export.txt");
+    EXPECT_EQ(t.Meta("track_name"), "mass A");
+    EXPECT_EQ(t.columns, (std::vector<std::string>{"t", "x", "y"}));
+    ASSERT_EQ(t.rows.size(), 2u);
+    EXPECT_EQ(t.rows[1][1], -0.397);
+    EXPECT_EQ(t.row_lines[1], 4);
+  }
+  // A one-column table is still a header and rows, not a name line.
+  std::istringstream one("t_s\n0\n0.5\n");
+  const TrackTable u = ReadTrackCsv(one, "one.csv");
+  EXPECT_EQ(u.columns, std::vector<std::string>{"t_s"});
+  EXPECT_EQ(u.rows.size(), 2u);
+  EXPECT_EQ(u.Meta("track_name"), "");
+  // A row with the wrong separator count names the separator it expected.
+  ExpectError("mass A\nt\tx\ty\n0\t1\t2\n0.1,1,2\n", "f.csv:4: expected 3 fields, got 1 (tab");
+}
+
+TEST(TrackCsv, ReadsTheRealTrackerExport) {
+  if (std::string(DISC_SHARED_DATA_DIR).empty()) GTEST_SKIP() << "shared data not found";
+  const TrackTable t =
+      ReadTrackCsv(std::string(DISC_SHARED_DATA_DIR) + "/tracker_export_example.txt");
+  EXPECT_EQ(t.Meta("track_name"), "mass A");
+  EXPECT_EQ(t.columns, (std::vector<std::string>{"t", "x", "y"}));
+  EXPECT_EQ(t.rows.size(), 119u);  // 121 lines: the name line, the header
+  EXPECT_EQ(t.rows[1][0], 0.0015);
+  EXPECT_EQ(t.rows[1][1], -0.397);
+}
+
 TEST(TrackCsv, LocaleIndependentNumbers) {
   double v;
   EXPECT_TRUE(ParseFiniteDouble("1.5e-3", &v));

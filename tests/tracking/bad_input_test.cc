@@ -93,7 +93,6 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
       {"no seed", "--fps 2000 --scale 2e-4", dir / "empty_scene.mkv", 1, "no seed found"},
       {"negative scale", "--fps 2000 --scale -1", good, 2, "--scale = -1"},
       {"zero scale", "--fps 2000 --scale 0", good, 2, "--scale"},
-      {"no calibration", "--fps 2000", good, 2, "a calibration is required"},
       {"coincident points", "--fps 2000 --calib-points 10 10 10 10 --calib-distance 0.01", good, 2,
        "at least 1 pixel apart"},
       {"negative distance", "--fps 2000 --calib-points 0 0 100 0 --calib-distance -2", good, 2,

@@ -2,16 +2,23 @@
 #include "apps/disctrack.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
 #include <set>
 #include <sstream>
 
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "apps/render.h"
 #include "ballistic/ballistic.h"
+#include "core/error.h"
+#include "core/format.h"
 #include "model/params.h"
 #include "model/simulate.h"
 #include "test_util.h"
@@ -473,6 +480,261 @@ TEST(Disctrack, SeedsLaunchedTogetherSplit) {
     }
     EXPECT_LT(worst, 0.3) << k;
   }
+}
+
+// ---- Issue 9: bare runs, calibration files, batches, metadata for discfit, loud warnings ----
+
+struct ExeResult {
+  int code = -1;
+  std::string out, err;
+};
+
+ExeResult RunDisctrackExe(const TempDir& dir, const std::string& args) {
+  const std::string o = dir / "stdout.txt", e = dir / "stderr.txt";
+  const int status =
+      std::system((std::string(DISCTRACK_EXE) + " " + args + " > " + o + " 2> " + e).c_str());
+  ExeResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const auto slurp = [](const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  r.out = slurp(o);
+  r.err = slurp(e);
+  return r;
+}
+
+// Rows of summary.csv (after the # lines and the header), split at commas outside quotes.
+std::vector<std::vector<std::string>> SummaryRows(const std::string& path,
+                                                  std::vector<std::string>* header) {
+  std::ifstream in(path);
+  std::string line;
+  std::vector<std::vector<std::string>> rows;
+  bool have_header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f(1);
+    bool quoted = false;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (c == '"') {
+        if (quoted && i + 1 < line.size() && line[i + 1] == '"') {
+          f.back() += '"';
+          ++i;
+        } else {
+          quoted = !quoted;
+        }
+      } else if (c == ',' && !quoted) {
+        f.emplace_back();
+      } else {
+        f.back() += c;
+      }
+    }
+    if (!have_header) {
+      *header = f;
+      have_header = true;
+    } else {
+      rows.push_back(f);
+    }
+  }
+  return rows;
+}
+
+std::string Cell(const std::vector<std::string>& header, const std::vector<std::string>& row,
+                 const std::string& col) {
+  for (std::size_t j = 0; j < header.size(); ++j) {
+    if (header[j] == col) return j < row.size() ? row[j] : "(short row)";
+  }
+  return "(no column " + col + ")";
+}
+
+// A small fast flight (128x64 px, 60 frames at 2000 frames/s), stored with `container_fps`.
+void RenderSmallFlight(const TempDir& dir, const std::string& output, double vx,
+                       double container_fps = 0) {
+  const std::string traj = output + ".traj.csv";
+  WriteTrajectory(traj, -0.001, 0.031, 0.0005, [vx](double t, double* x, double* y) {
+    *x = 0.002 + vx * t;
+    *y = 0.008 + 0.2 * t - 4.9 * t * t;
+  });
+  RenderOptions o;
+  o.trajectories = {traj};
+  o.output = output;
+  o.width = 128, o.height = 64;
+  o.scale_m_per_px = 2e-4;
+  o.origin_px = {4, 56};
+  o.fps = 2000;
+  o.container_fps = container_fps;
+  o.frames = 60;
+  o.radius_m = 6e-4;
+  o.noise_sigma = 0.01;
+  RunRender(o);
+  (void)dir;
+}
+
+TEST(DisctrackIssue9, BareVideoTracksInPixelsAndSaysWhatMetresNeed) {
+  TempDir dir;
+  RenderSmallFlight(dir, dir / "v.mkv", 0.6);
+  const ExeResult r = RunDisctrackExe(dir, "'" + (dir / "v.mkv") + "' -o '" + (dir / "out") + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Said in the summary itself, not only on stderr.
+  EXPECT_NE(r.out.find("uncalibrated"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("k_D and k_M need --scale"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--calib-points"), std::string::npos) << r.out;
+  const TrackTable t = ReadTrackCsv(dir / "out/track_001.csv");
+  EXPECT_TRUE(t.HasColumn("x_px") && t.HasColumn("y_px") && t.HasColumn("t_s"));
+  EXPECT_FALSE(t.HasColumn("x_m")) << "pixel tracks must not carry metre columns";
+  EXPECT_EQ(t.Meta("calibration"), "none (pixels only)");
+  EXPECT_NE(t.Meta("units").find("pixels"), std::string::npos);
+  EXPECT_GE(t.rows.size(), 50u);
+  std::vector<std::string> h;
+  const auto rows = SummaryRows(dir / "out/summary.csv", &h);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_NE(Cell(h, rows[0], "flags").find("uncalibrated"), std::string::npos);
+  EXPECT_EQ(Cell(h, rows[0], keys::kKD), "");
+}
+
+TEST(DisctrackIssue9, CalibrationFileActsAsTheOptionsAndRejectsUnknownKeys) {
+  TempDir dir;
+  RenderSmallFlight(dir, dir / "v.mkv", 0.6);
+  {
+    std::ofstream f(dir / "camera.toml");
+    f << "# camera A, lens 2\nscale = 2e-4\norigin = [4, 56]\nrotation-deg = 0\nfps = 2000\n";
+  }
+  const ExeResult r =
+      RunDisctrackExe(dir, "'" + (dir / "v.mkv") + "' -q --calibration '" + (dir / "camera.toml") +
+                               "' -o '" + (dir / "out") + "' --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const TrackTable t = ReadTrackCsv(dir / "out/track_001.csv");
+  EXPECT_EQ(std::stod(t.Meta("scale_m_per_px")), 2e-4);
+  EXPECT_EQ(t.Meta("fps"), "2000");
+  EXPECT_EQ(t.Meta("fps_source"), "--fps");
+  EXPECT_EQ(t.Meta("origin_px"), "4 56");
+  EXPECT_TRUE(t.HasColumn("x_m"));
+  const nlohmann::json js = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(js["tracks"][0][keys::kLaunchSpeed].get<double>(), std::hypot(0.6, 0.2), 0.02);
+  // -q: no progress line; the rate came from the file, so no frame-rate warning.
+  EXPECT_EQ(r.err.find("video 1 of 1"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("frame rate"), std::string::npos) << r.err;
+  // An unknown key is a usage error naming it; nothing is written.
+  {
+    std::ofstream f(dir / "bad.toml");
+    f << "scale = 2e-4\nfocal-length = 35\n";
+  }
+  const ExeResult bad =
+      RunDisctrackExe(dir, "'" + (dir / "v.mkv") + "' --calibration '" + (dir / "bad.toml") +
+                               "' -o '" + (dir / "out_bad") + "'");
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("unknown key 'focal-length'"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out_bad"));
+}
+
+TEST(DisctrackIssue9, BatchGivesAFolderPerVideoAndOneSummaryWithMorphologyForDiscfit) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "videos");
+  const double vx[] = {0.4, 0.6, 0.8};
+  const char* names[] = {"seed_a", "seed_b", "seed_c"};
+  for (int i = 0; i < 3; ++i) {
+    RenderSmallFlight(dir, dir / (std::string("videos/") + names[i] + ".mkv"), vx[i]);
+  }
+  DisctrackOptions o;
+  o.inputs = {dir / "videos"};  // a folder of videos
+  o.out_dir = dir / "tracks";
+  o.fps = 2000;
+  o.scale_m_per_px = 2e-4;
+  o.origin_px = {4, 56};
+  o.mass_kg = 1.7e-6, o.radius_m = 1.25e-3, o.thickness_m = 4.6e-4;
+  o.spin_hz = 1000;
+  o.json = true;
+  o.progress = 1;
+  o.command_line = "disctrack videos/";
+  std::ostringstream out, err;
+  const DisctrackResult r = RunDisctrack(o, out, err);
+  EXPECT_TRUE(r.batch);
+  EXPECT_EQ(r.videos, 3);
+  EXPECT_EQ(r.failed, 0);
+  EXPECT_EQ(r.tracks, 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NE(err.str().find("video " + std::to_string(i + 1) + " of 3 (" + names[i] + ".mkv)"),
+              std::string::npos)
+        << err.str();
+    const std::string folder = dir / (std::string("tracks/") + names[i]);
+    const TrackTable t = ReadTrackCsv(folder + "/track_001.csv");
+    EXPECT_TRUE(std::filesystem::exists(folder + "/qa.png"));
+    EXPECT_FALSE(std::filesystem::exists(folder + "/track_002.csv"));
+    // Morphology and spin reach discfit through the metadata, under the JSON key names.
+    EXPECT_EQ(t.Meta(keys::kMass), "1.7e-06");
+    EXPECT_EQ(t.Meta(keys::kRadius), "0.00125");
+    EXPECT_EQ(t.Meta(keys::kThickness), "0.00046");
+    EXPECT_EQ(t.Meta(keys::kSpin), "1000");
+  }
+  EXPECT_NE(err.str().find("frames/s"), std::string::npos);
+  std::vector<std::string> h;
+  const auto rows = SummaryRows(dir / "tracks/summary.csv", &h);
+  EXPECT_EQ(h, SummaryCsvColumns());
+  ASSERT_EQ(rows.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NE(Cell(h, rows[i], "source").find(names[i]), std::string::npos);
+    EXPECT_EQ(Cell(h, rows[i], "track"), "1");
+    EXPECT_GE(std::stoi(Cell(h, rows[i], "points")), 50);
+    EXPECT_NEAR(std::stod(Cell(h, rows[i], keys::kLaunchSpeed)), std::hypot(vx[i], 0.2), 0.02);
+    EXPECT_NEAR(std::stod(Cell(h, rows[i], keys::kBeta0)),
+                std::atan2(0.2, vx[i]) * 180 / 3.141592653589793, 2.0);
+    EXPECT_FALSE(Cell(h, rows[i], keys::kKDStderr).empty());
+    EXPECT_FALSE(Cell(h, rows[i], keys::kCD).empty());  // morphology known: C_D from k_D
+    EXPECT_FALSE(Cell(h, rows[i], keys::kCMStderr).empty());
+  }
+  const nlohmann::json js = nlohmann::json::parse(out.str());
+  EXPECT_EQ(js["videos"].size(), 3u);
+  EXPECT_EQ(js["videos_failed"], 0);
+  // Listing the videos gives the same layout; a missing one is named before anything is written.
+  o.inputs = {dir / "videos/seed_a.mkv", dir / "videos/missing.mkv"};
+  o.out_dir = dir / "tracks2";
+  std::ostringstream out2, err2;
+  EXPECT_THROW(RunDisctrack(o, out2, err2), VideoError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "tracks2"));
+}
+
+TEST(DisctrackIssue9, ContainerRateIsNamedWithTheSpeedsItImpliesAndNegativeDragIsFlagged) {
+  TempDir dir;
+  // A 2000 frames/s flight stored at 1000 frames/s: every speed halves, gravity looks like g/4.
+  RenderSmallFlight(dir, dir / "v.mkv", 0.6, 1000);
+  DisctrackOptions o;
+  o.input = dir / "v.mkv";
+  o.out_dir = dir / "out";
+  o.scale_m_per_px = 2e-4;
+  o.origin_px = {4, 56};
+  o.json = true;
+  std::ostringstream out, err;
+  RunDisctrack(o, out, err);
+  const nlohmann::json js = nlohmann::json::parse(out.str());
+  ASSERT_GE(js["warnings"].size(), 1u) << js.dump(2);
+  std::string all;
+  for (const auto& w : js["warnings"]) all += w.get<std::string>() + "\n";
+  EXPECT_NE(all.find("container's 1000 frames/s"), std::string::npos) << all;
+  const double v = js["tracks"][0][keys::kLaunchSpeed].get<double>();
+  EXPECT_NEAR(v, std::hypot(0.6, 0.2) / 2, 0.02);
+  EXPECT_NE(all.find("implies launch speeds of " + FormatSig(v, 3) + " m/s"), std::string::npos)
+      << all;
+  // Upward residual acceleration reads as a push forward: k_D < 0, flagged in every output.
+  EXPECT_LT(js["tracks"][0][keys::kKD].get<double>(), 0);
+  const auto& flags = js["tracks"][0]["flags"];
+  EXPECT_NE(std::find(flags.begin(), flags.end(), "negative_k_d"), flags.end()) << flags;
+  EXPECT_NE(std::find(flags.begin(), flags.end(), "fps_from_container"), flags.end()) << flags;
+  EXPECT_NE(all.find("negative k_D"), std::string::npos) << all;
+  std::vector<std::string> h;
+  const auto rows = SummaryRows(dir / "out/summary.csv", &h);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_NE(Cell(h, rows[0], "flags").find("negative_k_d"), std::string::npos);
+  EXPECT_NE(Cell(h, rows[0], "warnings").find("1000 frames/s"), std::string::npos);
+  // The text summary says it too.
+  o.json = false;
+  std::ostringstream text, err2;
+  RunDisctrack(o, text, err2);
+  EXPECT_NE(text.str().find("disctrack: warning: track 1: negative k_D"), std::string::npos)
+      << text.str();
+  EXPECT_NE(text.str().find("container's 1000 frames/s"), std::string::npos) << text.str();
 }
 
 }  // namespace

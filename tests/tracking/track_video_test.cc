@@ -176,7 +176,6 @@ TEST(TrackVideo, BadOptionsNameTheField) {
   const std::vector<Case> cases = {
       {[](TrackingOptions* o) { o->gate_px = 0; }, "TrackingOptions.gate_px = 0: must be > 0"},
       {[](TrackingOptions* o) { o->polarity = "up"; }, "TrackingOptions.polarity = up"},
-      {[](TrackingOptions* o) { o->scale_m_per_px = 0; }, "a calibration is required"},
       {[](TrackingOptions* o) { o->min_length = 2; }, "TrackingOptions.min_length = 2"},
       {[](TrackingOptions* o) { o->last_frame = 3, o->first_frame = 5; },
        "TrackingOptions.last_frame = 3"},
