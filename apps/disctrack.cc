@@ -857,20 +857,30 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
                               std::to_string(n) + " (" + fs::path(video).filename().string() + ")";
     VideoProgress progress = nullptr;
     if (o.progress > 0) {
-      progress = [&](long done, long expected) {
+      progress = [&, first_call = Clock::time_point(), first_done = 0L](long done,
+                                                                        long expected) mutable {
         const auto now = Clock::now();
+        if (first_done == 0) {  // tracking starts after the background scan: rate from here
+          first_call = now;
+          first_done = done;
+          last_print = now;
+          return;
+        }
         const double since = std::chrono::duration<double>(now - last_print).count();
         if (since < (o.progress == 2 ? 0.25 : 5.0)) return;
         last_print = now;
-        const double t = std::chrono::duration<double>(now - t_video).count();
-        const double rate = t > 0 ? done / t : 0;
+        const double t = std::chrono::duration<double>(now - first_call).count();
+        const double rate = t > 0 ? (done - first_done) / t : 0;
+        // The container's frame count is an estimate (duration x stored rate); past it, unknown.
+        if (expected > 0 && done > expected) expected = -1;
         std::string line = label + ": frame " + std::to_string(done) +
                            (expected > 0 ? " of " + std::to_string(expected) : std::string()) +
                            ", " + FormatSig(rate, 3) + " frames/s";
         if (expected > 0 && rate > 0) {
-          const double this_total = expected / rate;
+          const double elapsed = std::chrono::duration<double>(now - t_video).count();
+          const double this_total = elapsed + (expected - done) / rate;
           const double per_video = (seconds_done + this_total) / (i + 1);
-          const double eta = std::max(0.0, this_total - t) + per_video * (n - i - 1);
+          const double eta = (expected - done) / rate + per_video * (n - i - 1);
           line += ", ETA " + FormatDuration(eta);
         }
         err << line << (o.progress == 2 ? "\r" : "\n") << std::flush;
