@@ -15,6 +15,9 @@ option(DISC_WITH_TRACKING "Build tracking/ and disctrack" ON)
 option(DISC_WITH_FITTING "Build fitting/ and discfit" ON)
 option(DISC_WERROR "Treat compiler warnings as errors (CI)" OFF)
 
+# The module libraries are linked into the Python extension (python/) too, a shared object.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(DISC_WERROR)
   add_compile_options(-Werror)
@@ -71,6 +74,8 @@ if(DISC_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+# The Python module (after tests: it registers its pytest suite with ctest).
+add_subdirectory(python)
 
 # cmake --install build/release --prefix ~/.local  puts the three tools in ~/.local/bin.
 foreach(tool discsim disctrack discfit)

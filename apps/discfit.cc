@@ -235,6 +235,8 @@ FitSetup BuildFitOptions(const DiscfitOptions& o) {
   return setup;
 }
 
+void CheckFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& o);
+
 // Reads the track files (morphology mismatches of their metadata go to morph_notes) and
 // checks that they share a frame rate unless allowed otherwise.
 std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
@@ -247,6 +249,11 @@ std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
     }
     tracks.push_back(std::move(t));
   }
+  CheckFrameRates(tracks, o);
+  return tracks;
+}
+
+void CheckFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& o) {
   if (tracks.size() > 1 && !o.allow_mixed_fps) {
     double lo = 1e300, hi = 0;
     std::string lo_name, hi_name;
@@ -261,7 +268,6 @@ std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
                   " frames/s; fit them separately or pass --allow-mixed-fps");
     }
   }
-  return tracks;
 }
 
 // Residual file names, decided before the fit so that a clash fails early; empty without
@@ -403,9 +409,9 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
 
 // The coefficient JSON, the residual CSVs (when res_paths is not empty) and the figures (with
 // --plot); the JSON and CSVs atomically.
-void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
-                  const std::vector<std::string>& res_paths, const FitResult& r, std::ostream& out,
-                  std::ostream& err) {
+CoefficientFile CoefficientsOf(const DiscfitOptions& o, const FitOptions& fo,
+                               const std::string& morph_source,
+                               const std::vector<std::string>& res_paths, const FitResult& r) {
   CoefficientFile cf;
   cf.c_d = Entry(r.c_d);
   cf.c_m = Entry(r.c_m);
@@ -489,6 +495,13 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
                          {"tracks", o.tracks},
                          {"time_utc", UtcNow()}};
   cf.extra = extra;
+  return cf;
+}
+
+void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
+                  const std::vector<std::string>& res_paths, const FitResult& r, std::ostream& out,
+                  std::ostream& err) {
+  const CoefficientFile cf = CoefficientsOf(o, fo, morph_source, res_paths, r);
 
   // Per-track residual tables: written as CSVs on request and drawn by --plot.
   std::vector<TrackTable> residual_tables;
@@ -616,6 +629,20 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     t.spin_hz = spin_hz_default;
   }
   return t;
+}
+
+DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& o) {
+  const FitSetup s = BuildFitOptions(o);
+  return {s.fo, s.morph_source};
+}
+
+void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& o) {
+  CheckFrameRates(tracks, o);
+}
+
+nlohmann::json DiscfitCoefficientJson(const DiscfitOptions& o, const DiscfitSetup& s,
+                                      const FitResult& r) {
+  return ToJson(CoefficientsOf(o, s.fit, s.morph_source, {}, r));
 }
 
 int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {

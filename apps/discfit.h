@@ -3,6 +3,7 @@
 #pragma once
 
 #include <iosfwd>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -53,6 +54,19 @@ struct DiscfitOptions {
 // did not converge (then nothing is written unless keep_unconverged). Throws disc::Error
 // (InvalidArgument, InputError with path:line, FitError) on bad input; nothing is written then.
 int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err);
+
+// The pieces of RunDiscfit, for callers that hold tracks in memory (the Python module):
+// the validated fit options and morphology source RunDiscfit uses (throws InvalidArgument),
+// its frame-rate check of the tracks (throws Error), and the coefficient JSON it writes for a
+// result (without residual files).
+struct DiscfitSetup {
+  FitOptions fit;
+  std::string morph_source;
+};
+DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& options);
+void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& options);
+nlohmann::json DiscfitCoefficientJson(const DiscfitOptions& options, const DiscfitSetup& setup,
+                                      const FitResult& result);
 
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,

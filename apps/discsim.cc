@@ -25,8 +25,10 @@ const std::vector<std::string>& OverrideNames() {
 FlightSpec BuildSpec(const SimSetup& s) {
   FlightSpec spec = Preset(s.preset);
   spec.formulation = ParseFormulation(s.model);
-  if (!s.coefficients_file.empty()) {
-    const CoefficientFile c = ReadCoefficientFile(s.coefficients_file);
+  if (!s.coefficients_file.empty() || !s.coefficients_json.is_null()) {
+    const CoefficientFile c = s.coefficients_file.empty()
+                                  ? FromJson(s.coefficients_json, "coefficients")
+                                  : ReadCoefficientFile(s.coefficients_file);
     spec.model.coef = c.Values();
     if (c.has_disc) spec.model.disc = c.disc;
     if (c.has_air) spec.model.air = c.air;
@@ -130,8 +132,6 @@ std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s
   return m;
 }
 
-namespace {
-
 // The same parameters as DescribeSetup, for JSON: numbers as numbers.
 nlohmann::json SetupJson(const SimSetup& s, const FlightSpec& spec, const IntegratorOptions& io) {
   const auto& d = spec.model.disc;
@@ -202,8 +202,6 @@ TrackTable TrajectoryTable(const FlightResult& r) {
   }
   return t;
 }
-
-}  // namespace
 
 int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
   const FlightSpec spec = BuildSpec(o.setup);

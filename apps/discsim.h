@@ -2,8 +2,10 @@
 // discsim_main.cc only parses options.
 #pragma once
 
+#include <functional>
 #include <iosfwd>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
@@ -20,6 +22,8 @@ struct SimSetup {
   std::string preset = "ruellia";
   std::string model = "vector";
   std::string coefficients_file;  // JSON written by discfit (apps/common/coefficients_json.h)
+  // The content of such a file instead of coefficients_file (the Python module's dict).
+  nlohmann::json coefficients_json;
   // Option name (without "--") to value, in the units the name says: phi-deg, beta-deg,
   // alpha-deg, azimuth-deg, speed, height, spin-hz, mass, radius, thickness, cd, cm, e, rho, g.
   std::map<std::string, double> overrides;
@@ -39,6 +43,14 @@ std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s
                                                                const IntegratorOptions& io);
 // The names accepted in SimSetup::overrides.
 const std::vector<std::string>& OverrideNames();
+
+struct TrackTable;
+// The same parameters as DescribeSetup as JSON (numbers as numbers): `discsim fly --json`'s
+// "parameters".
+nlohmann::json SetupJson(const SimSetup& s, const FlightSpec& spec, const IntegratorOptions& io);
+// The sampled trajectory of a flight as `discsim fly --trajectory` writes it (track CSV columns
+// t_s, x_m, ..., gravity_y_N; no metadata).
+TrackTable TrajectoryTable(const FlightResult& r);
 
 struct FlyOptions {
   SimSetup setup;
@@ -69,6 +81,21 @@ struct SweepOptions {
   std::string command_line;
 };
 int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err);
+
+// The columns of the sweep CSV: index, phi0_deg, ..., status.
+std::vector<std::string> SweepColumns();
+// The flights of a sweep in memory, computed as RunSweep computes them (the same grid, checks
+// and per-flight row), without files: o.out, resume, progress and plots are ignored. Rows are in
+// index order. `keep_going(done, total)` is asked on the calling thread about every 20 ms while
+// the workers fly; false stops the sweep, which then returns the finished rows with
+// interrupted = true. Throws as RunSweep.
+struct SweepTable {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  bool interrupted = false;
+};
+SweepTable ComputeSweep(const SweepOptions& o,
+                        const std::function<bool(long done, long total)>& keep_going);
 
 struct MergeOptions {
   std::vector<std::string> inputs;

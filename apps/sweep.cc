@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -282,7 +283,117 @@ void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vect
   }
 }
 
+// One flight of the grid as a row of the sweep CSV (kColumns).
+std::vector<double> FlyRow(const Grid& grid, const FlightSpec& base, const IntegratorOptions& io,
+                           long idx) {
+  const std::vector<double> v = grid.At(idx);  // height, phi, spin, beta, speed
+  FlightSpec s = base;
+  s.launch.height_m = v[0];
+  s.launch.phi0_rad = v[1] * kDegToRad;
+  s.model.disc.spin_hz = v[2];
+  s.launch.beta_rad = v[3] * kDegToRad;
+  s.launch.speed_m_s = v[4];
+  const FlightResult r = Simulate(s, io);
+  const double status = r.landed ? 0 : (r.status.rfind("no landing", 0) == 0 ? 1 : 2);
+  return {static_cast<double>(idx),
+          v[1],
+          v[3],
+          v[2],
+          v[0],
+          v[4],
+          r.landed ? 1.0 : 0.0,
+          r.flight_time_s,
+          r.range_m,
+          r.downrange_m,
+          r.lateral_m,
+          r.apex_height_m,
+          status};
+}
+
+// The model, integrator and grid of a sweep, checked as RunSweep checks them.
+struct SweepSetup {
+  FlightSpec base;
+  IntegratorOptions io;
+  Grid grid;
+};
+SweepSetup PrepareSweep(const SweepOptions& o) {
+  SweepSetup p{BuildSpec(o.setup), BuildIntegrator(o.setup), {}};
+  if (p.base.launch.use_normal) {
+    throw InvalidArgument("--normal cannot be combined with a sweep over phi0; use angles");
+  }
+  p.grid = MakeGrid(o, p.base);
+  return p;
+}
+
 }  // namespace
+
+std::vector<std::string> SweepColumns() { return {std::begin(kColumns), std::end(kColumns)}; }
+
+SweepTable ComputeSweep(const SweepOptions& o,
+                        const std::function<bool(long done, long total)>& keep_going) {
+  const SweepSetup p = PrepareSweep(o);
+  long shard_k, shard_n;
+  ParseShard(o.shard, &shard_k, &shard_n);
+  if (o.threads < 0) throw InvalidArgument("--threads must be >= 0");
+  std::vector<long> todo;
+  for (long i = shard_k - 1; i < p.grid.size(); i += shard_n) todo.push_back(i);
+  const long total = static_cast<long>(todo.size());
+  SweepTable table;
+  table.columns = SweepColumns();
+  table.rows.resize(todo.size());
+  const int nthreads =
+      o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::atomic<long> next{0}, done{0};
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  std::condition_variable workers_done;
+  int finished = 0;
+  std::exception_ptr worker_error;
+  auto worker = [&]() {
+    try {
+      for (;;) {
+        if (stop) break;
+        const long chunk = 16;
+        const long start = next.fetch_add(chunk);
+        if (start >= total) break;
+        const long end = std::min(start + chunk, total);
+        for (long j = start; j < end; ++j) table.rows[j] = FlyRow(p.grid, p.base, p.io, todo[j]);
+        done += end - start;
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (!worker_error) worker_error = std::current_exception();
+      stop = true;
+    }
+    std::lock_guard<std::mutex> lock(mu);
+    ++finished;
+    workers_done.notify_all();
+  };
+  std::vector<std::thread> pool;
+  for (int i = 0; i < nthreads; ++i) pool.emplace_back(worker);
+  // The calling thread only watches: keep_going may take a lock (the Python GIL) the workers
+  // never need.
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    while (finished < nthreads) {
+      lock.unlock();
+      if (keep_going && !stop && !keep_going(done, total)) stop = true;
+      lock.lock();
+      workers_done.wait_for(lock, std::chrono::milliseconds(20),
+                            [&] { return finished == nthreads; });
+    }
+  }
+  for (auto& t : pool) t.join();
+  if (worker_error) std::rethrow_exception(worker_error);
+  if (keep_going) keep_going(done, total);
+  if (done < total) {
+    table.interrupted = true;
+    table.rows.erase(std::remove_if(table.rows.begin(), table.rows.end(),
+                                    [](const std::vector<double>& r) { return r.empty(); }),
+                     table.rows.end());
+  }
+  return table;
+}
 
 std::string BestPhiPath(const std::string& sweep_csv) {
   std::string base = sweep_csv;
@@ -291,12 +402,10 @@ std::string BestPhiPath(const std::string& sweep_csv) {
 }
 
 int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
-  const FlightSpec base = BuildSpec(o.setup);
-  const IntegratorOptions io = BuildIntegrator(o.setup);
-  if (base.launch.use_normal) {
-    throw InvalidArgument("--normal cannot be combined with a sweep over phi0; use angles");
-  }
-  const Grid grid = MakeGrid(o, base);
+  const SweepSetup setup = PrepareSweep(o);
+  const FlightSpec& base = setup.base;
+  const IntegratorOptions& io = setup.io;
+  const Grid& grid = setup.grid;
   long shard_k, shard_n;
   ParseShard(o.shard, &shard_k, &shard_n);
   if (o.out.empty()) throw InvalidArgument("--out: an output file is required");
@@ -404,29 +513,7 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
         if (start >= static_cast<long>(todo.size())) break;
         const long end = std::min<long>(start + chunk, static_cast<long>(todo.size()));
         for (long j = start; j < end; ++j) {
-          const long idx = todo[j];
-          const std::vector<double> v = grid.At(idx);  // height, phi, spin, beta, speed
-          FlightSpec s = base;
-          s.launch.height_m = v[0];
-          s.launch.phi0_rad = v[1] * kDegToRad;
-          s.model.disc.spin_hz = v[2];
-          s.launch.beta_rad = v[3] * kDegToRad;
-          s.launch.speed_m_s = v[4];
-          const FlightResult r = Simulate(s, io);
-          const double status = r.landed ? 0 : (r.status.rfind("no landing", 0) == 0 ? 1 : 2);
-          std::vector<double> row = {static_cast<double>(idx),
-                                     v[1],
-                                     v[3],
-                                     v[2],
-                                     v[0],
-                                     v[4],
-                                     r.landed ? 1.0 : 0.0,
-                                     r.flight_time_s,
-                                     r.range_m,
-                                     r.downrange_m,
-                                     r.lateral_m,
-                                     r.apex_height_m,
-                                     status};
+          std::vector<double> row = FlyRow(grid, base, io, todo[j]);
           buffer += RowText(row);
           local.push_back(std::move(row));
         }

@@ -223,6 +223,21 @@ using AutoDiffShooting =
 using NumericShooting = ceres::NumericDiffCostFunction<ShootingResidual, ceres::CENTRAL,
                                                        ceres::DYNAMIC, 1, 1, 1, 6, 2, 1>;
 
+// Ends a solve when FitOptions::keep_going says so.
+class KeepGoingCallback : public ceres::IterationCallback {
+ public:
+  explicit KeepGoingCallback(const std::function<bool()>& f) : f_(f) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    if (f_ && !f_()) stopped_ = true;
+    return stopped_ ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+  bool stopped() const { return stopped_; }
+
+ private:
+  const std::function<bool()>& f_;
+  bool stopped_ = false;
+};
+
 RkOptions MakeRk(const FitOptions& o) {
   RkOptions rk;
   rk.rtol = o.rtol;
@@ -275,8 +290,11 @@ class FitProblem {
     so.num_threads = o_.num_threads;
     so.logging_type = ceres::SILENT;
     so.minimizer_progress_to_stdout = false;
+    KeepGoingCallback keep_going(o_.keep_going);
+    if (o_.keep_going) so.callbacks.push_back(&keep_going);
     ceres::Solver::Summary summary;
     ceres::Solve(so, problem_.get(), &summary);
+    if (keep_going.stopped()) throw FitError("fit interrupted");
     return summary;
   }
 

@@ -33,6 +33,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -100,6 +101,10 @@ struct FitOptions {
   // Singular values of the column-scaled Jacobian below this fraction of the largest count as a
   // rank deficiency.
   double rank_tolerance = 1e-7;
+  // Asked after every solver iteration (on the thread that called FitTracks, or a Ceres worker);
+  // returning false stops the fit with FitError("fit interrupted"). Empty: never asked. Lets a
+  // caller (the Python module) stop a long fit on Ctrl-C.
+  std::function<bool()> keep_going;
   void Validate() const;  // throws InvalidArgument naming field, value and rule
 };
 

@@ -1,0 +1,82 @@
+"""Bad input raises ValueError with the CLI's message; other failures RuntimeError."""
+import subprocess
+
+import numpy as np
+import pytest
+
+import discflight
+from conftest import sample, tool
+
+
+def cli_error(args):
+    p = subprocess.run(args, capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    return p.stderr.strip().split(": error: ", 1)[1]
+
+
+def test_bad_mass_is_value_error_with_the_rule():
+    with pytest.raises(ValueError, match="must be > 0"):
+        discflight.fly(mass=-1)
+
+
+def test_bad_preset_is_value_error_with_the_cli_message():
+    msg = cli_error([tool("discsim"), "fly", "--preset", "nosuch"])
+    with pytest.raises(ValueError) as e:
+        discflight.fly(preset="nosuch")
+    assert str(e.value) == msg
+
+
+def test_bad_grid_is_value_error_with_the_cli_message():
+    msg = cli_error([tool("discsim"), "sweep", "--phi-deg", "10:0:1", "-o", "/dev/null/x.csv"])
+    with pytest.raises(ValueError) as e:
+        discflight.sweep(phi_deg="10:0:1")
+    assert str(e.value) == msg
+
+
+def test_bad_times_is_value_error():
+    with pytest.raises(ValueError, match="--times: expected increasing"):
+        discflight.fly(times=[0.2, 0.1])
+
+
+def test_missing_track_file_is_value_error():
+    with pytest.raises(ValueError, match="nosuch.csv"):
+        discflight.fit("nosuch.csv")
+
+
+def test_non_increasing_time_in_a_dict_is_value_error():
+    t = np.linspace(0, 0.01, 20)
+    t[5] = t[4]
+    with pytest.raises(ValueError, match="strictly increasing"):
+        discflight.fit({"t_s": t, "x_m": t, "y_m": t})
+
+
+def test_missing_column_is_value_error():
+    with pytest.raises(ValueError, match="missing column y_m"):
+        discflight.fit({"t_s": np.arange(20.0), "x_m": np.arange(20.0)})
+
+
+def test_bad_fit_option_is_value_error():
+    with pytest.raises(ValueError, match="unknown coefficient"):
+        discflight.fit(sample("seed_backspin_2d.csv"), fit="C_X")
+
+
+def test_missing_video_is_value_error(tmp_path):
+    with pytest.raises(ValueError):
+        discflight.track(str(tmp_path / "none.avi"), fps=1000, scale=1e-4)
+
+
+def test_unconverged_fit_is_runtime_error():
+    with pytest.raises(RuntimeError, match="did not converge"):
+        discflight.fit(sample("seed_backspin_2d.csv"), max_iterations=1)
+
+
+def test_write_track_round_trips(tmp_path):
+    p = str(tmp_path / "t.csv")
+    data = {"t_s": np.array([0.0, 0.1, 0.2]), "x_m": np.array([1 / 3, 2 / 3, 1.0])}
+    discflight.write_track(p, data, {"tool": "test"})
+    back, meta = discflight.read_track(p)
+    for k in data:
+        np.testing.assert_array_equal(back[k], data[k])
+    assert meta == {"tool": "test"}
+    with pytest.raises(ValueError):
+        discflight.write_track(p, {"t_s": [0.0, float("nan")]})
