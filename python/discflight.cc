@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -18,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/cli/option_message.h"
 #include "apps/cli/vocabulary.h"
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
@@ -648,6 +650,24 @@ void WriteTrack(const std::string& path, const py::object& data, const py::objec
   disc::WriteTrackCsv(path, t);
 }
 
+// A library rule message about a field that a keyword argument sets, restated for the keyword
+// as the CLIs restate it for the option: "DiscParams.mass_kg = -1: must be ..." -> "mass=-1:
+// must be ..." (in the keyword's units; a message holds 10 digits, so 9 of them in degrees).
+std::string AsKeywords(const std::string& what) {
+  std::string field, rule, key;
+  double value = 0;
+  bool degrees = false;
+  if (!disc::cli::SplitFieldMessage(what, &field, &value, &rule) ||
+      !disc::cli::QuantityOfField(field, &key, &degrees)) {
+    return what;
+  }
+  std::replace(key.begin(), key.end(), '-', '_');
+  return disc::cli::OptionMessage(
+      key + " =",
+      degrees ? disc::FormatSig(value / disc::kDegToRad, 9) : disc::FormatSig(value, 10), rule,
+      degrees);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_discflight, m) {
@@ -661,7 +681,7 @@ PYBIND11_MODULE(_discflight, m) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const disc::InvalidArgument& e) {
-      PyErr_SetString(PyExc_ValueError, e.what());
+      PyErr_SetString(PyExc_ValueError, AsKeywords(e.what()).c_str());
     } catch (const disc::InputError& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
     } catch (const disc::Error& e) {

@@ -154,6 +154,19 @@ CLI::Option* AddQuantityGrid(CLI::App* app, const std::string& key, std::string*
                          std::string(q.help) + ": a grid start:stop:step, a,b,c or one value");
 }
 
+bool QuantityOfField(const std::string& field, std::string* key, bool* degrees) {
+  for (const Quantity& q : Quantities()) {
+    for (const char* f : q.fields) {
+      if (field == f) {
+        *key = q.key;
+        *degrees = q.degrees;
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
 std::map<std::string, double> QuantityOptions::Given() const {
   std::map<std::string, double> given;
   for (const auto& [key, opt] : options) {

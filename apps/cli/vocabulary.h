@@ -40,6 +40,11 @@ CLI::Option* AddQuantity(CLI::App* app, const std::string& key, double* value,
 // old sweep spellings as aliases (--phi, --beta, --spin, --heights, --speeds).
 CLI::Option* AddQuantityGrid(CLI::App* app, const std::string& key, std::string* spec);
 
+// The quantity whose value a library field holds ("DiscParams.mass_kg" -> "mass", degrees
+// false); false when no quantity names that field. For messages outside CLI11 (the Python
+// module's keyword arguments).
+bool QuantityOfField(const std::string& field, std::string* key, bool* degrees);
+
 // Quantities bound to NaN ("not given"); Given() lists those given on the command line or in
 // --config, by key, in the units of the option.
 struct QuantityOptions {

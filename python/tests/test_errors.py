@@ -14,9 +14,20 @@ def cli_error(args):
     return p.stderr.strip().split(": error: ", 1)[1]
 
 
-def test_bad_mass_is_value_error_with_the_rule():
-    with pytest.raises(ValueError, match="must be > 0"):
+def test_bad_mass_is_value_error_with_the_cli_rule_for_the_keyword():
+    # The CLI: "--mass -1: must be a finite number > 0"; the module names the keyword.
+    msg = cli_error([tool("discsim"), "fly", "--mass", "-1"])
+    assert msg.startswith("--mass -1: ")
+    with pytest.raises(ValueError) as e:
         discflight.fly(mass=-1)
+    assert str(e.value) == "mass = -1: " + msg[len("--mass -1: "):]
+
+
+def test_bad_elevation_is_restated_in_degrees():
+    msg = cli_error([tool("discsim"), "fly", "--beta-deg", "95"])
+    with pytest.raises(ValueError) as e:
+        discflight.fly(beta_deg=95)
+    assert str(e.value) == "beta_deg = 95: " + msg[len("--beta-deg 95: "):]
 
 
 def test_bad_preset_is_value_error_with_the_cli_message():
@@ -67,7 +78,8 @@ def test_missing_video_is_value_error(tmp_path):
 
 def test_unconverged_fit_is_runtime_error():
     with pytest.raises(RuntimeError, match="did not converge"):
-        discflight.fit(sample("seed_backspin_2d.csv"), max_iterations=1)
+        # The ballistic start can converge in one iteration: start from the preset instead.
+        discflight.fit(sample("seed_backspin_2d.csv"), max_iterations=1, ballistic_start=False)
 
 
 def test_write_track_round_trips(tmp_path):

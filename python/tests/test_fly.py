@@ -43,7 +43,10 @@ def test_trajectory_equals_cli_csv(tmp_path):
 
 def test_times_sample_the_flight():
     py = discflight.fly(preset="coaster", phi_deg=270, times=[0.0, 0.5, 1.0])
-    np.testing.assert_array_equal(py["trajectory"]["t_s"], [0.0, 0.5, 1.0])
+    t = py["trajectory"]["t_s"]
+    # The requested times, then the landing (as `discsim fly --times` writes it).
+    np.testing.assert_array_equal(t[:3], [0.0, 0.5, 1.0])
+    assert t[-1] == py["flight_time_s"] and len(t) == 4
 
 
 def test_coefficients_from_path_and_dict_agree(tmp_path):
