@@ -17,8 +17,6 @@ CLI_ARGS = ["--fps", "2000", "--scale", "6e-4", "--origin", "40", "600", "--mass
 def video(tmp_path_factory):
     d = tmp_path_factory.mktemp("video")
     truth = d / "seed.csv"
-    discflight.fly(preset="ruellia", height=0.05, beta_deg=35, phi_deg=270, alpha_deg=0.1,
-                   speed=10, t_max=0.06, dt=1e-4)  # the module's fly works without files too
     run([tool("discsim"), "fly", "--preset", "ruellia", "--height", "0.05", "--beta-deg", "35",
          "--phi-deg", "270", "--alpha-deg", "0.1", "--speed", "10", "--t-max", "0.06", "--dt",
          "1e-4", "--trajectory", str(truth)])
