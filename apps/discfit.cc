@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <filesystem>
 #include <iomanip>
 #include <map>
 #include <ostream>
@@ -239,6 +240,15 @@ FitSetup BuildFitOptions(const DiscfitOptions& o) {
 // checks that they share a frame rate unless allowed otherwise.
 std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
                               std::vector<std::string>* morph_notes) {
+  for (std::size_t i = 0; i < o.tracks.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      std::error_code ec;
+      if (o.tracks[i] == o.tracks[j] || std::filesystem::equivalent(o.tracks[i], o.tracks[j], ec)) {
+        throw InvalidArgument("track " + o.tracks[i] + " given twice (as " + o.tracks[j] +
+                              "): its points would count twice and shrink the standard errors");
+      }
+    }
+  }
   std::vector<Track> tracks;
   for (const std::string& path : o.tracks) {
     Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, morph_notes);
@@ -482,6 +492,7 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
                       {"units", o.units},
                       {"dims", o.dims},
                       {"ballistic_start", o.ballistic_start},
+                      {"thin", o.thin},
                       {"max_relative_stderr", o.max_relative_stderr}};
   extra["provenance"] = {{"tool", "discfit"},
                          {"version", DISC_VERSION},
@@ -573,7 +584,8 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   Track t;
   t.name = path;
   t.has_z = has_z;
-  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+  if (o.thin < 1) throw InvalidArgument("--thin " + std::to_string(o.thin) + ": must be >= 1");
+  for (std::size_t r = 0; r < table.rows.size(); r += static_cast<std::size_t>(o.thin)) {
     const auto& row = table.rows[r];
     const double time = row[it] * tscale;
     const long line = r < table.row_lines.size() ? table.row_lines[r] : 0;
@@ -618,6 +630,10 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   return t;
 }
 
+// Above this many points per track a warning suggests --thin (issue 13: 3.3 M points took
+// 3 min and 2.6 GB).
+constexpr std::size_t kLargeTrackPoints = 20000;
+
 int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   if (o.tracks.empty()) throw InvalidArgument("no track files given");
   if (o.output.empty()) throw InvalidArgument("--out: a coefficient JSON path is required");
@@ -627,6 +643,13 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<std::string> morph_notes;
   const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes);
   const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
+  for (const Track& t : tracks) {  // said before the fit, which may take long
+    if (t.t_s.size() > kLargeTrackPoints) {
+      err << "discfit: warning: " << t.name << ": " << t.t_s.size() << " points (more than "
+          << kLargeTrackPoints << "): the fit's time and memory grow with the points; --thin N "
+          << "keeps every Nth point\n";
+    }
+  }
 
   const FitResult r = FitTracks(tracks, fo);
 

@@ -41,6 +41,7 @@ struct DiscfitOptions {
   int max_iterations = 200;
   int threads = 1;
   std::size_t min_points = 10;
+  int thin = 1;                      // keep every thin-th sample of each track (1: all)
   double max_relative_stderr = 0.5;  // i.e. the 95 % interval must not reach zero
   bool allow_mixed_fps = false;
   bool keep_unconverged = false;

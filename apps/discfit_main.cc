@@ -1,5 +1,7 @@
 // discfit: command line. Parses options into DiscfitOptions and calls RunDiscfit (apps/discfit.h).
 // Exit 0 on success, 1 on failure (bad input, fit error, unconverged fit), 2 on a usage error.
+#include <glog/logging.h>
+
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <iostream>
@@ -10,6 +12,12 @@
 
 int main(int argc, char** argv) {
   namespace cli = disc::cli;
+  // Ceres logs through glog; uninitialised, glog prints "Logging before InitGoogleLogging()"
+  // with its warnings. Only the project's messages reach the user: glog keeps to fatal errors.
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  FLAGS_stderrthreshold = google::GLOG_FATAL;
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging(argv[0]);
   disc::DiscfitOptions o;
   o.threads = 0;  // the vocabulary's default: every core
   CLI::App app{
@@ -84,6 +92,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cli::AddThreadsOption(&app, &o.threads);
   app.add_option("--min-points", o.min_points, "Minimum samples per track")->capture_default_str();
+  app.add_option("--thin", o.thin, "Keep every Nth sample of each track (for very long tracks)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--max-relative-stderr", o.max_relative_stderr,
                  "Flag a coefficient not identifiable above this relative standard error")
       ->capture_default_str();

@@ -22,11 +22,21 @@ const std::vector<std::string>& OverrideNames() {
   return names;
 }
 
-FlightSpec BuildSpec(const SimSetup& s) {
+FlightSpec BuildSpec(const SimSetup& s, std::vector<std::string>* warnings) {
   FlightSpec spec = Preset(s.preset);
   spec.formulation = ParseFormulation(s.model);
   if (!s.coefficients_file.empty()) {
     const CoefficientFile c = ReadCoefficientFile(s.coefficients_file);
+    if (!c.converged && !s.allow_unconverged) {
+      throw InputError(s.coefficients_file, 0,
+                       "the fit did not converge (\"converged\": false); pass "
+                       "--allow-unconverged to simulate with it anyway");
+    }
+    if (warnings && ParseFormulation(c.model) != spec.formulation) {
+      warnings->push_back(s.coefficients_file + ": fitted with model " + c.model +
+                          ", simulated with model " + FormulationName(spec.formulation) +
+                          " (--model)");
+    }
     spec.model.coef = c.Values();
     if (c.has_disc) spec.model.disc = c.disc;
     if (c.has_air) spec.model.air = c.air;
@@ -206,7 +216,9 @@ TrackTable TrajectoryTable(const FlightResult& r) {
 }  // namespace
 
 int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
-  const FlightSpec spec = BuildSpec(o.setup);
+  std::vector<std::string> warnings;
+  const FlightSpec spec = BuildSpec(o.setup, &warnings);
+  for (const std::string& w : warnings) err << "discsim: warning: " << w << "\n";
   const IntegratorOptions io = BuildIntegrator(o.setup);
   if (!o.trajectory_csv.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
     throw InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
@@ -325,13 +337,22 @@ std::vector<double> ParseGrid(const std::string& spec, const std::string& option
     if (!ParseFiniteDouble(tok, &v)) throw bad("'" + tok + "' is not a finite number");
     return v;
   };
+  // Splits at `sep`, keeping empty fields ("1,2," has three, the last empty).
+  auto split = [](const std::string& s, char sep) {
+    std::vector<std::string> parts(1);
+    for (char c : s) {
+      if (c == sep) {
+        parts.emplace_back();
+      } else {
+        parts.back() += c;
+      }
+    }
+    return parts;
+  };
   std::vector<double> out;
   if (spec.empty()) throw bad("empty");
   if (spec.find(':') != std::string::npos) {
-    std::vector<std::string> parts;
-    std::stringstream ss(spec);
-    std::string p;
-    while (std::getline(ss, p, ':')) parts.push_back(p);
+    const std::vector<std::string> parts = split(spec, ':');
     if (parts.size() != 3) throw bad("a range needs exactly start:stop:step");
     const double a = num(parts[0]), b = num(parts[1]), st = num(parts[2]);
     if (!(st > 0)) throw bad("step must be > 0");
@@ -341,9 +362,10 @@ std::vector<double> ParseGrid(const std::string& spec, const std::string& option
     if (n > 1e7) throw bad("more than 10 million values");
     for (long i = 0; i <= static_cast<long>(n); ++i) out.push_back(a + i * st);
   } else {
-    std::stringstream ss(spec);
-    std::string p;
-    while (std::getline(ss, p, ',')) out.push_back(num(p));
+    for (const std::string& p : split(spec, ',')) {
+      if (p.empty()) throw bad("an empty value in the list");
+      out.push_back(num(p));
+    }
   }
   if (out.empty()) throw bad("no values");
   return out;

@@ -19,7 +19,8 @@ namespace disc {
 struct SimSetup {
   std::string preset = "ruellia";
   std::string model = "vector";
-  std::string coefficients_file;  // JSON written by discfit (apps/common/coefficients_json.h)
+  std::string coefficients_file;   // JSON written by discfit (apps/common/coefficients_json.h)
+  bool allow_unconverged = false;  // accept a coefficient file with "converged": false
   // Option name (without "--") to value, in the units the name says: phi-deg, beta-deg,
   // alpha-deg, azimuth-deg, speed, height, spin-hz, mass, radius, thickness, cd, cm, e, rho, g.
   std::map<std::string, double> overrides;
@@ -31,7 +32,10 @@ struct SimSetup {
   long max_steps = 200000;
 };
 
-FlightSpec BuildSpec(const SimSetup& s);               // throws InvalidArgument / InputError
+// Throws InvalidArgument / InputError (an unconverged coefficient file without
+// allow_unconverged). Remarks for the user (a coefficient file fitted with another model than
+// s.model) are appended to `warnings` when given.
+FlightSpec BuildSpec(const SimSetup& s, std::vector<std::string>* warnings = nullptr);
 IntegratorOptions BuildIntegrator(const SimSetup& s);  // throws InvalidArgument
 // Every effective parameter as (key, value) text, for file metadata and JSON.
 std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,

@@ -38,6 +38,8 @@ void AddSetupOptions(CLI::App* sub, disc::SimSetup* s, ModelCli* m, bool grid) {
       ->capture_default_str();
   sub->add_option("--coefficients", s->coefficients_file,
                   "Coefficient JSON written by discfit (c_d, c_m, e, disc, spin)");
+  sub->add_flag("--allow-unconverged", s->allow_unconverged,
+                "Accept a coefficient file whose fit did not converge (\"converged\": false)");
   if (!grid) cli::AddQuantities(sub, kLaunchGrid, &m->quantities);
   cli::AddQuantities(sub, kLaunchFixed, &m->quantities);
   cli::AddQuantities(sub, kModel, &m->quantities);

@@ -344,6 +344,8 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
   js["version"] = DISC_VERSION;
   js["source"] = o.input;
   js["frames"] = frames;
+  js["frames_expected"] =
+      tr.expected_frames > 0 ? nlohmann::json(tr.expected_frames) : nlohmann::json();
   js["fps"] = fps;
   js["fps_source"] = fps_source;
   js["container_fps"] = NumOrNull(info.container_fps > 0 ? info.container_fps : NAN);
@@ -364,9 +366,12 @@ DisctrackResult RunDisctrack(const DisctrackOptions& o, std::ostream& out, std::
 
   std::vector<std::pair<std::string, TrackTable>> tables;
   std::ostringstream text;
-  text << "disctrack: " << o.input << ": " << frames << " frames at " << FormatDouble(fps)
-       << " frames/s (" << fps_source << "), " << FormatDouble(cal.scale_m_per_px) << " m/px, "
-       << tracks.size() << " track(s)\n";
+  text << "disctrack: " << o.input << ": " << frames << " frames"
+       << (tr.expected_frames > frames + o.first_frame + 1
+               ? " (of " + std::to_string(tr.expected_frames) + " announced)"
+               : "")
+       << " at " << FormatDouble(fps) << " frames/s (" << fps_source << "), "
+       << FormatDouble(cal.scale_m_per_px) << " m/px, " << tracks.size() << " track(s)\n";
   for (const VideoTrack& t : tracks) {
     char name[64];
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);

@@ -1,4 +1,7 @@
 // discsim sweep and merge: grids of flights, streamed to disk, resumable and shardable.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -60,6 +63,9 @@ const char* const kColumns[] = {"index",       keys::kPhi0,        keys::kBeta0,
                                 "status"};
 constexpr int kNumColumns = 13;
 
+// Above a billion flights (days on a cluster at ~10^4 flights/s per core) a grid is a typo.
+constexpr double kMaxFlights = 1e9;
+
 Grid MakeGrid(const SweepOptions& o, const FlightSpec& base) {
   auto axis = [](const char* name, const char* option, const std::string& spec, double dflt) {
     Axis a{name, option, spec, {}};
@@ -77,6 +83,18 @@ Grid MakeGrid(const SweepOptions& o, const FlightSpec& base) {
   g.axes.push_back(axis(keys::kSpin, "spin-hz", o.spin_hz, base.model.disc.spin_hz));
   g.axes.push_back(axis(keys::kBeta0, "beta-deg", o.beta_deg, base.launch.beta_rad / kDegToRad));
   g.axes.push_back(axis(keys::kLaunchSpeed, "speed", o.speed_m_s, base.launch.speed_m_s));
+  // The product of the axis sizes, refused before it overflows a long (or takes years).
+  double flights = 1;
+  std::string sizes;
+  for (const Axis& a : g.axes) {
+    flights *= static_cast<double>(a.values.size());
+    sizes += (sizes.empty() ? "" : " x ") + std::to_string(a.values.size());
+  }
+  if (flights > kMaxFlights) {
+    throw InvalidArgument("the grid has " + FormatSig(flights, 4) + " flights (" + sizes +
+                          "): too many, at most " + FormatSig(kMaxFlights, 4) +
+                          " in one sweep; use coarser steps");
+  }
   // Validate every grid value through the model's own rules before any work starts.
   for (const Axis& a : g.axes) {
     for (double v : a.values) {
@@ -170,6 +188,65 @@ std::string FirstDifference(const Meta& want, const TrackTable& have) {
     if (have.Meta(kv.first, "<missing>") != kv.second) return kv.first;
   }
   return "";
+}
+
+// OUT.lock: held (flock) by the one sweep writing OUT and OUT.partial, removed when it ends. The
+// kernel drops the lock when its process dies, so a lock file left by a killed sweep is stale
+// and taken over. The file holds the writer's pid, for the message.
+class OutputLock {
+ public:
+  explicit OutputLock(const std::string& out) : path_(out + ".lock") {
+    for (;;) {
+      fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+      if (fd_ < 0) throw InputError(path_, 0, "cannot create the sweep's lock file");
+      if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+        char buf[32] = {0};
+        const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+        ::close(fd_);
+        fd_ = -1;
+        std::string pid = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "";
+        while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+        throw Error("another sweep is writing " + out + (pid.empty() ? "" : " (pid " + pid + ")") +
+                    "; wait for it to finish, or stop it and rerun with --resume (lock " + path_ +
+                    ")");
+      }
+      // Locked; but the holder before us may have removed the file meanwhile: lock the file
+      // that is at the path, or try again.
+      struct stat a, b;
+      if (::fstat(fd_, &a) == 0 && ::stat(path_.c_str(), &b) == 0 && a.st_ino == b.st_ino &&
+          a.st_dev == b.st_dev) {
+        break;
+      }
+      ::close(fd_);
+    }
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+      // The pid is only for the message; the lock holds without it.
+    }
+  }
+  ~OutputLock() {
+    ::unlink(path_.c_str());  // before the unlock: a waiting sweep then sees another file
+    ::close(fd_);
+  }
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
+// True when `path` holds no finished flight: no header row, or nothing after it (a sweep killed
+// in its first milliseconds). Only comment lines and the header may precede the first row.
+bool HoldsNoFlight(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  int non_comment = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (++non_comment > 1) return false;
+  }
+  return true;
 }
 
 std::atomic<bool> g_interrupted{false};
@@ -291,7 +368,9 @@ std::string BestPhiPath(const std::string& sweep_csv) {
 }
 
 int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
-  const FlightSpec base = BuildSpec(o.setup);
+  std::vector<std::string> warnings;
+  const FlightSpec base = BuildSpec(o.setup, &warnings);
+  for (const std::string& w : warnings) err << "discsim: warning: " << w << "\n";
   const IntegratorOptions io = BuildIntegrator(o.setup);
   if (base.launch.use_normal) {
     throw InvalidArgument("--normal cannot be combined with a sweep over phi0; use angles");
@@ -325,15 +404,22 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   const long shard_total = static_cast<long>(todo.size());
 
   const std::string partial = o.out + ".partial";
+  const OutputLock output_lock(o.out);  // before the partial file is looked at
   std::vector<std::vector<double>> rows;
-  const bool have_partial = std::filesystem::exists(partial);
+  bool have_partial = std::filesystem::exists(partial);
+  if (have_partial && o.resume) {
+    TruncateToLastNewline(partial);
+    if (HoldsNoFlight(partial)) {
+      err << "discsim sweep: " << partial << " holds no finished flight; starting afresh\n";
+      have_partial = false;
+    }
+  }
   if (have_partial && !o.resume) {
     throw InvalidArgument(partial +
                           " exists from an interrupted run: rerun with --resume to "
                           "finish it, or delete it to start over");
   }
   if (o.resume && have_partial) {
-    TruncateToLastNewline(partial);
     const TrackTable t = ReadTrackCsv(partial);
     const std::string diff = FirstDifference(identity, t);
     if (!diff.empty()) {

@@ -4,7 +4,8 @@ set -euo pipefail
 pkgs=(cmake g++ make pkg-config
       libeigen3-dev libsundials-dev libceres-dev libopencv-dev
       libcli11-dev libgtest-dev nlohmann-json3-dev
-      gnuplot-nox ffmpeg clang-format)
+      gnuplot-nox ffmpeg clang-format
+      clang libclang-rt-14-dev)  # libFuzzer and the sanitizers for scripts/fuzz.sh
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds everything with warnings as errors (preset ci) and runs the
 # whole test suite; then builds with address and undefined-behaviour sanitizers (preset
-# ci-sanitize) and runs the suite again there. This is what CI runs (.ci/run).
+# ci-sanitize) and runs the suite again there; last, every libFuzzer target of fuzz/ for 20 s
+# (scripts/fuzz.sh; 4 targets, about 2 min with the build). This is what CI runs (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -15,3 +16,6 @@ cmake --preset ci-sanitize
 cmake --build --preset ci-sanitize
 ctest --preset ci-sanitize
 echo "test.sh: sanitizer build and tests took $((SECONDS - start)) s"
+start=$SECONDS
+scripts/fuzz.sh --seconds 20
+echo "test.sh: fuzz build and runs took $((SECONDS - start)) s"

@@ -47,6 +47,8 @@ class VideoFileSource : public FrameSource {
     info_.channels = first.channels();
     const double fps = cap_.get(cv::CAP_PROP_FPS);
     info_.container_fps = std::isfinite(fps) && fps > 0 ? fps : 0.0;
+    const double count = cap_.get(cv::CAP_PROP_FRAME_COUNT);
+    info_.expected_frames = std::isfinite(count) && count > 0 ? std::lround(count) : 0;
     const int fourcc = static_cast<int>(cap_.get(cv::CAP_PROP_FOURCC));
     for (int k = 0; k < 4; ++k) {
       const char c = static_cast<char>((fourcc >> (8 * k)) & 0xff);

@@ -20,6 +20,9 @@ struct FrameSourceInfo {
   bool grey_bgr = false;     // 3 channels that are equal in frame 0 (grey video decoded as BGR)
   bool raw_packets = false;  // frames are the container's packets (uncompressed 8-bit grey)
   std::string codec;         // FourCC text reported by FFmpeg ("" for image sequences)
+  // Frames the container says it holds (FFmpeg's count, or duration x rate); 0: unknown. A video
+  // that ends before it was cut short or is corrupt (TrackVideo warns).
+  long expected_frames = 0;
 };
 
 // Sequential frame reader. Frames are returned in their native type (CV_8UC1, CV_8UC3,

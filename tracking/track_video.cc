@@ -240,8 +240,12 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   }
   cv::Mat frame;
   long frames = 0;
+  bool ran_out = false;  // the source ended before the range did
   for (long f = o.first_frame; o.last_frame < 0 || f <= o.last_frame; ++f) {
-    if (!source.Read(&frame)) break;
+    if (!source.Read(&frame)) {
+      ran_out = true;
+      break;
+    }
     const auto td = Clock::now();
     ++frames;
     const std::vector<Detection> dets = detector.DetectFrame(
@@ -256,6 +260,18 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   result.tracking_s = Seconds(t0, Clock::now());
   result.detect_link_s = t_detect;
   result.frames = frames;
+  result.expected_frames = info.expected_frames;
+  // A video that ends early is truncated or corrupt: FFmpeg stops at the first frame it cannot
+  // decode and says nothing. One frame of slack for the rounding of duration x rate.
+  const long decoded_end = o.first_frame + frames;
+  if (ran_out && frames > 0 && info.expected_frames > 0 && decoded_end + 1 < info.expected_frames) {
+    result.warnings.push_back("FrameSource: " + info.path + ": decoded " +
+                              std::to_string(decoded_end) + " of the " +
+                              std::to_string(info.expected_frames) +
+                              " frames the container announces; the video is truncated or "
+                              "corrupt after frame " +
+                              std::to_string(decoded_end - 1));
+  }
   std::vector<PixelTrack> tracks = linker.Finish();
 
   if (!o.origin_px.empty()) {

@@ -64,6 +64,7 @@ struct VideoTrack {
 struct TrackingResult {
   std::vector<VideoTrack> tracks;  // empty when the range shows no seed (not an error here)
   long frames = 0;                 // frames analysed; 0 when the range holds none
+  long expected_frames = 0;        // frames the container says it holds (0: unknown)
   double fps = 0;
   FpsSource fps_source = FpsSource::kOptions;
   double container_fps = 0;  // the source's stored rate (0: none)

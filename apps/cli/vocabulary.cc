@@ -111,6 +111,18 @@ void ReplaceOption(std::string* s, const std::string& from, const std::string& t
   }
 }
 
+// Options whose value came from a --config file: the file and the key as written there, so that
+// a rule message names them (NameOptionsAsTyped).
+std::map<const CLI::Option*, std::pair<std::string, std::string>>& ConfigSources() {
+  static std::map<const CLI::Option*, std::pair<std::string, std::string>> m;
+  return m;
+}
+
+// An empty value ("--cd ''", `cd = ""`) is not 0.
+std::string RejectEmpty(std::string& value) {
+  return value.empty() ? std::string("an empty value is not a number") : std::string();
+}
+
 }  // namespace
 
 void AddVersionFlag(CLI::App& app) { app.set_version_flag("--version", DISC_VERSION); }
@@ -143,7 +155,8 @@ CLI::Option* AddQuantity(CLI::App* app, const std::string& key, double* value,
                          const std::string& note) {
   const Quantity& q = Find(key);
   CLI::Option* o =
-      app->add_option(std::string("--") + q.key + q.aliases, *value, std::string(q.help) + note);
+      app->add_option(std::string("--") + q.key + q.aliases, *value, std::string(q.help) + note)
+          ->check(CLI::Validator(RejectEmpty, ""));
   if (!std::isnan(*value)) o->capture_default_str();
   return o;
 }
@@ -191,6 +204,11 @@ void ApplyConfigFile(CLI::App* app, const std::string& path) {
                             "' (keys are the long option names" + of + ")");
     }
     if (opt->count() > 0) continue;  // the command line wins
+    const bool empty = item.inputs.empty() || (item.inputs.size() == 1 && item.inputs[0].empty());
+    if (opt->get_expected_min() != 0 && empty) {
+      throw InvalidArgument("--config " + path + ": key '" + item.name +
+                            "': empty value (give a value or drop the key)");
+    }
     try {
       if (opt->get_expected_min() == 0) {  // flag
         opt->add_result(item.inputs.empty() ? std::string("true") : item.inputs.front());
@@ -198,6 +216,7 @@ void ApplyConfigFile(CLI::App* app, const std::string& path) {
         for (const std::string& v : item.inputs) opt->add_result(v);
       }
       opt->run_callback();
+      ConfigSources()[opt] = {path, item.name};
     } catch (const CLI::Error& e) {
       throw InvalidArgument("--config " + path + ": key '" + item.name + "': " + e.what());
     }
@@ -232,7 +251,14 @@ std::string NameOptionsAsTyped(const std::string& message, CLI::App& app, int ar
         const std::string typed_value = opt->results().size() == 1
                                             ? opt->results().front()
                                             : FormatSig(q.degrees ? value * kRadToDeg : value, 10);
-        msg = OptionMessage(std::string("--") + q.key, typed_value, rule, q.degrees);
+        const auto source = ConfigSources().find(opt);
+        if (source != ConfigSources().end() && TypedName(opt, argc, argv).empty()) {
+          // From a --config file: name the file and its key.
+          msg = "--config " + source->second.first + ": key '" + source->second.second +
+                "' = " + typed_value + ": " + (q.degrees ? RuleInDegrees(rule) : rule);
+        } else {
+          msg = OptionMessage(std::string("--") + q.key, typed_value, rule, q.degrees);
+        }
         break;
       }
     }

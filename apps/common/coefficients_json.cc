@@ -2,15 +2,19 @@
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 
 #include "apps/common/json_keys.h"
 #include "core/atomic_output.h"
 #include "core/error.h"
+#include "model/params.h"
 
 namespace disc {
 namespace {
 
 using nlohmann::json;
+
+constexpr const char* kFormat = "discflight-coefficients";
 
 json EntryToJson(const CoefficientEntry& c) {
   json j;
@@ -53,11 +57,29 @@ CoefficientEntry EntryFromJson(const json& c, const std::string& name, const std
   return e;
 }
 
+// Runs a model rule check (Validate()) on values read from the file; its message names the struct
+// field ("Coefficients.c_d = -1: ..."), restated here for the member of the file.
+template <typename Check>
+void CheckMembers(const std::string& path, Check check) {
+  try {
+    check();
+  } catch (const InvalidArgument& e) {
+    std::string msg = e.what();
+    for (const auto& [from, to] :
+         {std::pair<std::string, std::string>{"Coefficients.", "coefficients."},
+          {"DiscParams.", "disc."},
+          {"AirParams.", "air."}}) {
+      if (msg.rfind(from, 0) == 0) msg = to + msg.substr(from.size());
+    }
+    throw InputError(path, 0, "member " + msg);
+  }
+}
+
 }  // namespace
 
 nlohmann::json ToJson(const CoefficientFile& f) {
   json j = f.extra.is_object() ? f.extra : json::object();
-  j["format"] = "discflight-coefficients";
+  j["format"] = kFormat;
   j["format_version"] = 1;
   j["coefficients"] = {{keys::kCD, EntryToJson(f.c_d)},
                        {keys::kCM, EntryToJson(f.c_m)},
@@ -76,6 +98,18 @@ nlohmann::json ToJson(const CoefficientFile& f) {
 
 CoefficientFile FromJson(const nlohmann::json& j, const std::string& path) {
   if (!j.is_object()) throw InputError(path, 0, "not a JSON object");
+  if (j.contains("format") &&
+      !(j.at("format").is_string() && j.at("format").get<std::string>() == kFormat)) {
+    throw InputError(path, 0,
+                     "member format " + j.at("format").dump() +
+                         ": not a coefficient file (expected \"" + kFormat + "\")");
+  }
+  if (j.contains("format_version") &&
+      !(j.at("format_version").is_number_integer() && j.at("format_version").get<long>() == 1)) {
+    throw InputError(path, 0,
+                     "member format_version " + j.at("format_version").dump() +
+                         ": not supported (this version reads format_version 1)");
+  }
   if (!j.contains("coefficients") || !j.at("coefficients").is_object()) {
     throw InputError(path, 0, "missing object member 'coefficients'");
   }
@@ -103,10 +137,27 @@ CoefficientFile FromJson(const nlohmann::json& j, const std::string& path) {
     f.air.rho_kg_m3 = Number(j.at("air"), keys::kRho, "air", path);
     f.air.g_m_s2 = Number(j.at("air"), keys::kG, "air", path);
   }
-  if (j.contains("model") && j.at("model").is_string()) f.model = j.at("model").get<std::string>();
-  if (j.contains("converged") && j.at("converged").is_boolean()) {
+  if (j.contains("model")) {
+    if (!j.at("model").is_string()) throw InputError(path, 0, "member model must be a string");
+    f.model = j.at("model").get<std::string>();
+    try {
+      ParseFormulation(f.model);
+    } catch (const InvalidArgument&) {
+      throw InputError(path, 0,
+                       "member model \"" + f.model +
+                           "\": unknown model (expected vector, thesis or thesis-atan2)");
+    }
+  }
+  if (j.contains("converged")) {
+    if (!j.at("converged").is_boolean()) {
+      throw InputError(path, 0, "member converged must be true or false");
+    }
     f.converged = j.at("converged").get<bool>();
   }
+  // The model's rules, named by the member of the file (exit 1: the file is wrong, not a flag).
+  CheckMembers(path, [&] { f.Values().Validate(); });
+  if (f.has_disc) CheckMembers(path, [&] { f.disc.Validate(); });
+  if (f.has_air) CheckMembers(path, [&] { f.air.Validate(); });
   f.extra = j;
   for (const char* k :
        {"format", "format_version", "coefficients", "disc", "air", "model", "converged"}) {
@@ -116,15 +167,25 @@ CoefficientFile FromJson(const nlohmann::json& j, const std::string& path) {
 }
 
 CoefficientFile ReadCoefficientFile(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "cannot open coefficient file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw InputError(path, 0, "read error");
+  return ParseCoefficientFile(text, path);
+}
+
+CoefficientFile ParseCoefficientFile(const std::string& text, const std::string& path) {
   json j;
   try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
+    j = json::parse(text);
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e400
     throw InputError(path, 0, std::string("not valid JSON: ") + e.what());
   }
-  return FromJson(j, path);
+  try {
+    return FromJson(j, path);
+  } catch (const json::exception& e) {  // a member of an unexpected type the checks missed
+    throw InputError(path, 0, std::string("unexpected content: ") + e.what());
+  }
 }
 
 void WriteCoefficientFile(const std::string& path, const CoefficientFile& f) {

@@ -50,6 +50,8 @@ nlohmann::json ToJson(const CoefficientFile& f);
 // Throws InputError(path, 0, ...) naming the member that is missing or wrong.
 CoefficientFile FromJson(const nlohmann::json& j, const std::string& path);
 
+// The text of a coefficient file; `path` names it in messages. Every fault is an InputError.
+CoefficientFile ParseCoefficientFile(const std::string& text, const std::string& path);
 CoefficientFile ReadCoefficientFile(const std::string& path);
 void WriteCoefficientFile(const std::string& path, const CoefficientFile& f);  // atomic
 

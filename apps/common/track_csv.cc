@@ -85,17 +85,18 @@ TrackTable ReadTrackCsv(std::istream& in, const std::string& name) {
   bool have_header = false;
   while (std::getline(in, line)) {
     ++ln;
+    if (ln == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::string s = Trim(line);
     if (s.empty()) continue;
     if (s[0] == '#') {
       if (have_header) continue;  // comments after the header are ignored
       const std::string body = Trim(s.substr(1));
-      const auto colon = body.find(": ");
-      if (colon != std::string::npos) {
-        t.metadata.emplace_back(Trim(body.substr(0, colon)), Trim(body.substr(colon + 2)));
-      } else if (!body.empty() && body.back() == ':') {
-        t.metadata.emplace_back(Trim(body.substr(0, body.size() - 1)), "");
+      // "key: value", also without the space ("spin_hz:500"); the key is one word.
+      const auto colon = body.find(':');
+      const std::string key = colon == std::string::npos ? "" : Trim(body.substr(0, colon));
+      if (!key.empty() && key.find_first_of(" \t") == std::string::npos) {
+        t.metadata.emplace_back(key, Trim(body.substr(colon + 1)));
       }
       continue;
     }

@@ -65,6 +65,40 @@ TEST(CoefficientJson, BadFilesNameTheMember) {
   expect(R"({"coefficients": {"C_D": {"value": "x", "fitted": true}, "C_M": {}, "e": {}}})",
          "coefficients.C_D.value must be a finite number");
   EXPECT_THROW(ReadCoefficientFile((dir / "none.json").string()), InputError);
+  // Issue 13: a library exception escaped, unnamed (row 1); format, version and model were never
+  // checked (row 6); model rules named only the struct field, as a usage error (row 7).
+  const std::string ok = R"("coefficients": {"c_d": {"value": 0.3, "fitted": true},
+                                            "c_m": {"value": 0.04, "fitted": true},
+                                            "e": {"value": 0.5, "fitted": false}})";
+  expect(R"({"coefficients": 1e400})", "bad.json: not valid JSON");
+  expect("{" + ok + R"(, "format": "discflight-sweep"})", "member format \"discflight-sweep\"");
+  expect("{" + ok + R"(, "format": "discflight-coefficients", "format_version": 99})",
+         "format_version 99: not supported");
+  expect("{" + ok + R"(, "model": "warp-drive"})", "member model \"warp-drive\": unknown model");
+  expect("{" + ok + R"(, "converged": "yes"})", "member converged must be true or false");
+  expect(R"({"coefficients": {"c_d": {"value": -1, "fitted": true},
+                              "c_m": {"value": 0.04, "fitted": true},
+                              "e": {"value": 0.5, "fitted": false}}})",
+         "bad.json: member coefficients.c_d = -1: must be finite and >= 0");
+  expect(R"({"coefficients": {"c_d": {"value": 0.3, "fitted": true},
+                              "c_m": {"value": 0.04, "fitted": true},
+                              "e": {"value": 2, "fitted": false}}})",
+         "member coefficients.e = 2: must lie in (0, 1]");
+  expect("{" + ok + R"(, "disc": {"mass_kg": 0, "radius_m": 1, "thickness_m": 1, "spin_hz": 1}})",
+         "member disc.mass_kg = 0");
+  expect("{" + ok + R"(, "disc": [1, 2]})", "missing member disc.mass_kg");
+}
+
+TEST(CoefficientJson, ReadsModelAndConvergedFlag) {
+  const CoefficientFile f = ParseCoefficientFile(
+      R"({"format": "discflight-coefficients", "format_version": 1, "model": "thesis",
+          "converged": false,
+          "coefficients": {"c_d": {"value": 0.3, "fitted": true},
+                           "c_m": {"value": 0.04, "fitted": true},
+                           "e": {"value": 0.5, "fitted": false}}})",
+      "f.json");
+  EXPECT_EQ(f.model, "thesis");
+  EXPECT_FALSE(f.converged);
 }
 
 }  // namespace

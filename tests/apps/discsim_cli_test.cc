@@ -1,7 +1,11 @@
 // discsim as its users run it: exit codes, messages, files left behind, resume and merge.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "apps/common/track_csv.h"
 #include "test_util.h"
@@ -67,6 +71,13 @@ TEST(DiscsimCli, BadInputGivesAClearErrorAndLeavesNoFile) {
       {"sweep --spin 0:100:50", 2, "--spin 0: must be a finite number > 0"},
       {"sweep --shard 3/2", 2, "--shard '3/2'"},
       {"merge nothere.csv", 2, "nothere.csv"},
+      // Issue 13.
+      {"sweep --phi 0:65535:1 --spin 1:65536:1 --heights 0:65535:1 --speeds 1:65536:1", 2,
+       "the grid has 1.845e+19 flights (65536 x 65536 x 65536 x 1 x 65536): too many"},  // row 2
+      {"fly --cd ''", 2, "--cd"},                                                        // row 4
+      {"sweep --phi 1,2,", 2, "--phi '1,2,': an empty value in the list"},               // row 12
+      {"sweep --phi 90:270:45:", 2, "--phi '90:270:45:': a range needs exactly"},        // row 12
+      {"sweep --beta 95", 2, "--beta 95: must lie in [-90, 90] degrees"},                // row 13
       {"", 2, "subcommand"},
   };
   for (const BadCase& c : cases) {
@@ -83,6 +94,62 @@ TEST(DiscsimCli, BadInputGivesAClearErrorAndLeavesNoFile) {
     EXPECT_NE(r.err.find(c.message), std::string::npos) << cmd << "\nstderr: " << r.err;
     EXPECT_EQ(testing::CountFiles(dir), 0) << cmd << ": left a file behind";
   }
+}
+
+// Issue 13: bad coefficient files (rows 1, 6, 7) and bad --config values (rows 4, 7) name the
+// file and the key; nothing is written.
+TEST(DiscsimCli, BadFilesNameTheFileAndTheKey) {
+  const auto inputs = testing::TempDir();
+  auto file = [&](const std::string& name, const std::string& text) {
+    std::ofstream(inputs / name) << text;
+    return (inputs / name).string();
+  };
+  const std::string coef = R"("coefficients": {"c_d": {"value": 0.3, "fitted": true},
+      "c_m": {"value": 0.04, "fitted": true}, "e": {"value": 0.5, "fitted": false}})";
+  const BadCase cases[] = {
+      {"--coefficients 1e400.json", 1, "1e400.json: not valid JSON"},
+      {"--coefficients warp.json", 1, "warp.json: member model \"warp-drive\": unknown model"},
+      {"--coefficients unconverged.json", 1, "unconverged.json: the fit did not converge"},
+      {"--coefficients format.json", 1, "format.json: member format"},
+      {"--coefficients v99.json", 1, "v99.json: member format_version 99"},
+      {"--coefficients neg_cd.json", 1, "neg_cd.json: member coefficients.c_d = -1"},
+      {"--coefficients e2.json", 1, "e2.json: member coefficients.e = 2: must lie in (0, 1]"},
+      {"--config cd_empty.toml", 2, "cd_empty.toml: key 'cd': empty value"},
+      {"--config height_empty.toml", 2, "height_empty.toml: key 'height': empty value"},
+      {"--config neg_speed.toml", 2, "neg_speed.toml: key 'speed' = -1: must be finite and >= 0"},
+  };
+  file("1e400.json", R"({"coefficients": 1e400})");
+  file("warp.json", "{" + coef + R"(, "model": "warp-drive"})");
+  file("unconverged.json", "{" + coef + R"(, "converged": false})");
+  file("format.json", "{" + coef + R"(, "format": "something-else"})");
+  file("v99.json", "{" + coef + R"(, "format": "discflight-coefficients", "format_version": 99})");
+  file("neg_cd.json", R"({"coefficients": {"c_d": {"value": -1, "fitted": true},
+      "c_m": {"value": 0.04, "fitted": true}, "e": {"value": 0.5, "fitted": false}}})");
+  file("e2.json", R"({"coefficients": {"c_d": {"value": 0.3, "fitted": true},
+      "c_m": {"value": 0.04, "fitted": true}, "e": {"value": 2, "fitted": false}}})");
+  file("cd_empty.toml", "cd = \"\"\n");
+  file("height_empty.toml", "height =\n");
+  file("neg_speed.toml", "speed = -1\n");
+  for (const BadCase& c : cases) {
+    const auto dir = testing::TempDir();
+    const std::string cmd = "cd " + inputs.path().string() + " && " + kExe + " fly " + c.args +
+                            " --trajectory " + (dir / "out.csv").string();
+    const auto r = testing::Run(cmd, dir);
+    EXPECT_EQ(r.exit_code, c.exit_code) << cmd << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << cmd << "\nstderr: " << r.err;
+    EXPECT_EQ(testing::CountFiles(dir), 0) << cmd << ": left a file behind";
+  }
+  // Asked for, the unconverged fit is used; a model other than --model is said.
+  const auto dir = testing::TempDir();
+  file("thesis_unconverged.json", "{" + coef + R"(, "model": "thesis", "converged": false})");
+  const auto r = testing::Run(kExe + " fly --allow-unconverged --coefficients " +
+                                  (inputs / "thesis_unconverged.json").string(),
+                              dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("discsim: warning: " + (inputs / "thesis_unconverged.json").string() +
+                       ": fitted with model thesis, simulated with model vector (--model)"),
+            std::string::npos)
+      << r.err;
 }
 
 TEST(DiscsimCli, FailedRunKeepsThePreviousOutput) {
@@ -134,6 +201,57 @@ TEST(DiscsimCli, KilledSweepResumesToTheSameResult) {
   EXPECT_NE(r.err.find("resuming"), std::string::npos) << r.err;
   EXPECT_EQ(Rows(part), Rows(full));
   EXPECT_FALSE(std::filesystem::exists(part + ".partial"));
+}
+
+// Issue 13, row 3: two sweeps on one output. The second, with or without --resume, is refused
+// while the first runs; the first finishes undisturbed.
+TEST(DiscsimCli, ASecondSweepOnOneOutputIsRefused) {
+  const auto dir = testing::TempDir();
+  const std::string out = (dir / "s.csv").string();
+  const std::string grid =
+      " sweep -q --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 -j 1 ";
+  const std::string pid_file = (dir / "pid").string();
+  ASSERT_EQ(std::system(
+                (kExe + grid + "-o " + out + " > /dev/null 2>&1 & echo $! > " + pid_file).c_str()),
+            0);
+  for (int i = 0; i < 200 && !std::filesystem::exists(out + ".lock"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(std::filesystem::exists(out + ".lock"));
+  for (const std::string resume : {"", "--resume "}) {
+    const auto r = testing::Run(kExe + grid + resume + "-o " + out, dir);
+    EXPECT_EQ(r.exit_code, 1) << resume << r.err;
+    EXPECT_NE(r.err.find("another sweep is writing " + out + " (pid "), std::string::npos) << r.err;
+  }
+  // The first sweep ends well: its rows once each, no lock or partial file left.
+  std::string pid = testing::Slurp(pid_file);
+  pid = pid.substr(0, pid.find('\n'));
+  const std::string wait = "while kill -0 " + pid + " 2>/dev/null; do sleep 0.1; done";
+  ASSERT_EQ(std::system(wait.c_str()), 0);
+  ASSERT_TRUE(std::filesystem::exists(out));
+  EXPECT_EQ(ReadTrackCsv(out).rows.size(), 16833u);
+  EXPECT_FALSE(std::filesystem::exists(out + ".lock"));
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+  // A lock file left by a killed sweep is stale: the lock went with its process.
+  std::ofstream(out + ".lock") << "999999\n";
+  const auto r = testing::Run(kExe + kGrid + "-o " + out, dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+// Issue 13, row 14: killed in its first milliseconds, a sweep leaves half a header; --resume
+// starts afresh instead of refusing (a plain rerun points to --resume).
+TEST(DiscsimCli, ResumeOfAPartialWithoutAFlightStartsAfresh) {
+  const auto dir = testing::TempDir();
+  const std::string out = (dir / "s.csv").string();
+  std::ofstream(out + ".partial") << "# format: discflight-sweep 1\n# tool: discsim sw";
+  auto r = testing::Run(kExe + kGrid + "-o " + out, dir);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  r = testing::Run(kExe + kGrid + "--resume -o " + out, dir);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("holds no finished flight; starting afresh"), std::string::npos) << r.err;
+  EXPECT_EQ(Rows(out).empty(), false);
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
 }
 
 TEST(DiscsimCli, ShardsMergeToTheFullSweep) {

@@ -53,6 +53,23 @@ TEST(TrackCsv, BadInputNamesFileAndLine) {
   ExpectError("t_s,x_m,y_m\n0,1,inf\n1,2,3\n", "f.csv:2: column y_m");
 }
 
+// Issue 13, rows 8 and 9: a UTF-8 byte-order mark (spreadsheet exports) and "key:value"
+// metadata without the space.
+TEST(TrackCsv, ReadsABomAndMetadataWithoutASpace) {
+  std::istringstream in(
+      "\xEF\xBB\xBF# spin_hz:500\n# fps: 2000\n#note: a: b\n# a comment\nt_s,x_m,y_m\n0,1,2\n"
+      "0.1,2,3\n");
+  const TrackTable t = ReadTrackCsv(in, "bom.csv");
+  EXPECT_EQ(t.Meta("spin_hz"), "500");
+  EXPECT_EQ(t.Meta("fps"), "2000");
+  EXPECT_EQ(t.Meta("note"), "a: b");
+  EXPECT_EQ(t.metadata.size(), 3u);  // "a comment" is no metadata
+  EXPECT_EQ(t.columns, (std::vector<std::string>{"t_s", "x_m", "y_m"}));
+  ValidateTrack(t);
+  std::istringstream header_first("\xEF\xBB\xBFt_s,x_m,y_m\n0,1,2\n0.1,2,3\n");
+  EXPECT_EQ(ReadTrackCsv(header_first, "bom2.csv").Column("t_s"), 0);
+}
+
 TEST(TrackCsv, ReadsTheRealSeedTrack) {
   if (std::string(DISC_SHARED_DATA_DIR).empty()) GTEST_SKIP() << "shared data not found";
   const TrackTable t =

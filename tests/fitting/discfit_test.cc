@@ -227,6 +227,10 @@ TEST_F(DiscfitTest, CliBadInputTable) {
   }
   write("backwards.csv", back);
   write("unknown_key.toml", "loss = \"huber\"\nbogus = 1\n");
+  std::string huge = "t_s,x_m,y_m\n";  // issue 13, row 15
+  for (int i = 0; i < 20; ++i)
+    huge += std::to_string(i * 5e-4) + ",1e300," + std::to_string(i) + "e300\n";
+  write("huge.csv", huge);
   struct Case {
     std::string args;
     int exit_code;
@@ -251,6 +255,13 @@ TEST_F(DiscfitTest, CliBadInputTable) {
       {P("good.csv") + " --no-such-option", 2, "no-such-option"},
       {P("good.csv") + " --model newton", 2, "newton"},
       {P("good.csv") + " --config " + P("unknown_key.toml"), 2, "bogus"},
+      // Issue 13.
+      {P("good.csv") + " --config " + P("unknown_key.toml"), 2,
+       "unknown_key.toml: unknown key 'bogus'"},                         // row 11
+      {P("good.csv") + " " + P("good.csv"), 2, "good.csv given twice"},  // row 10
+      {P("good.csv") + " ./" + P("good.csv"), 2, "given twice"},         // row 10
+      {P("huge.csv"), 1, "huge.csv"},                                    // row 15
+      {P("good.csv") + " --thin 0", 2, "--thin"},                        // row 16
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
@@ -263,6 +274,23 @@ TEST_F(DiscfitTest, CliBadInputTable) {
     EXPECT_FALSE(fs::exists(out_json));
     EXPECT_FALSE(fs::exists(res_dir));
   }
+}
+
+// Issue 13, row 16: a very long track is said before the fit, and --thin takes every Nth point.
+TEST_F(DiscfitTest, LongTrackIsSaidUpFrontAndCanBeThinned) {
+  WriteTrack(P("long.csv"), SeedTrack(9, 400000));  // 0.06 s at 400,000 frames/s: 24,000 points
+  int rc = RunCli(P("long.csv") + " --fit none -q -o " + P("a.json"), P("err.txt"));
+  std::string msg = Slurp(P("err.txt"));
+  EXPECT_EQ(rc, 0) << msg;
+  EXPECT_NE(msg.find("discfit: warning: " + P("long.csv") + ": 24000 points (more than 20000)"),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("--thin N"), std::string::npos) << msg;
+  rc = RunCli(P("long.csv") + " --fit none -q --thin 10 -o " + P("b.json"), P("err.txt"));
+  msg = Slurp(P("err.txt"));
+  EXPECT_EQ(rc, 0) << msg;
+  EXPECT_EQ(msg.find("points (more than"), std::string::npos) << msg;
+  EXPECT_EQ(ReadJson(P("b.json"))["tracks"][0]["n_points"].get<int>(), 2400) << Slurp(P("b.json"));
 }
 
 TEST_F(DiscfitTest, FailedRunLeavesThePreviousOutputIntact) {

@@ -129,6 +129,57 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
   EXPECT_TRUE(std::filesystem::exists(dir / "out/track_001.csv"));
 }
 
+// Issue 13, row 5: an FFV1 .mkv cut to half its bytes decodes to fewer frames than it announces;
+// FFmpeg stops silently, disctrack says so and records the count.
+TEST(BadInput, ATruncatedVideoIsSaidWithTheFrameCounts) {
+  TempDir dir;
+  WriteTrajectory(dir / "traj.csv", 0, 0.04, 0.0005, [](double t, double* x, double* y) {
+    *x = 0.004 + 0.4 * t;
+    *y = 0.01;
+  });
+  RenderOptions o;
+  o.trajectories = {dir / "traj.csv"};
+  o.output = dir / "full.mkv";
+  o.width = 128, o.height = 64;
+  o.origin_px = {0, 60};
+  o.fps = 2000;
+  o.radius_m = 6e-4;
+  o.frames = 80;
+  RunRender(o);
+  const std::string full = dir / "full.mkv", cut = dir / "cut.mkv";
+  std::filesystem::copy_file(full, cut);
+  std::filesystem::resize_file(cut, std::filesystem::file_size(full) / 2);
+  const std::string json_file = dir / "summary.json";
+  const std::string err_file = dir / "err.txt";
+  auto run = [&](const std::string& input) {
+    const std::string out = dir / "out";
+    std::filesystem::remove_all(out);
+    const std::string cmd = std::string(DISCTRACK_EXE) + " '" + input + "' --out '" + out +
+                            "' --fps 2000 --scale 2e-4 --json > '" + json_file + "' 2> '" +
+                            err_file + "'";
+    const int status = std::system(cmd.c_str());
+    ExeRun r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::ifstream in(err_file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    r.err = ss.str();
+    return r;
+  };
+  const ExeRun whole = run(full);
+  ASSERT_EQ(whole.code, 0) << whole.err;
+  EXPECT_EQ(whole.err.find("truncated"), std::string::npos) << whole.err;
+  const ExeRun r = run(cut);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("disctrack: warning: FrameSource: " + cut + ": decoded "), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find(" of the 80 frames the container announces"), std::string::npos) << r.err;
+  std::ifstream in(json_file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_NE(ss.str().find("\"frames_expected\": 80"), std::string::npos) << ss.str();
+}
+
 TEST(BadInput, AFailedRunKeepsThePreviousGoodOutput) {
   TempDir dir;
   RenderOptions o = RenderGoodVideo(dir);
