@@ -170,7 +170,12 @@ CLI::Option* AddQuantityGrid(CLI::App* app, const std::string& key, std::string*
 std::map<std::string, double> QuantityOptions::Given() const {
   std::map<std::string, double> given;
   for (const auto& [key, opt] : options) {
-    if (opt->count() > 0) given[key] = values.at(key);
+    if (opt->count() == 0) continue;
+    // CLI11 turns an empty value ("--cd ''") into 0 without running the validator.
+    for (const std::string& r : opt->results()) {
+      if (r.empty()) throw InvalidArgument("--" + key + " '': an empty value is not a number");
+    }
+    given[key] = values.at(key);
   }
   return given;
 }
