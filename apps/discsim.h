@@ -24,6 +24,7 @@ struct SimSetup {
   std::string coefficients_file;  // JSON written by discfit (apps/common/coefficients_json.h)
   // The content of such a file instead of coefficients_file (the Python module's dict).
   nlohmann::json coefficients_json;
+  bool allow_unconverged = false;  // accept a coefficient file with "converged": false
   // Option name (without "--") to value, in the units the name says: phi-deg, beta-deg,
   // alpha-deg, azimuth-deg, speed, height, spin-hz, mass, radius, thickness, cd, cm, e, rho, g.
   std::map<std::string, double> overrides;
@@ -35,7 +36,10 @@ struct SimSetup {
   long max_steps = 200000;
 };
 
-FlightSpec BuildSpec(const SimSetup& s);               // throws InvalidArgument / InputError
+// Throws InvalidArgument / InputError (an unconverged coefficient file without
+// allow_unconverged). Remarks for the user (a coefficient file fitted with another model than
+// s.model) are appended to `warnings` when given.
+FlightSpec BuildSpec(const SimSetup& s, std::vector<std::string>* warnings = nullptr);
 IntegratorOptions BuildIntegrator(const SimSetup& s);  // throws InvalidArgument
 // Every effective parameter as (key, value) text, for file metadata and JSON.
 std::vector<std::pair<std::string, std::string>> DescribeSetup(const SimSetup& s,

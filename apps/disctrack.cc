@@ -466,6 +466,8 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
   js["version"] = disc::Version();
   js["source"] = input;
   js["frames"] = frames;
+  js["frames_expected"] =
+      tr.expected_frames > 0 ? nlohmann::json(tr.expected_frames) : nlohmann::json();
   js["fps"] = fps;
   js["fps_source"] = fps_source;
   js["container_fps"] = NumOrNull(info.container_fps > 0 ? info.container_fps : NAN);
@@ -493,8 +495,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
 
   std::vector<std::pair<std::string, TrackTable>> tables;
   std::ostringstream text;
-  text << "disctrack: " << input << ": " << frames << " frames at " << FormatDouble(fps)
-       << " frames/s (" << fps_source << "), "
+  text << "disctrack: " << input << ": " << frames << " frames"
+       << (tr.expected_frames > frames + o.first_frame + 1
+               ? " (of " + std::to_string(tr.expected_frames) + " announced)"
+               : "")
+       << " at " << FormatDouble(fps) << " frames/s (" << fps_source << "), "
        << (calibrated ? FormatDouble(cal.scale_m_per_px) + " m/px" : std::string("uncalibrated"))
        << ", " << tracks.size() << " track(s)\n";
   for (const VideoTrack& t : tracks) {

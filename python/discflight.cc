@@ -28,6 +28,7 @@
 #include "apps/disctrack.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/version.h"
 #include "fitting/fit.h"
 #include "model/simulate.h"
 
@@ -276,7 +277,7 @@ py::dict Fly(const std::string& preset, const std::string& model, const py::obje
   d["steps"] = r.steps;
   d["rhs_evals"] = r.rhs_evals;
   d["parameters"] = FromJson(disc::SetupJson(o.setup, spec, io));
-  d["version"] = DISC_VERSION;
+  d["version"] = disc::Version();
   if (trajectory) d["trajectory"] = TableDict(disc::TrajectoryTable(r));
   return d;
 }
@@ -672,7 +673,7 @@ std::string AsKeywords(const std::string& what) {
 
 PYBIND11_MODULE(_discflight, m) {
   m.doc() = "discflight: spinning-disc flight simulation, tracking and coefficient fits";
-  m.attr("__version__") = DISC_VERSION;
+  m.attr("__version__") = disc::Version();
 
   // InvalidArgument / InputError: bad input, the CLIs' usage errors and bad files -> ValueError.
   // Every other discflight error -> RuntimeError. (InputError derives from Error, not from

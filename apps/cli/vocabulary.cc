@@ -113,6 +113,18 @@ void ReplaceOption(std::string* s, const std::string& from, const std::string& t
   }
 }
 
+// Options whose value came from a --config file: the file and the key as written there, so that
+// a rule message names them (NameOptionsAsTyped).
+std::map<const CLI::Option*, std::pair<std::string, std::string>>& ConfigSources() {
+  static std::map<const CLI::Option*, std::pair<std::string, std::string>> m;
+  return m;
+}
+
+// An empty value ("--cd ''", `cd = ""`) is not 0.
+std::string RejectEmpty(std::string& value) {
+  return value.empty() ? std::string("an empty value is not a number") : std::string();
+}
+
 }  // namespace
 
 void AddVersionFlag(CLI::App& app) { app.set_version_flag("--version", disc::Version()); }
@@ -145,7 +157,8 @@ CLI::Option* AddQuantity(CLI::App* app, const std::string& key, double* value,
                          const std::string& note) {
   const Quantity& q = Find(key);
   CLI::Option* o =
-      app->add_option(std::string("--") + q.key + q.aliases, *value, std::string(q.help) + note);
+      app->add_option(std::string("--") + q.key + q.aliases, *value, std::string(q.help) + note)
+          ->check(CLI::Validator(RejectEmpty, ""));
   if (!std::isnan(*value)) o->capture_default_str();
   return o;
 }
@@ -172,7 +185,12 @@ bool QuantityOfField(const std::string& field, std::string* key, bool* degrees) 
 std::map<std::string, double> QuantityOptions::Given() const {
   std::map<std::string, double> given;
   for (const auto& [key, opt] : options) {
-    if (opt->count() > 0) given[key] = values.at(key);
+    if (opt->count() == 0) continue;
+    // CLI11 turns an empty value ("--cd ''") into 0 without running the validator.
+    for (const std::string& r : opt->results()) {
+      if (r.empty()) throw InvalidArgument("--" + key + " '': an empty value is not a number");
+    }
+    given[key] = values.at(key);
   }
   return given;
 }
@@ -217,6 +235,11 @@ void ApplyConfigFile(CLI::App* app, const std::string& path, const std::string& 
                             "' (keys are the long option names" + of + ")");
     }
     if (opt->count() > 0) continue;  // the command line wins
+    const bool empty = item.inputs.empty() || (item.inputs.size() == 1 && item.inputs[0].empty());
+    if (opt->get_expected_min() != 0 && empty) {
+      throw InvalidArgument("--config " + path + ": key '" + item.name +
+                            "': empty value (give a value or drop the key)");
+    }
     try {
       if (opt->get_expected_min() == 0) {  // flag
         opt->add_result(item.inputs.empty() ? std::string("true") : item.inputs.front());
@@ -224,6 +247,7 @@ void ApplyConfigFile(CLI::App* app, const std::string& path, const std::string& 
         for (const std::string& v : item.inputs) opt->add_result(v);
       }
       opt->run_callback();
+      ConfigSources()[opt] = {path, item.name};
     } catch (const CLI::Error& e) {
       throw InvalidArgument(option + " " + path + ": key '" + item.name + "': " + e.what());
     }
@@ -258,7 +282,14 @@ std::string NameOptionsAsTyped(const std::string& message, CLI::App& app, int ar
         const std::string typed_value = opt->results().size() == 1
                                             ? opt->results().front()
                                             : FormatSig(q.degrees ? value * kRadToDeg : value, 10);
-        msg = OptionMessage(std::string("--") + q.key, typed_value, rule, q.degrees);
+        const auto source = ConfigSources().find(opt);
+        if (source != ConfigSources().end() && TypedName(opt, argc, argv).empty()) {
+          // From a --config file: name the file and its key.
+          msg = "--config " + source->second.first + ": key '" + source->second.second +
+                "' = " + typed_value + ": " + (q.degrees ? RuleInDegrees(rule) : rule);
+        } else {
+          msg = OptionMessage(std::string("--") + q.key, typed_value, rule, q.degrees);
+        }
         break;
       }
     }
