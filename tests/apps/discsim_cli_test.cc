@@ -132,7 +132,7 @@ TEST(DiscsimCli, BadFilesNameTheFileAndTheKey) {
   file("neg_speed.toml", "speed = -1\n");
   for (const BadCase& c : cases) {
     const auto dir = testing::TempDir();
-    const std::string cmd = "cd " + inputs.path().string() + " && " + kExe + " fly " + c.args +
+    const std::string cmd = "cd " + inputs.string() + " && " + kExe + " fly " + c.args +
                             " --trajectory " + (dir / "out.csv").string();
     const auto r = testing::Run(cmd, dir);
     EXPECT_EQ(r.exit_code, c.exit_code) << cmd << "\n" << r.err;
