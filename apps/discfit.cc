@@ -1,14 +1,18 @@
 #include "apps/discfit.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <ctime>
 #include <iomanip>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <ostream>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "apps/common/coefficients_json.h"
 #include "apps/common/json_keys.h"
@@ -17,6 +21,8 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/stats.h"
+#include "fitting/landing.h"
 
 namespace disc {
 namespace {
@@ -237,11 +243,13 @@ FitSetup BuildFitOptions(const DiscfitOptions& o) {
 
 // Reads the track files (morphology mismatches of their metadata go to morph_notes) and
 // checks that they share a frame rate unless allowed otherwise.
-std::vector<Track> ReadTracks(const DiscfitOptions& o, const FitOptions& fo,
-                              std::vector<std::string>* morph_notes) {
+std::vector<Track> ReadTracks(
+    const DiscfitOptions& o, const FitOptions& fo, std::vector<std::string>* morph_notes,
+    std::vector<std::vector<std::pair<std::string, std::string>>>* metadata) {
   std::vector<Track> tracks;
   for (const std::string& path : o.tracks) {
-    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, morph_notes);
+    metadata->emplace_back();
+    Track t = ReadTrackForFit(path, o, fo.disc.spin_hz, fo.disc, morph_notes, &metadata->back());
     if (t.spin_source.empty()) {
       t.spin_source = o.spin_hz ? "option --spin-hz" : "preset " + o.preset;
     }
@@ -403,8 +411,11 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
 
 // The coefficient JSON, the residual CSVs (when res_paths is not empty) and the figures (with
 // --plot); the JSON and CSVs atomically.
+// `track_extra[i]` (landing, per-track coefficients, group) joins tracks[i]; `top_extra` (mode,
+// summary) joins the top level.
 void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
-                  const std::vector<std::string>& res_paths, const FitResult& r, std::ostream& out,
+                  const std::vector<std::string>& res_paths, const FitResult& r,
+                  const std::vector<json>& track_extra, const json& top_extra, std::ostream& out,
                   std::ostream& err) {
   CoefficientFile cf;
   cf.c_d = Entry(r.c_d);
@@ -443,7 +454,10 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
     if (t.spin_stderr_hz >= 0) tj["spin_stderr_hz"] = t.spin_stderr_hz;
     if (!t.spin_sense_note.empty()) tj["spin_sense_note"] = t.spin_sense_note;
     if (!t.start_note.empty()) tj["start_note"] = t.start_note;
-    if (!res_paths.empty()) tj["residuals_csv"] = res_paths[i];
+    if (!res_paths.empty() && !t.t_s.empty()) tj["residuals_csv"] = res_paths[i];
+    if (i < track_extra.size()) {
+      for (const auto& [k, v] : track_extra[i].items()) tj[k] = v;
+    }
     tracks_json.push_back(tj);
   }
   json extra;
@@ -468,6 +482,7 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
                   {"rms_residual_m", r.rms_residual_m}, {"jacobian", r.jacobian},
                   {"solve_time_s", r.solve_time_s},     {"notes", r.notes}};
   extra["disc_source"] = morph_source;
+  for (const auto& [k, v] : top_extra.items()) extra[k] = v;
   extra["options"] = {{"model", o.model},
                       {"preset", o.preset},
                       {"fit", o.fit},
@@ -526,11 +541,16 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
   if (!res_paths.empty()) {
     EnsureDirectory(o.residuals_dir);
     for (std::size_t i = 0; i < residual_tables.size(); ++i) {
-      WriteTrackCsv(res_paths[i], residual_tables[i]);
+      if (!r.tracks[i].t_s.empty()) WriteTrackCsv(res_paths[i], residual_tables[i]);
     }
   }
+  // A per-track fit that failed has no residuals to draw.
+  residual_tables.erase(std::remove_if(residual_tables.begin(), residual_tables.end(),
+                                       [](const TrackTable& t) { return t.rows.empty(); }),
+                        residual_tables.end());
   WriteCoefficientFile(o.output, cf);
-  if (!o.quiet) out << "wrote " << o.output << "\n";
+  // Always said, so that `discfit tracks/*.csv` tells where its default output went.
+  out << "wrote " << o.output << "\n";
   if (!o.plot_prefix.empty()) {
     for (const std::string& f : PlotFit(ToJson(cf), residual_tables, o.plot_prefix, o.plot, err)) {
       if (!o.quiet) out << "figure " << f << "\n";
@@ -538,14 +558,297 @@ void WriteOutputs(const DiscfitOptions& o, const FitOptions& fo, const std::stri
   }
 }
 
+// ------------------------------------------------------------------ issue 9: per-seed answers
+
+// Where a track's ground lies: `height_m` below its first observed point.
+struct GroundInfo {
+  std::optional<double> height_m;
+  std::string source;  // "metadata launch_height_m" or "option --ground-height"
+};
+
+std::string MetaValue(const std::vector<std::pair<std::string, std::string>>& meta,
+                      const std::string& key) {
+  for (const auto& [k, v] : meta) {
+    if (k == key) return v;
+  }
+  return "";
+}
+
+// Per track: the metadata launch_height_m, else --ground-height, else none. Bad metadata fails
+// before the fit.
+std::vector<GroundInfo> GroundHeights(
+    const DiscfitOptions& o,
+    const std::vector<std::vector<std::pair<std::string, std::string>>>& meta) {
+  std::vector<GroundInfo> g(meta.size());
+  for (std::size_t i = 0; i < meta.size(); ++i) {
+    const std::string m = MetaValue(meta[i], "launch_height_m");
+    if (!m.empty()) {
+      double v = 0;
+      if (!ParseFiniteDouble(m, &v) || v < 0) {
+        throw InputError(o.tracks[i], 0,
+                         "metadata launch_height_m: expected a number >= 0, got \"" + m + "\"");
+      }
+      g[i].height_m = v;
+      g[i].source = "metadata launch_height_m";
+    } else if (o.ground_height_m) {
+      g[i].height_m = *o.ground_height_m;
+      g[i].source = "option --ground-height";
+    }
+  }
+  return g;
+}
+
+// One seed's answers, whichever the mode: its fit, coefficients, landing and group.
+struct SeedRow {
+  std::string file, group;
+  std::string error;              // the per-track fit failed (then `fit` is null)
+  const TrackFit* fit = nullptr;  // into the FitResult that holds it
+  CoefficientEstimate coef[3];    // C_D, C_M, e used for this track
+  bool converged = false;
+  GroundInfo ground;
+  std::optional<LandingEstimate> landing;  // empty: no ground height
+};
+
+LandingEstimate LandTrack(const FitOptions& fo, const CoefficientEstimate (&c)[3],
+                          const TrackFit& t, const Track& track, double ground_height_m) {
+  const Coefficients coef{c[0].value, c[1].value, c[2].value};
+  const double ground_y = track.r_m.front().y() - ground_height_m;
+  return PredictLanding(fo, LaunchVectorOf(coef, t), ground_y, &t.launch_covariance);
+}
+
+json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json LandingJson(const SeedRow& s) {
+  if (!s.landing) {
+    return {{"note", "no ground height: give --ground-height H or '# launch_height_m:' metadata"}};
+  }
+  const LandingEstimate& l = *s.landing;
+  json j = {{"ground_height_m", *s.ground.height_m},
+            {"ground_height_source", s.ground.source},
+            {"ground_y_m", l.ground_y_m},
+            {"landed", l.landed}};
+  if (l.landed) {
+    j["range_m"] = l.range_m;
+    j["range_stderr_m"] = l.range_stderr_m >= 0 ? json(l.range_stderr_m) : json(nullptr);
+    j["range_ci95_m"] = l.range_stderr_m >= 0
+                            ? json::array({l.range_ci95_low_m, l.range_ci95_high_m})
+                            : json(nullptr);
+    j["flight_time_s"] = l.flight_time_s;
+    j["point_m"] = Vec(l.point_m);
+    j["method"] =
+        "first downward crossing of the ground from the fitted launch state; range sqrt(dx^2 + "
+        "dz^2) from the fitted launch point; interval: delta method over the covariance of the "
+        "coefficients and this track's launch parameters, range +- 1.96 stderr";
+  }
+  if (!l.note.empty()) j["note"] = l.note;
+  return j;
+}
+
+json SummaryJson(const SampleSummary& s) {
+  return {{"n", s.n},
+          {"mean", NumberOrNull(s.mean)},
+          {"sd", NumberOrNull(s.sd)},
+          {"ci95", s.n >= 2 ? json::array({s.ci95_low, s.ci95_high}) : json(nullptr)}};
+}
+
+// Population summary over the seeds whose fit converged: each coefficient over the tracks where
+// it is fitted and identifiable, the range over the landed ones.
+json PopulationJson(const std::vector<const SeedRow*>& rows) {
+  json j = json::object();
+  const char* names[3] = {keys::kCD, keys::kCM, keys::kE};
+  for (int c = 0; c < 3; ++c) {
+    std::vector<double> v;
+    for (const SeedRow* r : rows) {
+      if (r->fit && r->converged && r->coef[c].fitted && r->coef[c].identifiable) {
+        v.push_back(r->coef[c].value);
+      }
+    }
+    j[names[c]] = SummaryJson(Summarize(v));
+  }
+  std::vector<double> range;
+  for (const SeedRow* r : rows) {
+    if (r->fit && r->converged && r->landing && r->landing->landed) {
+      range.push_back(r->landing->range_m);
+    }
+  }
+  j["range_m"] = SummaryJson(Summarize(range));
+  return j;
+}
+
+std::string CsvCell(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+// --table: one row per track, atomically.
+void WriteSeedTable(const DiscfitOptions& o, const std::vector<SeedRow>& rows) {
+  std::ostringstream t;
+  t << "# tool: discfit " << DISC_VERSION << "\n# command: " << o.command_line << "\n# mode: "
+    << (o.per_track ? "per-track (coefficients of each track's own fit)"
+                    : "joint (coefficients shared by all tracks)")
+    << "\n";
+  t << "track,file,group,converged,points,dims,rms_residual_m,launch_speed_m_s,elevation_deg,"
+       "spin_hz,c_d,c_d_se,c_m,c_m_se,e,e_se,ground_height_m,range_m,range_ci95_low_m,"
+       "range_ci95_high_m,flight_time_s,landing_x_m,landing_y_m,landing_z_m,note\n";
+  auto num = [](double v) { return std::isfinite(v) ? FormatDouble(v) : std::string(); };
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const SeedRow& r = rows[i];
+    t << i + 1 << "," << CsvCell(r.file) << "," << CsvCell(r.group) << ","
+      << (r.converged ? "yes" : "no") << ",";
+    if (!r.fit) {
+      t << ",,,,,,,,,,,,,,,,,,,," << CsvCell("fit failed: " + r.error) << "\n";
+      continue;
+    }
+    const TrackFit& f = *r.fit;
+    const double elev = std::atan2(f.v0.y(), std::hypot(f.v0.x(), f.v0.z())) / kDegToRad;
+    t << f.n_points << "," << f.dims << "," << num(f.rms_residual_m) << "," << num(f.v0.norm())
+      << "," << num(elev) << "," << num(f.spin_hz);
+    for (const CoefficientEstimate& c : r.coef) {
+      const bool se = c.identifiable && c.std_error >= 0;
+      t << "," << num(c.value) << "," << (se ? num(c.std_error) : "");
+    }
+    std::string note;
+    if (r.landing && r.landing->landed) {
+      const LandingEstimate& l = *r.landing;
+      const bool ci = l.range_stderr_m >= 0;
+      t << "," << num(*r.ground.height_m) << "," << num(l.range_m) << ","
+        << (ci ? num(l.range_ci95_low_m) : "") << "," << (ci ? num(l.range_ci95_high_m) : "") << ","
+        << num(l.flight_time_s) << "," << num(l.point_m.x()) << "," << num(l.point_m.y()) << ","
+        << num(l.point_m.z());
+      note = l.note;
+    } else {
+      t << "," << (r.ground.height_m ? num(*r.ground.height_m) : "") << ",,,,,,,";
+      note = r.landing ? r.landing->note : "no ground height";
+    }
+    t << "," << CsvCell(note) << "\n";
+  }
+  WriteFileAtomically(o.table_csv, t.str());
+}
+
+std::string Shorten(const std::string& name, std::size_t width) {
+  return name.size() > width ? "..." + name.substr(name.size() - (width - 3)) : name;
+}
+
+// The landing table on `out`.
+void PrintLandings(const std::vector<SeedRow>& rows, std::ostream& out) {
+  std::size_t without = 0;
+  for (const SeedRow& r : rows) without += !r.landing;
+  if (without == rows.size()) {
+    out << "\nlanding: not predicted (give --ground-height H, or '# launch_height_m:' metadata in "
+           "the tracks)\n";
+    return;
+  }
+  out << "\nlanding (first downward crossing of the ground; range sqrt(dx^2+dz^2) from the fitted "
+         "launch point; 95% interval by the delta method):\n"
+      << std::left << std::setw(40) << "track" << std::right << std::setw(10) << "ground_m"
+      << std::setw(11) << "range_m" << std::setw(24) << "95% interval" << std::setw(10)
+      << "flight_s" << std::setw(30) << "landing point (x, y, z) m"
+      << "\n";
+  for (const SeedRow& r : rows) {
+    out << std::left << std::setw(40) << Shorten(r.file, 39) << std::right;
+    if (!r.landing) {
+      out << "  no ground height: not predicted\n";
+      continue;
+    }
+    const LandingEstimate& l = *r.landing;
+    out << std::setw(10) << FormatSig(*r.ground.height_m, 4);
+    if (!l.landed) {
+      out << "  " << l.note << "\n";
+      continue;
+    }
+    out << std::setw(11) << FormatSig(l.range_m, 5) << std::setw(24)
+        << (l.range_stderr_m >= 0 ? "[" + FormatSig(l.range_ci95_low_m, 4) + ", " +
+                                        FormatSig(l.range_ci95_high_m, 4) + "]"
+                                  : std::string("-"))
+        << std::setw(10) << FormatSig(l.flight_time_s, 4) << std::setw(30)
+        << "(" + FormatSig(l.point_m.x(), 4) + ", " + FormatSig(l.point_m.y(), 4) + ", " +
+               FormatSig(l.point_m.z(), 4) + ")"
+        << "\n";
+  }
+  if (without > 0) {
+    out << "note: " << without
+        << " track(s) without a ground height: no landing (give --ground-height H or "
+           "'# launch_height_m:' metadata)\n";
+  }
+}
+
+std::string SummaryLine(const json& s) {
+  std::ostringstream l;
+  const int n = s.at("n").get<int>();
+  l << "n " << n;
+  if (n >= 1) l << ", mean " << FormatSig(s.at("mean").get<double>(), 5);
+  if (n >= 2) {
+    l << ", sd " << FormatSig(s.at("sd").get<double>(), 3) << ", 95% CI of the mean ["
+      << FormatSig(s.at("ci95")[0].get<double>(), 5) << ", "
+      << FormatSig(s.at("ci95")[1].get<double>(), 5) << "]";
+  }
+  return l.str();
+}
+
+// The per-track table and the population summaries on `out`.
+void PrintPerTrack(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
+                   const std::vector<SeedRow>& rows, const json& summary, const json& groups,
+                   std::ostream& out) {
+  out << "discfit " << DISC_VERSION << ": " << rows.size() << " track(s) fitted one by one, model "
+      << FormulationName(fo.formulation) << ", loss " << LossKindName(fo.loss) << "\n";
+  out << "morphology: mass " << FormatSig(fo.disc.mass_kg) << " kg, radius "
+      << FormatSig(fo.disc.radius_m) << " m, thickness " << FormatSig(fo.disc.thickness_m)
+      << " m (from " << morph_source << ")\n\n";
+  out << std::left << std::setw(40) << "track" << std::right << std::setw(7) << "points"
+      << std::setw(11) << "rms_m" << std::setw(9) << "V0_m_s" << std::setw(22) << "C_D +- se"
+      << std::setw(22) << "C_M +- se" << std::setw(22) << "e +- se"
+      << "  status\n";
+  for (const SeedRow& r : rows) {
+    out << std::left << std::setw(40) << Shorten(r.file, 39) << std::right;
+    if (!r.fit) {
+      out << "  FIT FAILED: " << r.error << "\n";
+      continue;
+    }
+    out << std::setw(7) << r.fit->n_points << std::setw(11) << FormatSig(r.fit->rms_residual_m, 3)
+        << std::setw(9) << FormatSig(r.fit->v0.norm(), 4);
+    for (const CoefficientEstimate& c : r.coef) {
+      std::string cell = FormatSig(c.value, 4);
+      if (!c.fitted) {
+        cell += " fixed";
+      } else if (!c.identifiable) {
+        cell += " n.i.";
+      } else if (c.std_error >= 0) {
+        cell += " +- " + FormatSig(c.std_error, 2);
+      }
+      out << std::setw(22) << cell;
+    }
+    out << "  " << (r.converged ? "converged" : "NOT CONVERGED") << "\n";
+  }
+  out << "(n.i.: not identifiable from this track, held at the given value; left out of the "
+         "summary)\n";
+  auto print_summary = [&](const json& s, const std::string& indent) {
+    for (const char* k : {keys::kCD, keys::kCM, keys::kE, "range_m"}) {
+      out << indent << std::left << std::setw(8) << k << std::right << SummaryLine(s.at(k)) << "\n";
+    }
+  };
+  out << "\npopulation summary (converged tracks; a coefficient over the tracks where it is "
+         "identifiable; 95% interval of the mean from the t distribution):\n";
+  print_summary(summary, "  ");
+  if (!groups.is_null()) {
+    for (const auto& [value, s] : groups.at("values").items()) {
+      out << "  " << o.group_by << " = " << value << ":\n";
+      print_summary(s, "    ");
+    }
+  }
+}
+
 }  // namespace
 
 Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default,
-                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes) {
+                      const DiscParams& used_disc, std::vector<std::string>* morphology_notes,
+                      std::vector<std::pair<std::string, std::string>>* metadata) {
   const ColumnMap cm = ParseColumns(o.columns);
   double lscale = 1, tscale = 1;
   ParseUnits(o.units, &lscale, &tscale);
   const TrackTable table = ReadTrackCsv(path);
+  if (metadata) *metadata = table.metadata;
   for (const std::string* c : {&cm.t, &cm.x, &cm.y}) {
     if (!table.HasColumn(*c)) {
       throw InputError(
@@ -618,53 +921,266 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   return t;
 }
 
+namespace {
+
+// The misfit check: the residuals should be at the tracking noise. Much larger residuals mean the
+// model, its fixed parts (orientation, spin, morphology) or outliers bias the coefficients, and
+// the standard errors do not mean what they say.
+void WarnMisfit(const FitOptions& fo, const FitResult& r, const std::string& what,
+                std::ostream& err) {
+  std::vector<double> noise;
+  for (const TrackFit& t : r.tracks) {
+    if (t.ballistic.noise_m > 0) noise.push_back(t.ballistic.noise_m);
+  }
+  if (noise.empty()) return;
+  std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
+  const double typical = noise[noise.size() / 2];
+  if (r.residual_sigma_m > 3 * typical) {
+    err << "discfit: warning: " << what << "the residual scale " << FormatSig(r.residual_sigma_m, 3)
+        << " m is " << FormatSig(r.residual_sigma_m / typical, 2)
+        << "x the tracking-noise estimate " << FormatSig(typical, 3)
+        << " m: the model does not follow these tracks, so the coefficients may be biased"
+        << (fo.loss == LossKind::kNone ? " (try --loss huber against outliers" : " (")
+        << (fo.loss == LossKind::kNone ? ", " : "")
+        << "--orientation fit for tilted launches, or check morphology and spin)\n";
+  }
+}
+
+json CoefficientsOf(const CoefficientEstimate (&c)[3]) {
+  CoefficientFile f;
+  f.c_d = Entry(c[0]);
+  f.c_m = Entry(c[1]);
+  f.e = Entry(c[2]);
+  return ToJson(f).at("coefficients");
+}
+
+// Summary over all rows, and per value of --group-by (null without it).
+void Summaries(const DiscfitOptions& o, const std::vector<SeedRow>& rows, json* summary,
+               json* groups) {
+  std::vector<const SeedRow*> all;
+  for (const SeedRow& r : rows) all.push_back(&r);
+  *summary = PopulationJson(all);
+  *groups = json(nullptr);
+  if (o.group_by.empty()) return;
+  std::map<std::string, std::vector<const SeedRow*>> by;
+  for (const SeedRow& r : rows) by[r.group].push_back(&r);
+  json values = json::object();
+  for (const auto& [value, members] : by) values[value] = PopulationJson(members);
+  *groups = {{"key", o.group_by}, {"values", values}};
+}
+
+}  // namespace
+
 int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
   if (o.tracks.empty()) throw InvalidArgument("no track files given");
   if (o.output.empty()) throw InvalidArgument("--out: a coefficient JSON path is required");
+  if (!o.group_by.empty() && !o.per_track) {
+    throw InvalidArgument("--group-by needs --per-track (a joint fit has one set of coefficients)");
+  }
 
   const FitSetup setup = BuildFitOptions(o);
   const FitOptions& fo = setup.fo;
   std::vector<std::string> morph_notes;
-  const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes);
+  std::vector<std::vector<std::pair<std::string, std::string>>> meta;
+  const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes, &meta);
   const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
+  const std::vector<GroundInfo> ground = GroundHeights(o, meta);
+  const std::size_t nt = tracks.size();
 
-  const FitResult r = FitTracks(tracks, fo);
+  std::vector<SeedRow> rows(nt);
+  for (std::size_t i = 0; i < nt; ++i) {
+    rows[i].file = tracks[i].name;
+    rows[i].ground = ground[i];
+    if (!o.group_by.empty()) {
+      rows[i].group = MetaValue(meta[i], o.group_by);
+      if (rows[i].group.empty()) rows[i].group = "(none)";
+    }
+  }
+
+  FitResult r;                         // the joint fit, or the per-track fits gathered
+  std::vector<FitResult> singles(nt);  // per-track mode
+  if (!o.per_track) {
+    r = FitTracks(tracks, fo);
+    for (std::size_t i = 0; i < nt; ++i) {
+      rows[i].fit = &r.tracks[i];
+      rows[i].coef[0] = r.c_d;
+      rows[i].coef[1] = r.c_m;
+      rows[i].coef[2] = r.e;
+      rows[i].converged = r.converged;
+      if (ground[i].height_m) {
+        rows[i].landing = LandTrack(fo, rows[i].coef, r.tracks[i], tracks[i], *ground[i].height_m);
+      }
+    }
+  } else {
+    // Every track on its own, one fit per thread (each fit single-threaded).
+    FitOptions one = fo;
+    one.num_threads = 1;
+    std::atomic<std::size_t> next{0};
+    auto worker = [&]() {
+      for (std::size_t i = next++; i < nt; i = next++) {
+        try {
+          singles[i] = FitTracks({tracks[i]}, one);
+          SeedRow& row = rows[i];
+          row.coef[0] = singles[i].c_d;
+          row.coef[1] = singles[i].c_m;
+          row.coef[2] = singles[i].e;
+          row.converged = singles[i].converged;
+          if (ground[i].height_m) {
+            row.landing =
+                LandTrack(fo, row.coef, singles[i].tracks[0], tracks[i], *ground[i].height_m);
+          }
+        } catch (const std::exception& e) {
+          rows[i].error = e.what();
+        }
+      }
+    };
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t nthreads =
+        std::min<std::size_t>(nt, o.threads > 0 ? static_cast<std::size_t>(o.threads) : hw);
+    std::vector<std::thread> pool;
+    for (std::size_t k = 1; k < nthreads; ++k) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
+    // Gather into one FitResult for the shared outputs (residuals, figures, JSON tracks).
+    double cost = 0, time = 0;
+    std::size_t m = 0, np = 0, n_ok = 0, n_conv = 0;
+    double sum2 = 0;
+    std::size_t npts = 0;
+    r.converged = true;
+    for (std::size_t i = 0; i < nt; ++i) {
+      if (!rows[i].error.empty()) {
+        TrackFit placeholder;
+        placeholder.name = tracks[i].name;
+        placeholder.dims = tracks[i].has_z ? 3 : 2;
+        placeholder.n_points = tracks[i].t_s.size();
+        r.tracks.push_back(placeholder);
+        r.converged = false;
+        err << "discfit: warning: " << tracks[i].name << ": fit failed: " << rows[i].error << "\n";
+        continue;
+      }
+      const FitResult& f = singles[i];
+      ++n_ok;
+      n_conv += f.converged;
+      if (!f.converged) {
+        r.converged = false;
+        err << "discfit: warning: " << tracks[i].name << ": the fit did not converge ("
+            << f.termination << "); left out of the summary\n";
+      }
+      WarnMisfit(fo, f, tracks[i].name + ": ", err);
+      r.tracks.push_back(f.tracks[0]);
+      for (const std::string& n : f.notes) r.notes.push_back(n);
+      cost += f.final_cost;
+      time += f.solve_time_s;
+      m += f.num_residuals;
+      np += f.num_parameters;
+      r.iterations += f.iterations;
+      r.initial_cost += f.initial_cost;
+      r.jacobian = f.jacobian;
+      sum2 += f.rms_residual_m * f.rms_residual_m * f.tracks[0].n_points;
+      npts += f.tracks[0].n_points;
+    }
+    for (std::size_t i = 0; i < nt; ++i) {
+      if (rows[i].error.empty()) rows[i].fit = &r.tracks[i];
+    }
+    r.final_cost = cost;
+    r.solve_time_s = time;
+    r.num_residuals = m;
+    r.num_parameters = np;
+    r.residual_sigma_m = m > np ? std::sqrt(2 * cost / static_cast<double>(m - np)) : 0.0;
+    r.rms_residual_m = npts ? std::sqrt(sum2 / npts) : 0.0;
+    r.start = fo.start;
+    r.termination = "per-track fits: " + std::to_string(n_conv) + " of " + std::to_string(nt) +
+                    " converged, " + std::to_string(nt - n_ok) + " failed";
+    r.notes.push_back(
+        "per-track mode: the top-level coefficients are the population means "
+        "(summary); each track's own fit is under tracks[i].coefficients");
+    r.ballistic.note = "per-track mode: see tracks[i].ballistic";
+    if (n_conv == 0 && !o.keep_unconverged) {
+      for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
+      err << "discfit: *** NO TRACK'S FIT CONVERGED ***; nothing written (--keep-unconverged "
+             "keeps the result)\n";
+      return 1;
+    }
+  }
+
+  json summary, groups;
+  Summaries(o, rows, &summary, &groups);
+  if (o.per_track) {
+    // The top-level coefficients: population means over the identifiable per-track values.
+    CoefficientEstimate* top[3] = {&r.c_d, &r.c_m, &r.e};
+    const char* names[3] = {"C_D", "C_M", "e"};
+    const char* keys3[3] = {keys::kCD, keys::kCM, keys::kE};
+    const bool asked[3] = {fo.fit_c_d, fo.fit_c_m, fo.fit_e};
+    const double given[3] = {fo.start.c_d, fo.start.c_m, fo.start.e};
+    for (int c = 0; c < 3; ++c) {
+      const json& s = summary.at(keys3[c]);
+      const int n = s.at("n").get<int>();
+      CoefficientEstimate& e = *top[c];
+      e.name = names[c];
+      e.fitted = asked[c];
+      e.identifiable = !asked[c] || n > 0;
+      e.value = asked[c] && n > 0 ? s.at("mean").get<double>() : given[c];
+      e.std_error = -1;
+      e.note = !asked[c] ? "fixed at the given value"
+               : n > 0   ? "per-track mode: mean over the " + std::to_string(n) +
+                             " tracks where it is identifiable (spread: summary)"
+                       : "per-track mode: identifiable in no track; the given value";
+    }
+  }
 
   for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
-  PrintSummary(o, fo, setup.morph_source, tracks, r, out);
-  // Misfit check: the residuals should be at the tracking noise. Much larger residuals mean the
-  // model, its fixed parts (orientation, spin, morphology) or outliers bias the coefficients,
-  // and the standard errors do not mean what they say.
-  {
-    std::vector<double> noise;
-    for (const TrackFit& t : r.tracks) {
-      if (t.ballistic.noise_m > 0) noise.push_back(t.ballistic.noise_m);
+  if (!o.quiet) {
+    if (o.per_track) {
+      PrintPerTrack(o, fo, setup.morph_source, rows, summary, groups, out);
+    } else {
+      PrintSummary(o, fo, setup.morph_source, tracks, r, out);
     }
-    if (!noise.empty()) {
-      std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
-      const double typical = noise[noise.size() / 2];
-      if (r.residual_sigma_m > 3 * typical) {
-        err << "discfit: warning: the residual scale " << FormatSig(r.residual_sigma_m, 3)
-            << " m is " << FormatSig(r.residual_sigma_m / typical, 2)
-            << "x the tracking-noise estimate " << FormatSig(typical, 3)
-            << " m: the model does not follow these tracks, so the coefficients may be biased"
-            << (fo.loss == LossKind::kNone ? " (try --loss huber against outliers" : " (")
-            << (fo.loss == LossKind::kNone ? ", " : "")
-            << "--orientation fit for tilted launches, or check morphology and spin)\n";
+    PrintLandings(rows, out);
+  }
+  if (!o.per_track) {
+    WarnMisfit(fo, r, "", err);
+    if (!r.converged) {
+      err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
+      if (!o.keep_unconverged) {
+        err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
+               "raise --max-iterations\n";
+        return 1;
+      }
+      err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
+    }
+  }
+
+  std::vector<json> track_extra(nt);
+  for (std::size_t i = 0; i < nt; ++i) {
+    json& x = track_extra[i];
+    x["landing"] = LandingJson(rows[i]);
+    if (!o.group_by.empty()) x["group"] = rows[i].group;
+    if (o.per_track) {
+      if (!rows[i].error.empty()) {
+        x["error"] = rows[i].error;
+        x["converged"] = false;
+      } else {
+        x["coefficients"] = CoefficientsOf(rows[i].coef);
+        x["converged"] = rows[i].converged;
+        x["fit"] = {{"termination", singles[i].termination},
+                    {"iterations", singles[i].iterations},
+                    {"residual_sigma_m", singles[i].residual_sigma_m},
+                    {"covariance",
+                     {{"parameters", singles[i].cov_names},
+                      {"matrix", MatrixJson(singles[i].covariance)}}}};
       }
     }
   }
-  if (!r.converged) {
-    err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
-    if (!o.keep_unconverged) {
-      err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
-             "raise --max-iterations\n";
-      return 1;
-    }
-    err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
+  json top_extra = {{"mode", o.per_track ? "per-track" : "joint"}};
+  if (o.per_track) {
+    top_extra["summary"] = summary;
+    if (!groups.is_null()) top_extra["summary_by_group"] = groups;
   }
-
-  WriteOutputs(o, fo, setup.morph_source, res_paths, r, out, err);
+  if (!o.table_csv.empty()) {
+    WriteSeedTable(o, rows);
+    if (!o.quiet) out << "wrote " << o.table_csv << " (one row per track)\n";
+  }
+  WriteOutputs(o, fo, setup.morph_source, res_paths, r, track_extra, top_extra, out, err);
   return 0;  // converged, or unconverged and kept on request
 }
 

@@ -5,6 +5,7 @@
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "apps/common/plot.h"
@@ -14,7 +15,7 @@ namespace disc {
 
 struct DiscfitOptions {
   std::vector<std::string> tracks;  // track CSV paths
-  std::string output;               // coefficient JSON (required)
+  std::string output = "fit.json";  // coefficient JSON
   std::string residuals_dir;        // per-track residual CSVs; empty: none
   std::string plot_prefix;          // figures: paths, residuals, correlation (issue 4)
   PlotOptions plot;
@@ -44,21 +45,33 @@ struct DiscfitOptions {
   double max_relative_stderr = 0.5;  // i.e. the 95 % interval must not reach zero
   bool allow_mixed_fps = false;
   bool keep_unconverged = false;
-  bool quiet = false;        // no summary table
+  bool quiet = false;  // no summary table
+  // Issue 9: per-seed answers.
+  bool per_track = false;  // fit every track on its own (in parallel over `threads`)
+  std::string group_by;    // per-track: one population summary per value of this metadata key
+  std::string table_csv;   // one row per track (coefficients, launch, landing); empty: none
+  // Ground this far below each track's first observed point (m); a track's `# launch_height_m:`
+  // metadata takes precedence. Neither: no landing prediction for that track.
+  std::optional<double> ground_height_m;
   std::string command_line;  // for provenance
 };
 
 // Reads the tracks, fits, writes the residual CSVs and the coefficient JSON (atomically, only
 // after a successful fit) and prints the summary to `out`. Returns 0 on success, 1 when the fit
-// did not converge (then nothing is written unless keep_unconverged). Throws disc::Error
+// did not converge (then nothing is written unless keep_unconverged). With per_track, every
+// track is fitted on its own; tracks whose fit fails or does not converge are reported (warning,
+// JSON `tracks[i].error` / `converged`) and left out of the population summary; the return is 1
+// only when no track converged (unless keep_unconverged). Throws disc::Error
 // (InvalidArgument, InputError with path:line, FitError) on bad input; nothing is written then.
 int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err);
 
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,
 // radius_m or thickness_m that differ from `used_disc` add a line to `morphology_notes`.
+// `metadata`, when given, receives the file's `# key: value` lines.
 Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options,
                       double spin_hz_default, const DiscParams& used_disc,
-                      std::vector<std::string>* morphology_notes);
+                      std::vector<std::string>* morphology_notes,
+                      std::vector<std::pair<std::string, std::string>>* metadata = nullptr);
 
 }  // namespace disc

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
       "discfit: fit C_D, C_M and e to tracked flights by shooting the disc model; writes the "
       "coefficient JSON that discsim --coefficients reads.\n"
       "Example: discfit tracks/track_001.csv --preset ruellia --spin-hz 1040 -o fit.json\n"
+      "Per seed, with landing ranges from 1 m and a table:\n"
+      "Example: discfit tracks/*.csv --per-track --ground-height 1 --table seeds.csv\n"
       "Then predict the range with the fitted coefficients:\n"
       "Example: discsim fly --coefficients fit.json --json"};
   cli::AddVersionFlag(app);
@@ -25,7 +27,18 @@ int main(int argc, char** argv) {
       ->required();
   cli::AddOutOption(&app, &o.output, "Coefficient JSON to write (read by discsim --coefficients)",
                     ",--output")
-      ->required();
+      ->capture_default_str();
+  app.add_flag("--per-track", o.per_track,
+               "Fit every track on its own (in parallel, -j), with a population summary");
+  app.add_option("--group-by", o.group_by,
+                 "With --per-track: one summary per value of this track metadata key "
+                 "(e.g. group for '# group: spinner')");
+  app.add_option("--table", o.table_csv,
+                 "Write one CSV row per track: coefficients, launch, landing range");
+  double ground_height = std::nan("");
+  auto* ground = app.add_option("--ground-height", ground_height,
+                                "Predict each seed's landing on ground this far below its first "
+                                "observed point (m); '# launch_height_m:' metadata wins");
   app.add_option("--residuals-dir", o.residuals_dir,
                  "Write per-track residual CSVs (t, observed, predicted, residual) here");
   app.add_option("--plot", o.plot_prefix,
@@ -105,6 +118,18 @@ int main(int argc, char** argv) {
     const auto values = q.Given();
     for (const auto& [key, target] : given) {
       if (values.count(key)) *target = values.at(key);
+    }
+    if (ground->count() > 0) {
+      if (!std::isfinite(ground_height) || ground_height < 0) {
+        throw disc::InvalidArgument("--ground-height = " + std::to_string(ground_height) +
+                                    ": must be a finite number >= 0");
+      }
+      o.ground_height_m = ground_height;
+    }
+    if (!o.group_by.empty() && !o.per_track) {
+      throw disc::InvalidArgument(
+          "--group-by needs --per-track (a joint fit has one set of "
+          "coefficients)");
     }
     o.phi0_given = phi->count() > 0;
     if (o.phi0_given) o.phi0_deg = phi0_deg;

@@ -1,7 +1,9 @@
 #include "apps/discsim.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <iomanip>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
@@ -205,8 +207,190 @@ TrackTable TrajectoryTable(const FlightResult& r) {
 
 }  // namespace
 
+namespace {
+
+// A fitted track of a coefficient file, replayed: where its frame and clock lie.
+struct Replay {
+  bool active = false;
+  int index = 0;  // from 1
+  std::string file;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // simulation frame -> track coordinates
+  double t0_s = 0;                                   // the track's first observation
+  double ground_y_m = 0;
+  nlohmann::json landing;  // what discfit predicted
+};
+
+// The coefficients a flight uses and where they came from (stdout unless JSON), with a warning
+// for each coefficient the file held fixed or could not identify. `c` is the coefficients object
+// used (top level, or a track's own).
+std::string DescribeCoefficients(const SimSetup& s, const nlohmann::json& c,
+                                 const std::string& where, const FlightSpec& spec,
+                                 std::ostream& err) {
+  std::ostringstream d;
+  d << "coefficients from " << s.coefficients_file << " (" << where << "):";
+  const std::pair<const char*, double> used[] = {{keys::kCD, spec.model.coef.c_d},
+                                                 {keys::kCM, spec.model.coef.c_m},
+                                                 {keys::kE, spec.model.coef.e}};
+  const std::map<std::string, std::string> option = {
+      {keys::kCD, "cd"}, {keys::kCM, "cm"}, {keys::kE, "e"}};
+  for (const auto& [key, value] : used) {
+    d << " " << key << " " << FormatSig(value, 5);
+    if (s.overrides.count(option.at(key))) {
+      d << " (option --" << option.at(key) << ")";
+      continue;
+    }
+    const nlohmann::json* e = c.contains(key) ? &c.at(key) : nullptr;
+    if (e == nullptr) continue;
+    const bool fitted = e->value("fitted", false), identifiable = e->value("identifiable", true);
+    if (!fitted) {
+      d << " (fixed)";
+      err << "discsim: warning: " << s.coefficients_file << ": " << key
+          << " was held fixed in the fit, not fitted: " << FormatSig(value, 5)
+          << " is the value given to discfit, not a measurement\n";
+    } else if (!identifiable) {
+      d << " (not identifiable)";
+      err << "discsim: warning: " << s.coefficients_file << ": " << key
+          << " was not identifiable from the tracks: " << FormatSig(value, 5)
+          << " is the value given to discfit, not a measurement\n";
+    } else if (e->contains("stderr") && e->at("stderr").is_number()) {
+      d << " +- " << FormatSig(e->at("stderr").get<double>(), 3);
+    }
+  }
+  return d.str();
+}
+
+// Finds track `k` (1-based number or file name) in the file's tracks.
+const nlohmann::json& FindTrack(const nlohmann::json& tracks, const std::string& k,
+                                const std::string& path, int* index) {
+  if (!tracks.is_array() || tracks.empty()) {
+    throw InputError(path, 0, "no member 'tracks': not a file written by discfit");
+  }
+  double num = 0;
+  if (ParseFiniteDouble(k, &num)) {
+    if (num != std::floor(num) || num < 1 || num > static_cast<double>(tracks.size())) {
+      throw InvalidArgument("--track " + k + ": expected a track number 1.." +
+                            std::to_string(tracks.size()) + " or a track file name");
+    }
+    *index = static_cast<int>(num);
+    return tracks.at(*index - 1);
+  }
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const std::string f = tracks[i].value("file", "");
+    const std::string base = f.substr(f.find_last_of('/') + 1);
+    if (f == k || base == k || base == k + ".csv") {
+      *index = static_cast<int>(i) + 1;
+      return tracks[i];
+    }
+  }
+  throw InvalidArgument("--track " + k + ": no track of that number or file name in " + path);
+}
+
+Eigen::Vector3d Vec3(const nlohmann::json& j, const char* key, const std::string& where,
+                     const std::string& path) {
+  if (!j.contains(key) || !j.at(key).is_array() || j.at(key).size() != 3) {
+    throw InputError(path, 0, "missing member " + where + "." + key + " (three numbers)");
+  }
+  const nlohmann::json& a = j.at(key);
+  for (const auto& v : a) {
+    if (!v.is_number()) throw InputError(path, 0, "member " + where + "." + key + ": not numbers");
+  }
+  return Eigen::Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
+}
+
+// The flight of a fitted track: its coefficients (its own in a per-track fit), spin and launch
+// state; the launch height is the fitted launch point above the track's ground.
+FlightSpec ReplaySpec(const FlyOptions& o, Replay* rp, std::string* coef_note, std::ostream& err) {
+  const SimSetup& s = o.setup;
+  if (s.coefficients_file.empty()) {
+    throw InvalidArgument("--track needs --coefficients FILE (the JSON written by discfit)");
+  }
+  for (const char* k :
+       {"speed", "beta-deg", "azimuth-deg", "height", "alpha-deg", "phi-deg", "spin-hz"}) {
+    if (s.overrides.count(k)) {
+      throw InvalidArgument(std::string("--") + k +
+                            " cannot be combined with --track: the track's fitted launch is flown");
+    }
+  }
+  if (!s.normal.empty()) throw InvalidArgument("--normal cannot be combined with --track");
+  FlightSpec spec = BuildSpec(s);
+  const CoefficientFile cf = ReadCoefficientFile(s.coefficients_file);
+  const std::string& path = s.coefficients_file;
+  const nlohmann::json tracks =
+      cf.extra.contains("tracks") ? cf.extra.at("tracks") : nlohmann::json(nullptr);
+  const nlohmann::json& t = FindTrack(tracks, o.track, path, &rp->index);
+  const std::string where = "tracks[" + std::to_string(rp->index - 1) + "]";
+  rp->active = true;
+  rp->file = t.value("file", "");
+  // A per-track fit: the track's own coefficients (explicit options still win).
+  nlohmann::json coef_json = ToJson(cf).at("coefficients");
+  std::string coef_where = "the fit's shared coefficients";
+  if (t.contains("coefficients")) {
+    const CoefficientFile own = FromJson({{"coefficients", t.at("coefficients")}}, path);
+    coef_json = t.at("coefficients");
+    coef_where = "track " + std::to_string(rp->index) + "'s own fit";
+    const std::pair<const char*, double*> set[] = {
+        {"cd", &spec.model.coef.c_d}, {"cm", &spec.model.coef.c_m}, {"e", &spec.model.coef.e}};
+    const double vals[3] = {own.c_d.value, own.c_m.value, own.e.value};
+    for (int i = 0; i < 3; ++i) {
+      if (!s.overrides.count(set[i].first)) *set[i].second = vals[i];
+    }
+  }
+  if (!t.contains("spin_hz") || !t.at("spin_hz").is_number()) {
+    throw InputError(path, 0, "missing member " + where + ".spin_hz");
+  }
+  spec.model.disc.spin_hz = t.at("spin_hz").get<double>();
+  const Eigen::Vector3d r0 = Vec3(t, "r0_m", where, path), v0 = Vec3(t, "v0_m_s", where, path);
+  if (!t.contains("landing") || !t.at("landing").contains("ground_y_m")) {
+    throw InputError(path, 0,
+                     where +
+                         " has no ground: rerun discfit with --ground-height H (or give the "
+                         "tracks '# launch_height_m:' metadata)");
+  }
+  rp->landing = t.at("landing");
+  rp->ground_y_m = rp->landing.at("ground_y_m").get<double>();
+  rp->t0_s = t.value("t0_s", 0.0);
+  // The simulation starts at (0, height, 0) above its ground y = 0 and rotates by the azimuth
+  // about y; the track frame is that shifted to the launch point and the track's ground.
+  auto& l = spec.launch;
+  l.height_m = r0.y() - rp->ground_y_m;
+  if (l.height_m < 0) {
+    throw InputError(path, 0,
+                     where + ": the fitted launch point lies " + FormatSig(-l.height_m) +
+                         " m below the track's ground (y = " + FormatSig(rp->ground_y_m) + ")");
+  }
+  l.speed_m_s = v0.norm();
+  l.beta_rad = std::atan2(v0.y(), std::hypot(v0.x(), v0.z()));
+  l.azimuth_rad = std::atan2(-v0.z(), v0.x());
+  if (spec.formulation == Formulation::kVector) {
+    l.use_normal = true;
+    l.normal = Vec3(t, "n0", where, path);
+  } else {
+    l.alpha0_rad = t.value(keys::kAlpha0, 0.0) * kDegToRad;
+    l.phi0_rad = t.value(keys::kPhi0, 270.0) * kDegToRad;
+  }
+  rp->offset = Eigen::Vector3d(r0.x(), rp->ground_y_m, r0.z());
+  spec.Validate();
+  *coef_note = DescribeCoefficients(s, coef_json, coef_where, spec, err);
+  return spec;
+}
+
+}  // namespace
+
 int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
-  const FlightSpec spec = BuildSpec(o.setup);
+  Replay rp;
+  std::string coef_note;
+  const FlightSpec spec = [&] {
+    if (!o.track.empty()) return ReplaySpec(o, &rp, &coef_note, err);
+    FlightSpec sp = BuildSpec(o.setup);
+    if (!o.setup.coefficients_file.empty()) {
+      const CoefficientFile cf = ReadCoefficientFile(o.setup.coefficients_file);
+      coef_note = DescribeCoefficients(o.setup, ToJson(cf).at("coefficients"),
+                                       "the fit's shared coefficients", sp, err);
+      coef_note += "\n  launch: preset " + o.setup.preset +
+                   " and options, not a fitted track (--track K replays track K's fitted launch)";
+    }
+    return sp;
+  }();
   const IntegratorOptions io = BuildIntegrator(o.setup);
   if (!o.trajectory_csv.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
     throw InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
@@ -216,15 +400,30 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
   req.dt_s = o.dt_s;
   req.times_s = o.times_s;
   for (std::size_t i = 0; i < o.times_s.size(); ++i) {
-    if (!std::isfinite(o.times_s[i]) || o.times_s[i] < 0 ||
-        (i > 0 && !(o.times_s[i] > o.times_s[i - 1]))) {
-      throw InvalidArgument("--times: expected increasing finite times >= 0, got " +
-                            FormatDouble(o.times_s[i]) + " at position " + std::to_string(i + 1));
+    if (rp.active) req.times_s[i] -= rp.t0_s;  // track clock -> flight clock
+    if (!std::isfinite(req.times_s[i]) || req.times_s[i] < 0 ||
+        (i > 0 && !(req.times_s[i] > req.times_s[i - 1]))) {
+      throw InvalidArgument(
+          "--times: expected increasing finite times >= " +
+          std::string(rp.active ? "the track's first time " + FormatDouble(rp.t0_s)
+                                : std::string("0")) +
+          ", got " + FormatDouble(o.times_s[i]) + " at position " + std::to_string(i + 1));
     }
   }
   const bool want_traj = !o.trajectory_csv.empty();
   const bool sampled = want_traj || !o.plot_prefix.empty();
-  const FlightResult r = Simulate(spec, io, sampled ? &req : nullptr);
+  FlightResult r = Simulate(spec, io, sampled ? &req : nullptr);
+  if (rp.active) {
+    // Into the track's own coordinates and clock, so that the samples overlay its points.
+    for (Sample& smp : r.trajectory) {
+      smp.r += rp.offset;
+      smp.t_s += rp.t0_s;
+    }
+  }
+  const Eigen::Vector3d landing_point =
+      Eigen::AngleAxisd(spec.launch.azimuth_rad, Eigen::Vector3d::UnitY()) *
+          Eigen::Vector3d(r.downrange_m, 0, r.lateral_m) +
+      rp.offset;
   const bool failed = !r.landed && r.status.rfind("no landing", 0) != 0;
   if (failed) {
     err << "discsim: error: integration failed: " << r.status << "\n";
@@ -237,7 +436,11 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
                   {"tool", "discsim fly"},
                   {"version", DISC_VERSION},
                   {"command", o.command_line},
-                  {"frame", "lab: x downrange (azimuth 0), y up, z lateral; origin below launch"}};
+                  {"frame", rp.active ? "track " + std::to_string(rp.index) + " (" + rp.file +
+                                            "): its own coordinates and clock; ground y = " +
+                                            FormatDouble(rp.ground_y_m)
+                                      : std::string("lab: x downrange (azimuth 0), y up, z "
+                                                    "lateral; origin below launch")}};
     for (const auto& kv : params) t.metadata.push_back(kv);
     t.metadata.emplace_back("landed", r.landed ? "yes" : "no");
     t.metadata.emplace_back("flight_time_s", FormatDouble(r.flight_time_s));
@@ -274,6 +477,16 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     j["landing_phi_deg"] = r.landing_phi_rad / kDegToRad;
     j["steps"] = r.steps;
     j["rhs_evals"] = r.rhs_evals;
+    if (!coef_note.empty()) j["coefficients_source"] = coef_note;
+    if (rp.active) {
+      j["track"] = {{"index", rp.index},
+                    {"file", rp.file},
+                    {"t0_s", rp.t0_s},
+                    {"ground_y_m", rp.ground_y_m},
+                    {"landing_time_s", rp.t0_s + r.flight_time_s},
+                    {"landing_point_m", {landing_point.x(), landing_point.y(), landing_point.z()}},
+                    {"discfit_landing", rp.landing}};
+    }
     if (want_traj) j["trajectory_csv"] = o.trajectory_csv;
     j["parameters"] = SetupJson(o.setup, spec, io);
     j["version"] = DISC_VERSION;
@@ -284,6 +497,14 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
         << o.setup.preset << ", " << IntegratorName(io.kind) << " (rtol " << std::scientific
         << std::setprecision(1) << io.rtol << ")" << std::fixed << "\n";
     out << std::setprecision(4);
+    if (!coef_note.empty()) out << "  " << coef_note << "\n";
+    if (rp.active) {
+      out << "  replay        track " << rp.index << " (" << rp.file
+          << ") from its fitted launch, track coordinates; ground y = " << rp.ground_y_m
+          << " m, first observation t = " << rp.t0_s << " s\n";
+      out << "  landing point (" << landing_point.x() << ", " << landing_point.y() << ", "
+          << landing_point.z() << ") m at t = " << rp.t0_s + r.flight_time_s << " s\n";
+    }
     if (r.landed) {
       out << "  landed        after " << r.flight_time_s << " s\n";
     } else {

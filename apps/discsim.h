@@ -49,6 +49,10 @@ struct FlyOptions {
   std::string plot_prefix;      // figures PREFIX_side.png, ... (issue 4)
   PlotOptions plot;
   std::string command_line;  // recorded in outputs
+  // Replay (issue 9): fly this track of the --coefficients file (a number from 1, or its file
+  // name) from its fitted launch state to its ground, in the track's own coordinates and clock
+  // (--times are track times then). Empty: the preset's or the options' launch.
+  std::string track;
 };
 // Prints a summary (or JSON) on `out`. Returns the exit code: 0 landed or not landed within
 // t_max, 1 when the integration failed (message on `err`).

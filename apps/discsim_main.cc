@@ -91,6 +91,9 @@ int main(int argc, char** argv) {
   fly_cmd->add_option("--times", fly.times_s, "Sample the trajectory at these times (s) instead")
       ->delimiter(',');
   AddPlotOptions(fly_cmd, &fly.plot_prefix, &fly.plot);
+  fly_cmd->add_option("--track", fly.track,
+                      "With --coefficients: replay track K (from 1, or its file name) from its "
+                      "fitted launch to its ground, in the track's coordinates and clock");
 
   disc::SweepOptions sweep;
   // Sweeps default to rtol 1e-6: ranges agree with CVODE at rtol 1e-12 to ~5e-6 m over a sample

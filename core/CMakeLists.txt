@@ -11,6 +11,7 @@ add_library(disc_core
   atomic_output.cc
   format.cc
   robust.cc
+  stats.cc
   version.cc
 )
 add_dependencies(disc_core disc_version)

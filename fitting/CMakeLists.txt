@@ -2,6 +2,7 @@
 # public header of this module.
 add_library(disc_fitting
   fit.cc
+  landing.cc
   synthetic.cc
 )
 target_include_directories(disc_fitting PUBLIC ${PROJECT_SOURCE_DIR})

@@ -22,6 +22,9 @@ namespace disc {
 
 // ------------------------------------------------------------------------------ names, checks
 
+const char* const kLaunchParameterNames[kNumLaunchParameters] = {
+    "C_D", "C_M", "e", "x0", "y0", "z0", "vx0", "vy0", "vz0", "alpha0", "phi0", "spin_hz"};
+
 SpinSense ParseSpinSense(const std::string& name) {
   if (name == "backspin") return SpinSense::kBackspin;
   if (name == "topspin") return SpinSense::kTopspin;
@@ -129,22 +132,7 @@ void FitOptions::Validate() const {
 
 namespace {
 
-// MODEL.md §14.1 NormalFromAngles in the scalar type T (so that v0 and the angles carry
-// derivatives): e1 = v/|v|, e3 = unit(y × e1), e2 = e3 × e1, n = sin a e1 + cos a (cos p e2 + sin p
-// e3).
-template <typename T>
-Vec3T<T> NormalFromAnglesT(const Vec3T<T>& v, const T& alpha, const T& phi) {
-  using std::cos;
-  using std::sin;
-  using std::sqrt;
-  const Vec3T<T> e1 = v / sqrt(v.squaredNorm());
-  Vec3T<T> c(e1[2], T(0.0), -e1[0]);  // y × e1
-  const double h = std::hypot(ScalarOf(e1[0]), ScalarOf(e1[2]));
-  if (!(h > 1e-12)) c = Vec3T<T>(T(0.0), T(0.0), T(-1.0));  // vertical: heading +x (MODEL §14.1)
-  const Vec3T<T> e3 = c / sqrt(c.squaredNorm());
-  const Vec3T<T> e2 = e3.cross(e1);
-  return sin(alpha) * e1 + cos(alpha) * (cos(phi) * e2 + sin(phi) * e3);
-}
+using fit_internal::NormalFromAnglesT;
 
 // Integrates one track and calls emit(i, position) at each observation time t[i] (t[0] is the
 // start). Throws IntegrationError (and InvalidArgument for a zero start velocity).
@@ -431,6 +419,52 @@ class FitProblem {
   std::vector<double*> free_blocks_;
   std::vector<Column> columns_;
 };
+
+// Per track, the covariance of [C_D, C_M, e, x0 .. vz0, alpha0, phi0, spin] (TrackFit::
+// launch_covariance) from the pseudo-inverse of J^T J, scaled by sigma2; held parameters get zero
+// rows and columns.
+std::vector<Eigen::MatrixXd> LaunchCovariances(const std::vector<Column>& cols,
+                                               const fit_internal::JacobianAnalysis& ja,
+                                               double sigma2, std::size_t num_tracks) {
+  const Eigen::MatrixXd pinv = ja.PseudoInverse() * sigma2;
+  // Launch index of each column, and the coefficient columns.
+  std::vector<int> index(cols.size(), -1);
+  std::vector<int> state_count(num_tracks, 0);
+  std::vector<int> orient_count(num_tracks, 0);
+  std::vector<std::size_t> coef_cols;
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    const Column& col = cols[c];
+    if (col.block_kind <= 2) {
+      index[c] = col.block_kind;
+      coef_cols.push_back(c);
+    } else if (col.block_kind == 3) {
+      index[c] = 3 + state_count[col.track]++;  // corrected below for 2-D tracks
+    } else if (col.block_kind == 4) {
+      index[c] = 9 + orient_count[col.track]++;
+    } else {
+      index[c] = 11;
+    }
+  }
+  // A 2-D track has four state columns: x0 y0 vx0 vy0.
+  const int planar[4] = {3, 4, 6, 7};
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    if (cols[c].block_kind == 3 && state_count[cols[c].track] == 4) {
+      index[c] = planar[index[c] - 3];
+    }
+  }
+  std::vector<Eigen::MatrixXd> out(
+      num_tracks, Eigen::MatrixXd::Zero(kNumLaunchParameters, kNumLaunchParameters));
+  for (std::size_t i = 0; i < num_tracks; ++i) {
+    std::vector<std::size_t> mine = coef_cols;
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      if (cols[c].block_kind > 2 && cols[c].track == static_cast<int>(i)) mine.push_back(c);
+    }
+    for (std::size_t a : mine) {
+      for (std::size_t b : mine) out[i](index[a], index[b]) = pinv(a, b);
+    }
+  }
+  return out;
+}
 
 double SenseSign(SpinSense s) { return s == SpinSense::kTopspin ? -1.0 : 1.0; }
 
@@ -1112,7 +1146,10 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
         }
       }
     }
-    if (!changed) break;
+    if (!changed) {
+      if (ja) fin.launch_cov = LaunchCovariances(fp->columns(), *ja, sigma2, tracks.size());
+      break;
+    }
     // Restart from the initial values with the dropped coefficients held at their given values
     // (preset or options: a ballistic start of a coefficient the data cannot fix means nothing).
     p = initial;
@@ -1228,6 +1265,7 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     tf.t_s = t.t_s;
     tf.observed = t.r_m;
     tf.ballistic = ball[i];
+    if (i < final_fit.launch_cov.size()) tf.launch_covariance = final_fit.launch_cov[i];
     try {
       tf.predicted =
           PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad, tf.phi0_rad, t.t_s);

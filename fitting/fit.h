@@ -139,7 +139,18 @@ struct TrackFit {
   double rms_inlier_residual_m = 0;
   double cost = 0;  // this track's share of the final cost (weighted)
   BallisticEstimate ballistic;
+  // Covariance of this track's launch parameters with the coefficients, scaled by
+  // residual_sigma_m², over the parameter vector of kLaunchParameterNames:
+  // [C_D, C_M, e, x0, y0, z0, vx0, vy0, vz0, alpha0, phi0, spin_hz] (rad for the angles, Hz for
+  // the spin). Rows and columns of held parameters (fixed or not identifiable coefficients, z0 and
+  // vz0 of a 2-D track, a fixed orientation or spin) are zero. Empty (0 x 0) when no covariance
+  // could be computed.
+  Eigen::MatrixXd launch_covariance;
 };
+
+// Names of the launch-parameter vector of TrackFit::launch_covariance, in its order.
+inline constexpr int kNumLaunchParameters = 12;
+extern const char* const kLaunchParameterNames[kNumLaunchParameters];
 
 struct FitResult {
   CoefficientEstimate c_d, c_m, e;

@@ -18,9 +18,27 @@
 #include <vector>
 
 #include "fitting/fit.h"
+#include "model/dynamics.h"
 
 namespace disc {
 namespace fit_internal {
+
+// MODEL.md §14.1 NormalFromAngles in the scalar type T (so that v0 and the angles carry
+// derivatives): e1 = v/|v|, e3 = unit(y × e1), e2 = e3 × e1, n = sin a e1 + cos a (cos p e2 + sin p
+// e3). Shared by the shooting residual and the landing prediction (fitting/landing.h).
+template <typename T>
+Vec3T<T> NormalFromAnglesT(const Vec3T<T>& v, const T& alpha, const T& phi) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const Vec3T<T> e1 = v / sqrt(v.squaredNorm());
+  Vec3T<T> c(e1[2], T(0.0), -e1[0]);  // y × e1
+  const double h = std::hypot(ScalarOf(e1[0]), ScalarOf(e1[2]));
+  if (!(h > 1e-12)) c = Vec3T<T>(T(0.0), T(0.0), T(-1.0));  // vertical: heading +x (MODEL §14.1)
+  const Vec3T<T> e3 = c / sqrt(c.squaredNorm());
+  const Vec3T<T> e2 = e3.cross(e1);
+  return sin(alpha) * e1 + cos(alpha) * (cos(phi) * e2 + sin(phi) * e3);
+}
 
 // Parameter storage of one fit; addresses stay fixed while a solver problem refers to them.
 struct Params {
@@ -96,6 +114,9 @@ struct FinalFit {
   std::vector<int> cov_coefs;                // 0 C_D, 1 C_M, 2 e
   std::vector<double> spin_var;              // per track, unscaled; < 0 not fitted
   std::vector<std::vector<double>> weights;  // sqrt of the robust-loss weight of each point
+  // Per track: TrackFit::launch_covariance (from the pseudo-inverse of the final J^T J, scaled
+  // by sigma2); empty when not available.
+  std::vector<Eigen::MatrixXd> launch_cov;
 };
 
 // The full fit (warm-started from state->p). A coefficient without effect, in a null direction

@@ -4,8 +4,10 @@ add_executable(fitting_tests
   fit_stages_test.cc
   discfit_test.cc
   sample_tracks_test.cc
+  landing_test.cc
+  per_track_test.cc
 )
-target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_app_common
+target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_sim_app disc_app_common
                       GTest::gtest_main)
 add_dependencies(fitting_tests discfit make_sample_tracks)
 target_compile_definitions(fitting_tests PRIVATE
