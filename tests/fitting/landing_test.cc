@@ -63,16 +63,19 @@ TEST(Landing, MatchesDirectSimulation) {
     EXPECT_NEAR(l.flight_time_s, sim.flight_time_s, 1e-7);
     EXPECT_NEAR(l.point_m.x(), sim.downrange_m, 1e-6);
     EXPECT_NEAR(l.point_m.z(), sim.lateral_m, 1e-6);
-    // The gradient: finite differences of the range in the launch speed direction and C_D.
-    for (int k : {0, 1, 4, 6, 7, 10}) {
-      const double h = 1e-6 * std::max(1.0, std::abs(p[k]));
+    // The gradient against central differences. The differences carry the adaptive-step noise
+    // of two separately integrated flights (~1e-8 m over a 6 m flight at rtol 1e-10, i.e. ~1e-4
+    // in the quotient at h = 1e-4), hence 2e-3 relative. The landing-time term (implicit
+    // function theorem) is part of what is checked.
+    for (int k : {0, 1, 4, 6, 7, 9, 10, 11}) {
+      const double h = 1e-4 * std::max(1.0, std::abs(p[k]));
       LaunchVector a = p, c = p;
       a[k] += h;
       c[k] -= h;
       const double fd = (PredictLanding(fo, a, 0.0, nullptr).range_m -
                          PredictLanding(fo, c, 0.0, nullptr).range_m) /
                         (2 * h);
-      EXPECT_NEAR(l.range_gradient[k], fd, 1e-4 * std::max(1.0, std::abs(fd)))
+      EXPECT_NEAR(l.range_gradient[k], fd, 2e-3 * std::max(1.0, std::abs(fd)))
           << FormulationName(form) << " parameter " << kLaunchParameterNames[k];
     }
   }
