@@ -170,6 +170,39 @@ TEST(PerTrack, FitsEachSeedWithSummaryGroupsTableAndLandings) {
   EXPECT_NE(out.str().find("95% interval by the delta method"), std::string::npos);
 }
 
+// sample_tracks/batch (five 3-D seeds of known C_D 0.301, C_M 0.035): each seed's own C_D and
+// C_M within 3 standard errors of the truth, and within their 95 % intervals at the expected
+// rate: at least 8 of the 10 (P(<= 7 of 10) = 1.2 % for honest 95 % intervals).
+TEST(PerTrack, SampleBatchCoefficientsWithinTheirIntervals) {
+  TempDir dir;
+  DiscfitOptions o;
+  for (int i = 1; i <= 5; ++i) {
+    o.tracks.push_back(std::string(DISC_SAMPLE_TRACKS_DIR) + "/batch/seed_batch_0" +
+                       std::to_string(i) + ".csv");
+  }
+  o.output = (dir / "fit.json").string();
+  o.per_track = true;
+  o.threads = 2;
+  o.ground_height_m = 1.0;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDiscfit(o, out, err), 0) << err.str();
+  const json j = ReadJson(o.output);
+  int inside = 0;
+  for (const json& t : j.at("tracks")) {
+    const char* keys[2] = {"c_d", "c_m"};
+    for (int k = 0; k < 2; ++k) {
+      const json& c = t.at("coefficients").at(keys[k]);
+      ASSERT_TRUE(c.at("identifiable").get<bool>()) << t.at("file") << " " << keys[k];
+      const double v = c.at("value").get<double>(), se = c.at("stderr").get<double>();
+      EXPECT_TRUE(testing::WithinStderr(v, kTruth[k], se, 0.02, 3.0))
+          << t.at("file") << " " << keys[k];
+      inside += std::abs(v - kTruth[k]) <= 1.959963984540054 * se;
+    }
+    EXPECT_TRUE(t.at("landing").at("landed").get<bool>());
+  }
+  EXPECT_GE(inside, 8);
+}
+
 TEST(PerTrack, JointFitKeepsItsMeaningAndReportsLandings) {
   TempDir dir;
   DiscfitOptions o;
