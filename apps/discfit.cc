@@ -787,6 +787,59 @@ std::string SummaryLine(const json& s) {
   return l.str();
 }
 
+// The dispersal map (issue 9, part 8): a top view of every landed seed's landing point relative to
+// its launch point, with the 95 % interval of its range drawn along the launch-to-landing line.
+// With 10 seeds or more only every k-th is labelled. Returns the picture (or script) path, or
+// nothing when no seed landed.
+std::vector<std::string> PlotDispersal(const std::vector<SeedRow>& rows, const std::string& prefix,
+                                       const PlotOptions& opt) {
+  std::ostringstream d;
+  d << "# dx_m dz_m lo_dx_m lo_dz_m hi_dx_m hi_dz_m label (landing point minus launch point; "
+       "interval ends of the range); index 1: the launch point (black square)\n";
+  std::size_t landed = 0;
+  for (const SeedRow& r : rows) landed += r.fit && r.landing && r.landing->landed;
+  if (landed == 0) return {};
+  const std::size_t every = landed < 10 ? 1 : (landed + 7) / 8;
+  std::size_t k = 0;
+  double max_x = 0, max_z = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const SeedRow& r = rows[i];
+    if (!(r.fit && r.landing && r.landing->landed)) continue;
+    const LandingEstimate& l = *r.landing;
+    const double dx = l.point_m.x() - r.fit->r0.x(), dz = l.point_m.z() - r.fit->r0.z();
+    const double lo = l.range_stderr_m >= 0 && l.range_m > 0 ? l.range_ci95_low_m / l.range_m : 1;
+    const double hi = l.range_stderr_m >= 0 && l.range_m > 0 ? l.range_ci95_high_m / l.range_m : 1;
+    const std::string base = r.file.substr(r.file.find_last_of('/') + 1);
+    d << FormatDouble(dx) << ' ' << FormatDouble(dz) << ' ' << FormatDouble(lo * dx) << ' '
+      << FormatDouble(lo * dz) << ' ' << FormatDouble(hi * dx) << ' ' << FormatDouble(hi * dz)
+      << " \""
+      << (k++ % every != 0 ? std::string()
+          : every == 1     ? std::to_string(i + 1) + " " + base
+                           : std::to_string(i + 1))
+      << "\"\n";
+    max_x = std::max(max_x, std::abs(hi * dx));
+    max_z = std::max(max_z, std::max(std::abs(hi * dz), std::abs(lo * dz)));
+  }
+  d << "\n\n# the launch point\n0 0\n";
+  // Equal scales; the lateral axis spans at least a tenth of the range (2-D tracks: z = 0).
+  const double half_z = std::max(1.2 * max_z, 0.1 * max_x);
+  FigureWriter fw(prefix, opt);
+  const std::string body =
+      "set title " +
+      GnuplotText("Dispersal: landing points of " + std::to_string(landed) +
+                  " seeds relative to their launch points (top view)\nbars: 95% interval of "
+                  "the range (delta method)") +
+      " noenhanced\nset grid\nunset key\nset size ratio -1\nset yrange [" + FormatDouble(-half_z) +
+      ":" + FormatDouble(half_z) +
+      "]\nset xlabel 'downrange x (m)'\n"
+      "set ylabel 'lateral z (m)'\nplot @DATA@ index 0 using 3:4:($5-$3):($6-$4) with vectors "
+      "nohead lw 2 lc rgb '#3b528b', @DATA@ index 0 using 1:2 with points pt 7 ps 0.8 lc rgb "
+      "'#21908d', @DATA@ index 0 using 1:2:7 with labels offset char 1,0.6 left noenhanced font "
+      "',9', @DATA@ index 1 using 1:2 with points pt 5 ps 1.2 lc rgb 'black'\n";
+  fw.Write("dispersal", d.str(), body);
+  return fw.pictures();
+}
+
 // The per-track table and the population summaries on `out`.
 void PrintPerTrack(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
                    const std::vector<SeedRow>& rows, const json& summary, const json& groups,
@@ -1181,6 +1234,11 @@ int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
     if (!o.quiet) out << "wrote " << o.table_csv << " (one row per track)\n";
   }
   WriteOutputs(o, fo, setup.morph_source, res_paths, r, track_extra, top_extra, out, err);
+  if (!o.plot_prefix.empty()) {
+    for (const std::string& f : PlotDispersal(rows, o.plot_prefix, o.plot)) {
+      if (!o.quiet) out << "figure " << f << "\n";
+    }
+  }
   return 0;  // converged, or unconverged and kept on request
 }
 

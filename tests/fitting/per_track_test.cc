@@ -87,10 +87,18 @@ TEST(PerTrack, FitsEachSeedWithSummaryGroupsTableAndLandings) {
   o.threads = 2;
   o.ground_height_m = 1.0;  // the fourth seed's metadata says the same
   o.fit = "C_D,C_M";
+  o.plot_prefix = (dir / "figs" / "seeds").string();
   std::ostringstream out, err;
   ASSERT_EQ(RunDiscfit(o, out, err), 0) << err.str();
   const json j = ReadJson(o.output);
   EXPECT_EQ(j.at("mode"), "per-track");
+  // The dispersal map's data: the four landing points and the launch point.
+  {
+    std::istringstream dat(testing::Slurp(dir / "figs" / "seeds_dispersal.dat"));
+    int points = 0;
+    for (std::string line; std::getline(dat, line);) points += !line.empty() && line[0] != '#';
+    EXPECT_EQ(points, 5);
+  }
   const json& tracks = j.at("tracks");
   ASSERT_EQ(tracks.size(), 4u);
   // Each seed's own coefficients, shaped like the top level, within 3 standard errors of the
