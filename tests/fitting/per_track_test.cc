@@ -155,20 +155,16 @@ TEST(PerTrack, FitsEachSeedWithSummaryGroupsTableAndLandings) {
   EXPECT_EQ(tracks[3].at("landing").at("ground_height_source"), "metadata launch_height_m");
   EXPECT_EQ(tracks[0].at("landing").at("ground_height_source"), "option --ground-height");
   // The table: a header and one row per track, with the JSON's range.
-  const TrackTable tab = [&] {
+  std::vector<std::string> lines;
+  {
     std::istringstream in(testing::Slurp(o.table_csv));
-    std::string line;
-    std::vector<std::string> rows;
-    TrackTable t;
-    while (std::getline(in, line)) {
-      if (!line.empty() && line[0] != '#') rows.push_back(line);
+    for (std::string line; std::getline(in, line);) {
+      if (!line.empty() && line[0] != '#') lines.push_back(line);
     }
-    EXPECT_EQ(rows.size(), 5u);
-    t.columns = {rows[0]};
-    return t;
-  }();
+  }
+  ASSERT_EQ(lines.size(), 5u);
+  EXPECT_NE(lines[0].find("range_m,range_ci95_low_m"), std::string::npos);
   const std::string table = testing::Slurp(o.table_csv);
-  EXPECT_NE(tab.columns[0].find("range_m,range_ci95_low_m"), std::string::npos);
   EXPECT_NE(table.find("seed_4.csv,flopper,yes"), std::string::npos) << table;
   EXPECT_NE(table.find(FormatDouble(tracks[2].at("landing").at("range_m").get<double>())),
             std::string::npos);
