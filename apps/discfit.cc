@@ -709,7 +709,7 @@ std::string CsvCell(const std::string& s) {
 // --table: one row per track, atomically.
 void WriteSeedTable(const DiscfitOptions& o, const std::vector<SeedRow>& rows) {
   std::ostringstream t;
-  t << "# tool: discfit " << DISC_VERSION << "\n# command: " << o.command_line << "\n# mode: "
+  t << "# tool: discfit " << disc::Version() << "\n# command: " << o.command_line << "\n# mode: "
     << (o.per_track ? "per-track (coefficients of each track's own fit)"
                     : "joint (coefficients shared by all tracks)")
     << "\n";
@@ -868,7 +868,7 @@ std::vector<std::string> PlotDispersal(const std::vector<SeedRow>& rows, const s
 void PrintPerTrack(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
                    const std::vector<SeedRow>& rows, const json& summary, const json& groups,
                    std::ostream& out) {
-  out << "discfit " << DISC_VERSION << ": " << rows.size() << " track(s) fitted one by one, model "
+  out << "discfit " << disc::Version() << ": " << rows.size() << " track(s) fitted one by one, model "
       << FormulationName(fo.formulation) << ", loss " << LossKindName(fo.loss) << "\n";
   out << "morphology: mass " << FormatSig(fo.disc.mass_kg) << " kg, radius "
       << FormatSig(fo.disc.radius_m) << " m, thickness " << FormatSig(fo.disc.thickness_m)
