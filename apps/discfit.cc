@@ -868,8 +868,9 @@ std::vector<std::string> PlotDispersal(const std::vector<SeedRow>& rows, const s
 void PrintPerTrack(const DiscfitOptions& o, const FitOptions& fo, const std::string& morph_source,
                    const std::vector<SeedRow>& rows, const json& summary, const json& groups,
                    std::ostream& out) {
-  out << "discfit " << disc::Version() << ": " << rows.size() << " track(s) fitted one by one, model "
-      << FormulationName(fo.formulation) << ", loss " << LossKindName(fo.loss) << "\n";
+  out << "discfit " << disc::Version() << ": " << rows.size()
+      << " track(s) fitted one by one, model " << FormulationName(fo.formulation) << ", loss "
+      << LossKindName(fo.loss) << "\n";
   out << "morphology: mass " << FormatSig(fo.disc.mass_kg) << " kg, radius "
       << FormatSig(fo.disc.radius_m) << " m, thickness " << FormatSig(fo.disc.thickness_m)
       << " m (from " << morph_source << ")\n\n";
@@ -1009,8 +1010,24 @@ void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions
 }
 
 nlohmann::json DiscfitCoefficientJson(const DiscfitOptions& o, const DiscfitSetup& s,
-                                      const FitResult& r) {
-  return ToJson(CoefficientsOf(o, s.fit, s.morph_source, {}, r, {}, json::object()));
+                                      const std::vector<Track>& tracks, const FitResult& r) {
+  // As RunDiscfit's joint fit: each track's landing with the shared coefficients (in-memory
+  // tracks carry no metadata, so the ground is --ground-height's, or none).
+  const std::vector<GroundInfo> ground = GroundHeights(
+      o, std::vector<std::vector<std::pair<std::string, std::string>>>(tracks.size()));
+  std::vector<json> track_extra(tracks.size());
+  for (std::size_t i = 0; i < tracks.size() && i < r.tracks.size(); ++i) {
+    SeedRow row;
+    row.ground = ground[i];
+    row.coef[0] = r.c_d;
+    row.coef[1] = r.c_m;
+    row.coef[2] = r.e;
+    if (ground[i].height_m) {
+      row.landing = LandTrack(s.fit, row.coef, r.tracks[i], tracks[i], *ground[i].height_m);
+    }
+    track_extra[i]["landing"] = LandingJson(row);
+  }
+  return ToJson(CoefficientsOf(o, s.fit, s.morph_source, {}, r, track_extra, {{"mode", "joint"}}));
 }
 
 // Above this many points per track a warning suggests --thin (issue 13: 3.3 M points took

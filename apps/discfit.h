@@ -78,7 +78,7 @@ struct DiscfitSetup {
 DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& options);
 void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& options);
 nlohmann::json DiscfitCoefficientJson(const DiscfitOptions& options, const DiscfitSetup& setup,
-                                      const FitResult& result);
+                                      const std::vector<Track>& tracks, const FitResult& result);
 
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,

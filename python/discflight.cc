@@ -540,7 +540,7 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
                       "); pass keep_unconverged=True to keep the result, or raise "
                       "max_iterations");
   }
-  return FromJson(disc::DiscfitCoefficientJson(o, setup, r)).cast<py::dict>();
+  return FromJson(disc::DiscfitCoefficientJson(o, setup, tracks, r)).cast<py::dict>();
 }
 
 // ---- track ----------------------------------------------------------------------------------
@@ -579,7 +579,10 @@ py::dict Track(const std::string& video, const disc::DisctrackOptions& base,
     res = disc::RunDisctrack(o, out_text, err_text);
     warnings = err_text.str();
     for (const std::string& f : res.files) {
-      if (f.size() > 4 && f.substr(f.size() - 4) == ".csv") tables.push_back(disc::ReadTrackCsv(f));
+      // The track files; summary.csv (the table across seeds) is not a track.
+      const bool is_csv = f.size() > 4 && f.substr(f.size() - 4) == ".csv";
+      if (is_csv && fs::path(f).filename() != "summary.csv")
+        tables.push_back(disc::ReadTrackCsv(f));
     }
   }
   const py::object warn = py::module_::import("warnings").attr("warn");
@@ -590,6 +593,7 @@ py::dict Track(const std::string& video, const disc::DisctrackOptions& base,
   json summary = json::parse(res.summary_json);
   if (!out) {
     summary.erase("out_dir");
+    summary.erase("summary_csv");  // it named a temporary folder
     for (json& t : summary["tracks"]) t.erase("file");
   }
   py::list tracks;

@@ -34,8 +34,9 @@ def test_track_equals_cli(video):
                           "--no-qa"]))
     py = discflight.track(str(path), **TRACK_ARGS)
     summary = py["summary"]
-    assert "out_dir" not in summary
+    assert "out_dir" not in summary and "summary_csv" not in summary
     cli.pop("out_dir")
+    cli.pop("summary_csv")
     for t in cli["tracks"]:
         t.pop("file")
     assert summary == cli

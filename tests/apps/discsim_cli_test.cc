@@ -131,7 +131,11 @@ TEST(DiscsimCli, BadFilesNameTheFileAndTheKey) {
   file("height_empty.toml", "height =\n");
   file("neg_speed.toml", "speed = -1\n");
   for (const BadCase& c : cases) {
-    const auto dir = testing::TempDir();
+    // A folder of its own for each case's output (a second TempDir() would be the same folder
+    // and wipe the inputs).
+    const auto dir = inputs / "out";
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
     const std::string cmd = "cd " + inputs.string() + " && " + kExe + " fly " + c.args +
                             " --trajectory " + (dir / "out.csv").string();
     const auto r = testing::Run(cmd, dir);

@@ -259,7 +259,7 @@ TEST_F(DiscfitTest, CliBadInputTable) {
       {P("good.csv") + " --config " + P("unknown_key.toml"), 2,
        "unknown_key.toml: unknown key 'bogus'"},                         // row 11
       {P("good.csv") + " " + P("good.csv"), 2, "good.csv given twice"},  // row 10
-      {P("good.csv") + " ./" + P("good.csv"), 2, "given twice"},         // row 10
+      {P("good.csv") + " " + P("./good.csv"), 2, "given twice"},         // row 10
       {P("huge.csv"), 1, "huge.csv"},                                    // row 15
       {P("good.csv") + " --thin 0", 2, "--thin"},                        // row 16
   };
@@ -278,11 +278,12 @@ TEST_F(DiscfitTest, CliBadInputTable) {
 
 // Issue 13, row 16: a very long track is said before the fit, and --thin takes every Nth point.
 TEST_F(DiscfitTest, LongTrackIsSaidUpFrontAndCanBeThinned) {
-  WriteTrack(P("long.csv"), SeedTrack(9, 400000));  // 0.06 s at 400,000 frames/s: 24,000 points
+  WriteTrack(P("long.csv"),
+             SeedTrack(9, 400000));  // 0.06 s at 400,000 frames/s: 24,001 points (both ends)
   int rc = RunCli(P("long.csv") + " --fit none -q -o " + P("a.json"), P("err.txt"));
   std::string msg = Slurp(P("err.txt"));
   EXPECT_EQ(rc, 0) << msg;
-  EXPECT_NE(msg.find("discfit: warning: " + P("long.csv") + ": 24000 points (more than 20000)"),
+  EXPECT_NE(msg.find("discfit: warning: " + P("long.csv") + ": 24001 points (more than 20000)"),
             std::string::npos)
       << msg;
   EXPECT_NE(msg.find("--thin N"), std::string::npos) << msg;
@@ -290,7 +291,7 @@ TEST_F(DiscfitTest, LongTrackIsSaidUpFrontAndCanBeThinned) {
   msg = Slurp(P("err.txt"));
   EXPECT_EQ(rc, 0) << msg;
   EXPECT_EQ(msg.find("points (more than"), std::string::npos) << msg;
-  EXPECT_EQ(ReadJson(P("b.json"))["tracks"][0]["n_points"].get<int>(), 2400) << Slurp(P("b.json"));
+  EXPECT_EQ(ReadJson(P("b.json"))["tracks"][0]["n_points"].get<int>(), 2401) << Slurp(P("b.json"));
 }
 
 TEST_F(DiscfitTest, FailedRunLeavesThePreviousOutputIntact) {

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
@@ -170,13 +171,14 @@ TEST(BadInput, ATruncatedVideoIsSaidWithTheFrameCounts) {
   EXPECT_EQ(whole.err.find("truncated"), std::string::npos) << whole.err;
   const ExeRun r = run(cut);
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("disctrack: warning: FrameSource: " + cut + ": decoded "), std::string::npos)
-      << r.err;
-  EXPECT_NE(r.err.find(" of the 80 frames the container announces"), std::string::npos) << r.err;
+  // FFmpeg estimates the cut file's frame count from what is left of it (41 for 80 written,
+  // measured), so the warning compares the decoded frames with that estimate.
+  EXPECT_NE(r.err.find("FrameSource: " + cut + ": decoded 39 of the "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(" frames the container announces"), std::string::npos) << r.err;
   std::ifstream in(json_file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  EXPECT_NE(ss.str().find("\"frames_expected\": 80"), std::string::npos) << ss.str();
+  const nlohmann::json js = nlohmann::json::parse(in);
+  ASSERT_TRUE(js.at("frames_expected").is_number()) << js.dump(2);
+  EXPECT_GT(js.at("frames_expected").get<long>(), js.at("frames").get<long>()) << js.dump(2);
 }
 
 TEST(BadInput, AFailedRunKeepsThePreviousGoodOutput) {
