@@ -1084,7 +1084,19 @@ void Summaries(const DiscfitOptions& o, const std::vector<SeedRow>& rows, json* 
 
 }  // namespace
 
-int RunDiscfit(const DiscfitOptions& o, std::ostream& out, std::ostream& err) {
+int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err) {
+  // disctrack's summary.csv sits beside the track files it sums up, so `discfit tracks/*.csv`
+  // picks it up: skipped, saying so.
+  DiscfitOptions o = options;
+  o.tracks.clear();
+  for (const std::string& path : options.tracks) {
+    if (IsSummaryTable(path)) {
+      err << "discfit: warning: " << path
+          << " is disctrack's summary table, not a track: skipped\n";
+    } else {
+      o.tracks.push_back(path);
+    }
+  }
   if (o.tracks.empty()) throw InvalidArgument("no track files given");
   if (o.output.empty()) throw InvalidArgument("--out: a coefficient JSON path is required");
   if (!o.group_by.empty() && !o.per_track) {

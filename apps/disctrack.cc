@@ -817,7 +817,8 @@ std::string CsvCell(const std::string& s) {
 void WriteSummaryCsv(const std::string& path, const DisctrackOptions& o,
                      const std::vector<std::vector<std::string>>& rows) {
   std::ostringstream s;
-  s << "# tool: disctrack\n# version: " << disc::Version() << "\n# command: " << o.command_line
+  s << "# format: " << kSummaryFormat << "\n# tool: disctrack\n# version: " << disc::Version()
+    << "\n# command: " << o.command_line
     << "\n# flags: ok, or ;-separated: uncalibrated, fps_from_container, negative_k_d, "
        "implausible_launch_speed, model_does_not_follow, merged, few_clean_points, failed\n";
   const auto& cols = SummaryCsvColumns();

@@ -205,4 +205,14 @@ void WriteTrackCsv(const std::string& path, const TrackTable& t) {
   f.Commit();
 }
 
+bool IsSummaryTable(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  for (int k = 0; k < 5 && std::getline(in, line); ++k) {
+    if (line.rfind("# format:", 0) == 0) return line.find(kSummaryFormat) != std::string::npos;
+    if (line.empty() || line[0] != '#') break;
+  }
+  return false;
+}
+
 }  // namespace disc

@@ -55,4 +55,10 @@ void WriteTrackCsv(const std::string& path, const TrackTable& t);  // atomic
 // finite number.
 bool ParseFiniteDouble(const std::string& token, double* value);
 
+// The `# format:` metadata of disctrack's summary.csv (one row per seed, not a track): readers
+// of tracks skip such a file when a glob such as tracks/*.csv picks it up.
+inline constexpr const char* kSummaryFormat = "discflight-summary 1";
+// True when the file's metadata says it is such a summary (reads only its leading lines).
+bool IsSummaryTable(const std::string& path);
+
 }  // namespace disc
