@@ -67,10 +67,14 @@ class PointMassProblem {
       return g - k_d * speed_v * vel + s_ * speed_v * w.cross(vel);
     };
     // Step: RK4's global error scales as (h / tau)^4 with tau the shortest time scale of the
-    // velocity (drag and Magnus 1/(k V), gravity turning V/g); h <= tau / 100 and <= 1 ms puts
-    // it below 1e-8 of the displacement, far below any tracking noise.
-    const double v_scale = std::max(v.norm(), 1e-3);
-    const double rate = (std::abs(k_d) + w.norm()) * v_scale + g_ / v_scale;
+    // aerodynamic terms, 1/(k V) with V bounded by |v0| + g T over the track; gravity alone is a
+    // constant acceleration, which RK4 integrates exactly, so it sets no step (a V/g scale did,
+    // and made tracks with a wrong, slow clock take minutes). h <= tau / 100 and <= 1 ms puts the
+    // error below 1e-8 of the displacement, far below any tracking noise; at most 100 steps per
+    // observation interval bound the cost of absurd parameter values during the search.
+    const double span = t_.empty() ? 0.0 : t_.back() - t_.front();
+    const double v_scale = v.norm() + g_ * span;
+    const double rate = (std::abs(k_d) + w.norm()) * v_scale;
     const double h_max = std::min(1e-3, 0.01 / std::max(rate, 1e-9));
     pos->resize(t_.size());
     if (speed) speed->resize(t_.size());
@@ -78,7 +82,7 @@ class PointMassProblem {
     if (speed) (*speed)[0] = v.norm();
     for (std::size_t i = 1; i < t_.size(); ++i) {
       const double dt = t_[i] - t_[i - 1];
-      const int steps = std::max(1, static_cast<int>(std::ceil(dt / h_max)));
+      const int steps = std::clamp(static_cast<int>(std::ceil(dt / h_max)), 1, 100);
       const double h = dt / steps;
       for (int k = 0; k < steps; ++k) {
         const Eigen::Vector3d a1 = accel(v);
