@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -735,6 +736,101 @@ TEST(DisctrackIssue9, ContainerRateIsNamedWithTheSpeedsItImpliesAndNegativeDragI
   EXPECT_NE(text.str().find("disctrack: warning: track 1: negative k_D"), std::string::npos)
       << text.str();
   EXPECT_NE(text.str().find("container's 1000 frames/s"), std::string::npos) << text.str();
+}
+
+// A point mass with constant k_D and k_M (drag along -V, Magnus across V, counter-clockwise):
+// dv/dt = -g y - k_D |v| v + k_M |v| (z x v), integrated with RK4 steps of 10 us and written as a
+// trajectory for the renderer, from before frame 0 to after the last frame.
+void WriteConstantKFlight(const std::string& path, double speed, double angle_deg, double k_d,
+                          double k_m) {
+  TrackTable t;
+  t.columns = {"t_s", "x_m", "y_m", "vx_m_s", "vy_m_s"};
+  // State x, y, vx, vy (plain arrays: GCC 12 warns falsely on small Eigen vectors here).
+  using State = std::array<double, 4>;
+  const auto deriv = [&](const State& u) {
+    const double vv = std::hypot(u[2], u[3]);
+    return State{u[2], u[3], -k_d * vv * u[2] - k_m * vv * u[3],
+                 -9.81 - k_d * vv * u[3] + k_m * vv * u[2]};
+  };
+  const auto axpy = [](const State& u, double h, const State& d) {
+    return State{u[0] + h * d[0], u[1] + h * d[1], u[2] + h * d[2], u[3] + h * d[3]};
+  };
+  const double h = 1e-5;
+  State u = {0.02, 0.02, speed * std::cos(angle_deg * kDegToRad),
+             speed * std::sin(angle_deg * kDegToRad)};
+  // Start 2 ms before t = 0: RK4 backwards (a negative step) from the launch state.
+  for (int k = 0; k < 200; ++k) {
+    const State d1 = deriv(u), d2 = deriv(axpy(u, -0.5 * h, d1)), d3 = deriv(axpy(u, -0.5 * h, d2)),
+                d4 = deriv(axpy(u, -h, d3));
+    for (int j = 0; j < 4; ++j) u[j] -= h / 6 * (d1[j] + 2 * d2[j] + 2 * d3[j] + d4[j]);
+  }
+  for (int k = 0; k <= 6600; ++k) {  // -2 ms .. 64 ms
+    if (k % 5 == 0) t.rows.push_back({-0.002 + k * h, u[0], u[1], u[2], u[3]});
+    const State d1 = deriv(u), d2 = deriv(axpy(u, 0.5 * h, d1)), d3 = deriv(axpy(u, 0.5 * h, d2)),
+                d4 = deriv(axpy(u, h, d3));
+    for (int j = 0; j < 4; ++j) u[j] += h / 6 * (d1[j] + 2 * d2[j] + 2 * d3[j] + d4[j]);
+  }
+  WriteTrackCsv(path, t);
+}
+
+// The architecture issue's acceptance test of the one ballistic estimator: two seeds flying with
+// constant k_D and k_M, rendered at discsim render's default noise, blur-free exposure and
+// background; disctrack reports k_D within 2 % and k_M within 5 % of the truth (the windowed
+// estimator it replaced gave k_M 14 % low on such a video), and the same numbers as the
+// estimator run on the track CSV that discfit reads.
+TEST(Disctrack, ConstantKFlightsGiveKWithinTwoAndFivePercent) {
+  TempDir dir;
+  struct Seed {
+    double speed, angle_deg, k_d, k_m;
+  };
+  const Seed seeds[2] = {{10, 40, 0.12, 0.035}, {9, 55, 0.10, 0.020}};
+  RenderOptions o;
+  for (int i = 0; i < 2; ++i) {
+    const std::string p = dir / ("seed" + std::to_string(i + 1) + ".csv");
+    WriteConstantKFlight(p, seeds[i].speed, seeds[i].angle_deg, seeds[i].k_d, seeds[i].k_m);
+    o.trajectories.push_back(p);
+  }
+  o.output = dir / "seeds.mkv";
+  o.width = 1100, o.height = 560;
+  o.scale_m_per_px = 6e-4;
+  o.origin_px = {20, 540};
+  o.fps = 2000;
+  o.frames = 121;
+  RunRender(o);  // default noise, background, disc level and size
+  DisctrackOptions t = TrackOptions(dir / "seeds.mkv", dir / "tracks");
+  t.fps = 2000;
+  t.scale_m_per_px = 6e-4;
+  t.origin_px = {20, 540};
+  t.json = true;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDisctrack(t, out, err).tracks, 2) << out.str() << err.str();
+  const nlohmann::json js = nlohmann::json::parse(out.str());
+  const auto tracks = ReadTracks(dir / "tracks");
+  ASSERT_EQ(tracks.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const nlohmann::json& jt = js.at("tracks").at(i);
+    // Tracks are numbered by first frame; both start at frame 0: tell them by launch angle.
+    const double angle = jt.at("beta0_deg").get<double>();
+    const Seed& s = std::abs(angle - seeds[0].angle_deg) < 5 ? seeds[0] : seeds[1];
+    const double k_d = jt.at("k_d_per_m").get<double>(), k_m = jt.at("k_m_per_m").get<double>();
+    std::printf(
+        "seed at %.1f deg: k_D %.5f (truth %.3f, %+.2f %%), k_M %.5f (truth %.3f, %+.2f %%)\n",
+        angle, k_d, s.k_d, 100 * (k_d / s.k_d - 1), k_m, s.k_m, 100 * (k_m / s.k_m - 1));
+    EXPECT_NEAR(k_d / s.k_d, 1.0, 0.02);
+    EXPECT_NEAR(k_m / s.k_m, 1.0, 0.05);
+    // The estimator on the written track (what discfit's ballistic route reads) agrees.
+    std::vector<double> ts;
+    std::vector<Eigen::Vector3d> rs;
+    const TrackTable& tt = tracks[jt.at("id").get<int>() - 1];
+    for (const auto& row : tt.rows) {
+      if (row[tt.Column("quality")] != 0) continue;
+      ts.push_back(row[tt.Column("t_s")]);
+      rs.emplace_back(row[tt.Column("x_m")], row[tt.Column("y_m")], 0.0);
+    }
+    const BallisticEstimate b = EstimateBallistic(ts, rs, false);
+    EXPECT_NEAR(b.k_d_per_m, k_d, 1e-9 * std::abs(k_d));
+    EXPECT_NEAR(b.k_m_per_m, k_m, 1e-9 * std::abs(k_m));
+  }
 }
 
 }  // namespace
