@@ -66,6 +66,8 @@ if(DISC_BUILD_TESTS)
                        ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${suite}.py)
       set_tests_properties(python.${suite} PROPERTIES ENVIRONMENT "${_env}")
     endforeach()
-    set_tests_properties(python.fly python.sweep python.errors python.interrupt PROPERTIES LABELS fast)
+    # python.fly runs the CLI 19 times (each start about 0.4 s: the OpenCV and FFmpeg libraries) and
+    # python.interrupt waits for signals: not in the fast set.
+    set_tests_properties(python.sweep python.errors PROPERTIES LABELS fast)
   endif()
 endif()

@@ -24,7 +24,11 @@ endif()
 if(TARGET disc_render_app)
   target_compile_definitions(apps_tests PRIVATE DISCSIM_HAS_RENDER=1)
 endif()
-gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60)
+set(_fast "TrackCsv.*:CoefficientJson.*:ParseGrid.*:BuildSpec.*:RunFly.*:RunSweep.*")
+gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
+                     PROPERTIES LABELS fast)
+gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60 TEST_FILTER "-${_fast}"
+                     PROPERTIES LABELS slow)
 
 # The README's main job end to end; needs every tool.
 if(TARGET disctrack AND TARGET discfit)
@@ -35,5 +39,5 @@ if(TARGET disctrack AND TARGET discfit)
     DEMO_BIN_DIR="$<TARGET_FILE_DIR:discsim>")
   add_dependencies(demo_tests discsim disctrack discfit demo_report)
   gtest_discover_tests(demo_tests TEST_PREFIX "demo." DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT 600)
+                       PROPERTIES TIMEOUT 600 LABELS slow)
 endif()

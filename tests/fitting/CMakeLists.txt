@@ -15,4 +15,10 @@ target_compile_definitions(fitting_tests PRIVATE
   DISC_SAMPLE_TRACKS_DIR="${PROJECT_SOURCE_DIR}/sample_tracks"
   DISCFIT_EXE="$<TARGET_FILE:discfit>"
   MAKE_SAMPLE_TRACKS_EXE="$<TARGET_FILE:make_sample_tracks>")
-gtest_discover_tests(fitting_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# Label fast (ctest -L fast): the unit-sized suites; the fits over many tracks and the CLI runs
+# are slow.
+set(_fast "Ballistic.*:FitStages.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*")
+gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
+                     PROPERTIES TIMEOUT 300 LABELS fast)
+gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "-${_fast}"
+                     PROPERTIES TIMEOUT 300 LABELS slow)

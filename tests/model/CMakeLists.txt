@@ -5,4 +5,4 @@ add_executable(model_tests
   params_test.cc
 )
 target_link_libraries(model_tests PRIVATE disc_model GTest::gtest_main)
-gtest_discover_tests(model_tests TEST_PREFIX "model." DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(model_tests TEST_PREFIX "model." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fast)
