@@ -21,7 +21,10 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(DISC_WERROR)
-  add_compile_options(-Werror)
+  # maybe-uninitialized stays a warning: GCC 12 reports it falsely through inlined Eigen
+  # fixed-size vectors and std::string members at -O2 (seen in two test files; the values are
+  # initialised), and which call sites it hits changes with unrelated edits.
+  add_compile_options(-Werror -Wno-error=maybe-uninitialized)
 endif()
 if(DISC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "apps/common/track_csv.h"
 #include "apps/discfit.h"
 #include "fitting/fit.h"
 
@@ -35,8 +36,26 @@ TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
     const fs::path rel = fs::relative(e.path(), dir);
-    EXPECT_EQ(Slurp(e.path()), Slurp(fs::path(DISC_SAMPLE_TRACKS_DIR) / rel)) << rel;
+    const fs::path committed = fs::path(DISC_SAMPLE_TRACKS_DIR) / rel;
     ++n;
+    if (rel.extension() != ".csv") {  // the README table is text
+      EXPECT_EQ(Slurp(e.path()), Slurp(committed)) << rel;
+      continue;
+    }
+    // Numbers compared with a tolerance, not byte for byte: another compiler or libm may round
+    // the last digit differently. 1e-9 m (or relative) is far below the 0.3 mm noise.
+    const TrackTable made = ReadTrackCsv(e.path().string()),
+                     kept = ReadTrackCsv(committed.string());
+    EXPECT_EQ(made.metadata, kept.metadata) << rel;
+    ASSERT_EQ(made.columns, kept.columns) << rel;
+    ASSERT_EQ(made.rows.size(), kept.rows.size()) << rel;
+    for (std::size_t i = 0; i < made.rows.size(); ++i) {
+      for (std::size_t j = 0; j < made.columns.size(); ++j) {
+        const double a = made.rows[i][j], b = kept.rows[i][j];
+        ASSERT_NEAR(a, b, 1e-9 * std::max(1.0, std::abs(b)))
+            << rel << " row " << i << " column " << made.columns[j];
+      }
+    }
   }
   EXPECT_EQ(n, 9);
   fs::remove_all(dir);
