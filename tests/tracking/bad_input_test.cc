@@ -123,8 +123,8 @@ TEST(BadInput, ClearErrorExitCodeAndNoOutput) {
     std::filesystem::remove_all(out);
   }
   // The good video passes with the same command shape, so the table tests what it says.
-  const ExeRun ok =
-      Disctrack(dir, "'" + good + "' --out '" + (dir / "out") + "' --fps 2000 --scale 2e-4");
+  const ExeRun ok = Disctrack(
+      dir, "'" + good + "' --out '" + (dir / "out").string() + "' --fps 2000 --scale 2e-4");
   EXPECT_EQ(ok.code, 0) << ok.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "out/track_001.csv"));
 }
@@ -185,12 +185,12 @@ TEST(BadInput, AFailedRunKeepsThePreviousGoodOutput) {
   TempDir dir;
   RenderOptions o = RenderGoodVideo(dir);
   const std::string out = dir / "out";
-  ASSERT_EQ(
-      Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out + "' --fps 2000 --scale 2e-4")
-          .code,
-      0);
+  ASSERT_EQ(Disctrack(dir, "'" + (dir / "good.mkv").string() + "' --out '" + out +
+                               "' --fps 2000 --scale 2e-4")
+                .code,
+            0);
   const auto before = std::filesystem::file_size(out + "/track_001.csv");
-  const ExeRun bad = Disctrack(dir, "'" + (dir / "good.mkv") + "' --out '" + out +
+  const ExeRun bad = Disctrack(dir, "'" + (dir / "good.mkv").string() + "' --out '" + out +
                                         "' --fps 2000 --scale 2e-4 --threshold 1e6");
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.err.find("no seed found"), std::string::npos) << bad.err;

@@ -577,7 +577,8 @@ void RenderSmallFlight(const TempDir& dir, const std::string& output, double vx,
 TEST(DisctrackIssue9, BareVideoTracksInPixelsAndSaysWhatMetresNeed) {
   TempDir dir;
   RenderSmallFlight(dir, dir / "v.mkv", 0.6);
-  const ExeResult r = RunDisctrackExe(dir, "'" + (dir / "v.mkv") + "' -o '" + (dir / "out") + "'");
+  const ExeResult r = RunDisctrackExe(
+      dir, "'" + (dir / "v.mkv").string() + "' -o '" + (dir / "out").string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   // Said in the summary itself, not only on stderr.
   EXPECT_NE(r.out.find("uncalibrated"), std::string::npos) << r.out;
@@ -603,9 +604,9 @@ TEST(DisctrackIssue9, CalibrationFileActsAsTheOptionsAndRejectsUnknownKeys) {
     std::ofstream f(dir / "camera.toml");
     f << "# camera A, lens 2\nscale = 2e-4\norigin = [4, 56]\nrotation-deg = 0\nfps = 2000\n";
   }
-  const ExeResult r =
-      RunDisctrackExe(dir, "'" + (dir / "v.mkv") + "' -q --calibration '" + (dir / "camera.toml") +
-                               "' -o '" + (dir / "out") + "' --json");
+  const ExeResult r = RunDisctrackExe(dir, "'" + (dir / "v.mkv").string() + "' -q --calibration '" +
+                                               (dir / "camera.toml").string() + "' -o '" +
+                                               (dir / "out").string() + "' --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const TrackTable t = ReadTrackCsv(dir / "out/track_001.csv");
   EXPECT_EQ(std::stod(t.Meta("scale_m_per_px")), 2e-4);
@@ -623,9 +624,9 @@ TEST(DisctrackIssue9, CalibrationFileActsAsTheOptionsAndRejectsUnknownKeys) {
     std::ofstream f(dir / "bad.toml");
     f << "scale = 2e-4\nfocal-length = 35\n";
   }
-  const ExeResult bad =
-      RunDisctrackExe(dir, "'" + (dir / "v.mkv") + "' --calibration '" + (dir / "bad.toml") +
-                               "' -o '" + (dir / "out_bad") + "'");
+  const ExeResult bad = RunDisctrackExe(dir, "'" + (dir / "v.mkv").string() + "' --calibration '" +
+                                                 (dir / "bad.toml").string() + "' -o '" +
+                                                 (dir / "out_bad").string() + "'");
   EXPECT_EQ(bad.code, 2) << bad.err;
   EXPECT_NE(bad.err.find("unknown key 'focal-length'"), std::string::npos) << bad.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "out_bad"));

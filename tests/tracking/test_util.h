@@ -1,5 +1,5 @@
-// Shared helpers of the tracking tests: a clean temporary folder per test, analytic trajectories,
-// truth and track tables.
+// Helpers of the tracking tests: analytic trajectories, truth and track tables; temporary folders
+// and commands come from the project's one set of test helpers (tests/common/test_util.h).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -12,31 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "../common/test_util.h"
 #include "apps/common/track_csv.h"
 
 namespace disc::testing {
-
-// A fresh folder named after the running test, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = std::filesystem::temp_directory_path() /
-            ("disc_tracking_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
-             std::to_string(getpid()));
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
-};
 
 // Writes a trajectory CSV sampled every dt from `f(t) -> {x, y}` with velocities by central
 // differences of f and an optional constant spin axis.
