@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "../common/test_util.h"
 #include "apps/common/coefficients_json.h"
 #include "apps/common/track_csv.h"
 #include "core/error.h"
@@ -86,7 +87,9 @@ TEST_F(DiscfitTest, WritesCoefficientJsonAndResidualCsvs) {
   EXPECT_EQ(j["converged"], true);
   EXPECT_EQ(j["model"], "vector");
   const auto& cd = j["coefficients"]["c_d"];
-  EXPECT_NEAR(cd["value"].get<double>(), 0.301, 3 * cd["stderr"].get<double>());
+  // The standard error bounded too: 0.0027 measured on this track, bound about twice that.
+  EXPECT_TRUE(
+      testing::WithinStderr(cd["value"].get<double>(), 0.301, cd["stderr"].get<double>(), 0.006));
   EXPECT_TRUE(cd["fitted"].get<bool>());
   EXPECT_TRUE(cd["identifiable"].get<bool>());
   EXPECT_EQ(cd["ci95"].size(), 2u);

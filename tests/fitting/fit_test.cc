@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../common/test_util.h"
 #include "core/error.h"
 #include "fitting/synthetic.h"
 #include "model/params.h"
@@ -16,6 +17,10 @@ namespace disc {
 namespace {
 
 constexpr double kTrueCd = 0.301, kTrueCm = 0.035, kTrueE = 0.5;  // preset ruellia
+// Every truth-within-3-stderr check also bounds the standard error (tests/common/test_util.h),
+// so an estimate cannot pass by an inflated interval: 1.5 times the largest standard error
+// measured in these tests (C_D 0.0096, C_M 0.0096, e 0.043: the 1 mm noise and outlier cases).
+constexpr double kMaxSeCd = 0.015, kMaxSeCm = 0.015, kMaxSeE = 0.065;
 
 FlightSpec SeedSpec(double speed, double beta_deg, double alpha0_deg = 0.0,
                     double phi0_deg = 270.0) {
@@ -54,8 +59,8 @@ TEST(Fit, RecoversPlanarSeedWithinThreeSigma) {
   ASSERT_TRUE(r.converged) << r.termination;
   EXPECT_TRUE(r.c_d.identifiable);
   EXPECT_TRUE(r.c_m.identifiable);
-  EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
-  EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
+  EXPECT_TRUE(testing::WithinStderr(r.c_d.value, kTrueCd, r.c_d.std_error, kMaxSeCd));
+  EXPECT_TRUE(testing::WithinStderr(r.c_m.value, kTrueCm, r.c_m.std_error, kMaxSeCm));
   // Precision expected for 121 points at 0.3 mm over 60 ms: about 1 % on C_D.
   EXPECT_LT(r.c_d.std_error, 0.01);
   EXPECT_GT(r.c_d.std_error, 0.001);
@@ -195,12 +200,12 @@ TEST(Fit, FarOrientationReachesTheTruthFromTheDefaultStart) {
     ASSERT_TRUE(r.converged);
     std::printf("alpha0 start %g deg: start note '%s'\n", alpha0_deg,
                 r.tracks[0].start_note.c_str());
-    EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
-    EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
+    EXPECT_TRUE(testing::WithinStderr(r.c_d.value, kTrueCd, r.c_d.std_error, kMaxSeCd));
+    EXPECT_TRUE(testing::WithinStderr(r.c_m.value, kTrueCm, r.c_m.std_error, kMaxSeCm));
     EXPECT_NEAR(r.residual_sigma_m, 1e-3, 0.15e-3);
     // A whole second at up to 40° angle of attack determines e as well.
     ASSERT_TRUE(r.e.identifiable) << r.e.note;
-    EXPECT_NEAR(r.e.value, kTrueE, 3 * r.e.std_error);
+    EXPECT_TRUE(testing::WithinStderr(r.e.value, kTrueE, r.e.std_error, kMaxSeE));
     EXPECT_NEAR(std::remainder(r.tracks[0].phi0_rad / kDegToRad - 200.0, 360.0), 0.0, 5.0);
   }
 }
@@ -211,8 +216,8 @@ TEST(Fit, ThreeDTrackFitsOrientation) {
   ASSERT_TRUE(r.converged);
   EXPECT_EQ(r.tracks[0].dims, 3);
   EXPECT_TRUE(r.tracks[0].orientation_fitted);
-  EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
-  EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
+  EXPECT_TRUE(testing::WithinStderr(r.c_d.value, kTrueCd, r.c_d.std_error, kMaxSeCd));
+  EXPECT_TRUE(testing::WithinStderr(r.c_m.value, kTrueCm, r.c_m.std_error, kMaxSeCm));
   EXPECT_NEAR(r.tracks[0].alpha0_rad / kDegToRad, 3.0, 0.5);
   EXPECT_NEAR(r.tracks[0].phi0_rad / kDegToRad, 260.0, 5.0);
   EXPECT_NEAR(r.residual_sigma_m, 3e-4, 0.4e-4);
@@ -233,12 +238,12 @@ TEST(Fit, JointFitOfTenTracksWithDifferentLaunches) {
   const FitResult joint = FitTracks(tracks, SeedOptions());
   ASSERT_TRUE(joint.converged) << joint.termination;
   ASSERT_EQ(joint.tracks.size(), 10u);
-  EXPECT_NEAR(joint.c_d.value, kTrueCd, 3 * joint.c_d.std_error);
-  EXPECT_NEAR(joint.c_m.value, kTrueCm, 3 * joint.c_m.std_error);
+  EXPECT_TRUE(testing::WithinStderr(joint.c_d.value, kTrueCd, joint.c_d.std_error, kMaxSeCd));
+  EXPECT_TRUE(testing::WithinStderr(joint.c_m.value, kTrueCm, joint.c_m.std_error, kMaxSeCm));
   // Ten tracks of up to 15° angle of attack determine e too.
   EXPECT_TRUE(joint.e.identifiable) << joint.e.note;
   if (joint.e.identifiable) {
-    EXPECT_NEAR(joint.e.value, kTrueE, 3 * joint.e.std_error);
+    EXPECT_TRUE(testing::WithinStderr(joint.e.value, kTrueE, joint.e.std_error, kMaxSeE));
   }
   // The joint estimate is sharper than a single track's (about 1/sqrt(10)).
   const FitResult single = FitTracks({tracks[0]}, SeedOptions());
@@ -275,10 +280,10 @@ TEST(Fit, RobustLossResistsOutliers) {
   // Plain least squares is pulled far off; the robust fits are not.
   const double plain_err =
       std::abs(plain.c_d.value - kTrueCd) + std::abs(plain.c_m.value - kTrueCm);
-  EXPECT_NEAR(huber.c_d.value, kTrueCd, 3 * huber.c_d.std_error);
-  EXPECT_NEAR(huber.c_m.value, kTrueCm, 3 * huber.c_m.std_error);
-  EXPECT_NEAR(cauchy.c_d.value, kTrueCd, 3 * cauchy.c_d.std_error);
-  EXPECT_NEAR(cauchy.c_m.value, kTrueCm, 3 * cauchy.c_m.std_error);
+  EXPECT_TRUE(testing::WithinStderr(huber.c_d.value, kTrueCd, huber.c_d.std_error, kMaxSeCd));
+  EXPECT_TRUE(testing::WithinStderr(huber.c_m.value, kTrueCm, huber.c_m.std_error, kMaxSeCm));
+  EXPECT_TRUE(testing::WithinStderr(cauchy.c_d.value, kTrueCd, cauchy.c_d.std_error, kMaxSeCd));
+  EXPECT_TRUE(testing::WithinStderr(cauchy.c_m.value, kTrueCm, cauchy.c_m.std_error, kMaxSeCm));
   EXPECT_GT(plain_err, 5 * (huber.c_d.std_error + huber.c_m.std_error));
   EXPECT_GT(huber.tracks[0].n_downweighted, 3u);
   EXPECT_LT(huber.tracks[0].rms_inlier_residual_m, 5e-4);
@@ -292,7 +297,7 @@ TEST(Fit, SpinSenseTriedBothWaysPicksTopspin) {
   const FitResult r = FitTracks({t}, o);
   ASSERT_TRUE(r.converged);
   EXPECT_EQ(r.tracks[0].spin_sense, SpinSense::kTopspin) << r.tracks[0].spin_sense_note;
-  EXPECT_NEAR(r.c_m.value, kTrueCm, 3 * r.c_m.std_error);
+  EXPECT_TRUE(testing::WithinStderr(r.c_m.value, kTrueCm, r.c_m.std_error, kMaxSeCm));
   EXPECT_NE(r.tracks[0].spin_sense_note.find("tried both"), std::string::npos);
 }
 
@@ -319,7 +324,7 @@ TEST(Fit, ThesisFormulationAlsoFits) {
   o.fit_e = false;
   const FitResult r = FitTracks({t}, o);
   ASSERT_TRUE(r.converged);
-  EXPECT_NEAR(r.c_d.value, kTrueCd, 3 * r.c_d.std_error);
+  EXPECT_TRUE(testing::WithinStderr(r.c_d.value, kTrueCd, r.c_d.std_error, kMaxSeCd));
 }
 
 TEST(Fit, UnconvergedFitIsReported) {
