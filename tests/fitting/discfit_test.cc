@@ -21,19 +21,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A clean temporary folder per test.
+// A clean temporary folder per test (tests/common/test_util.h).
 class DiscfitTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::path(::testing::TempDir()) /
-           ("discfit_" + std::string(info->test_suite_name()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   std::string P(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  testing::TempDir dir_;
 };
 
 Track SeedTrack(std::uint64_t seed, double fps = 2000, bool has_z = false) {

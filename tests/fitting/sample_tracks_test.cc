@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../common/test_util.h"
 #include "apps/common/track_csv.h"
 #include "apps/discfit.h"
 #include "fitting/fit.h"
@@ -28,8 +29,8 @@ std::string Sample(const std::string& name) {
 }
 
 TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "sample_tracks_regen";
-  fs::remove_all(dir);
+  const testing::TempDir tmp;
+  const fs::path dir = tmp / "sample_tracks_regen";
   const std::string cmd = std::string(MAKE_SAMPLE_TRACKS_EXE) + " " + dir.string() + " >/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   int n = 0;
@@ -58,7 +59,6 @@ TEST(SampleTracks, CommittedFilesAreWhatTheGeneratorMakes) {
     }
   }
   EXPECT_EQ(n, 9);
-  fs::remove_all(dir);
 }
 
 FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = DiscfitOptions(),
