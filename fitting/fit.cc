@@ -63,7 +63,8 @@ LossKind ParseLossKind(const std::string& name) {
   if (name == "none") return LossKind::kNone;
   if (name == "huber") return LossKind::kHuber;
   if (name == "cauchy") return LossKind::kCauchy;
-  throw InvalidArgument("loss '" + name + "': expected none, huber or cauchy");
+  if (name == "auto") return LossKind::kAuto;
+  throw InvalidArgument("loss '" + name + "': expected auto, none, huber or cauchy");
 }
 std::string LossKindName(LossKind k) {
   switch (k) {
@@ -73,6 +74,8 @@ std::string LossKindName(LossKind k) {
       return "huber";
     case LossKind::kCauchy:
       return "cauchy";
+    case LossKind::kAuto:
+      return "auto";
   }
   return "?";
 }

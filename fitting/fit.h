@@ -60,15 +60,19 @@ SpinSense ParseSpinSense(const std::string& name);  // backspin|topspin|both; th
 std::string SpinSenseName(SpinSense s);
 
 enum class OrientationMode {
-  kAuto,   // fitted for 3-D tracks, fixed for 2-D tracks (out-of-plane effects are unobserved)
+  // Fitted for 3-D tracks. For a 2-D track, decided by the data: held (in-plane spin axis normal
+  // to the camera plane) when that fit reaches the tracking noise, fitted otherwise.
+  kAuto,
   kFit,    // (alpha0, phi0) fitted per track
   kFixed,  // held at (alpha0_rad, phi0 of the spin sense or phi0_rad)
 };
 OrientationMode ParseOrientationMode(const std::string& name);  // auto|fit|fixed
 std::string OrientationModeName(OrientationMode m);
 
-enum class LossKind { kNone, kHuber, kCauchy };
-LossKind ParseLossKind(const std::string& name);  // none|huber|cauchy
+// kAuto (the default): Huber per point, at a scale of 3 times each track's tracking-noise estimate
+// (per coordinate, times sqrt of the dimensions), none for a track without a noise estimate.
+enum class LossKind { kNone, kHuber, kCauchy, kAuto };
+LossKind ParseLossKind(const std::string& name);  // none|huber|cauchy|auto
 std::string LossKindName(LossKind k);
 
 struct FitOptions {
@@ -80,7 +84,7 @@ struct FitOptions {
   // Start fitted C_D and C_M from the ballistic estimates (§3.1 of the thesis) instead of `start`.
   bool ballistic_start = true;
   OrientationMode orientation = OrientationMode::kAuto;
-  SpinSense spin_sense = SpinSense::kBackspin;
+  SpinSense spin_sense = SpinSense::kBoth;
   double alpha0_rad = 0.0;  // fixed value, or start (0.1° used when fitting from exactly 0)
   // false: phi0 from the spin sense (270° backspin, 90° topspin). With kBoth a given phi0 starts
   // the first fit and its opposite, n(-alpha0, phi0 + 180°) = -n, the second.
@@ -89,7 +93,7 @@ struct FitOptions {
   bool fit_spin = false;  // fit each track's spin rate
   // Robust loss per observed point, on the norm of its position residual, applied by iteratively
   // reweighted least squares (a Ceres loss would act on a whole track at once).
-  LossKind loss = LossKind::kNone;
+  LossKind loss = LossKind::kAuto;
   double loss_scale_m = 1e-3;        // residual size where the robust loss starts to act
   double rtol = 1e-8, atol = 1e-10;  // integrator tolerances (model/rk.h)
   int max_iterations = 200;
@@ -115,7 +119,11 @@ struct CoefficientEstimate {
   double ci95_low = 0, ci95_high = 0;
   bool fitted = false;
   bool identifiable = true;
-  std::string note;  // reason when not identifiable, origin of a fixed value
+  // false when the model does not follow a track that informs this coefficient (residuals well
+  // above the tracking noise, or systematic residuals): the value and interval are not a
+  // measurement then. The reason is in `note`.
+  bool reliable = true;
+  std::string note;  // reason when not identifiable or not reliable, origin of a fixed value
 };
 
 struct TrackFit {
@@ -143,6 +151,11 @@ struct TrackFit {
   std::size_t n_downweighted = 0;
   double rms_inlier_residual_m = 0;
   double cost = 0;  // this track's share of the final cost (weighted)
+  // Does the model follow this track? false when the inlier residuals exceed twice the tracking
+  // noise or the residuals are systematic (runs test); the reason in misfit_note.
+  bool model_follows = true;
+  std::string misfit_note;
+  double residual_autocorrelation = 0;  // lag-1, of the inlier residuals, over the coordinates
   BallisticEstimate ballistic;
   // Covariance of this track's launch parameters with the coefficients, scaled by
   // residual_sigma_m², over the parameter vector of kLaunchParameterNames:
