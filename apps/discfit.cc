@@ -156,8 +156,45 @@ CoefficientEntry Entry(const CoefficientEstimate& c) {
   e.std_error = c.identifiable ? c.std_error : -1;
   e.fitted = c.fitted;
   e.identifiable = c.identifiable;
+  e.reliable = c.reliable;
+  if (e.std_error >= 0) {
+    e.has_ci95 = true;
+    e.ci95_low = c.ci95_low;
+    e.ci95_high = c.ci95_high;
+  }
   e.note = c.note;
   return e;
+}
+
+// Indices (from 0, among the fitted points: after --thin and left-out flagged points) of the
+// points the robust loss down-weighted below 0.5.
+std::vector<std::size_t> DownweightedIndices(const TrackFit& t) {
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < t.weight.size(); ++k) {
+    if (t.weight[k] < 0.5) out.push_back(k);
+  }
+  return out;
+}
+
+std::vector<double> DownweightedTimes(const TrackFit& t) {
+  std::vector<double> out;
+  for (std::size_t k : DownweightedIndices(t)) out.push_back(t.t_s[k]);
+  return out;
+}
+
+// "point 3 at t = 0.0015 s, ..." for the first `max` down-weighted points.
+std::string DownweightedList(const TrackFit& t, std::size_t max) {
+  std::string s;
+  std::size_t n = 0;
+  for (std::size_t k : DownweightedIndices(t)) {
+    if (n++ == max) {
+      s += ", ...";
+      break;
+    }
+    s += (s.empty() ? "point " : ", ") + std::to_string(k) + " at t = " + FormatSig(t.t_s[k], 5) +
+         " s";
+  }
+  return s;
 }
 
 std::string UtcNow() {
@@ -337,11 +374,12 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
           << std::setw(12)
           << (std::isfinite(ball[i]) && r.ballistic.valid ? FormatSig(ball[i], 4) : "-")
           << std::setw(12) << FormatSig(start[i], 4) << "  "
-          << (!c.fitted        ? "fixed"
-              : c.identifiable ? "fitted"
-                               : "NOT IDENTIFIABLE")
+          << (!c.fitted          ? "fixed"
+              : !c.identifiable  ? "NOT IDENTIFIABLE"
+              : c.reliable       ? "fitted"
+                                 : "NOT RELIABLE: the model does not follow the data")
           << "\n";
-      if (c.fitted && !c.identifiable) out << "      " << c.note << "\n";
+      if (c.fitted && (!c.identifiable || !c.reliable)) out << "      " << c.note << "\n";
     }
     if (r.cov_names.size() > 1) {
       out << "\ncorrelation:";
@@ -389,6 +427,8 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
           << SpinSenseName(t.spin_sense) << (t.orientation_fitted ? "" : " (fixed)") << "\n";
       if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
       if (!t.start_note.empty()) out << "      start: " << t.start_note << "\n";
+      if (!t.input_note.empty()) out << "      input: " << t.input_note << "\n";
+      if (!t.model_follows) out << "      MODEL DOES NOT FOLLOW THIS TRACK: " << t.misfit_note << "\n";
       if (t.spin_source == "fitted") {
         out << "      spin fitted: " << FormatSig(t.spin_hz, 5) << " +- "
             << (t.spin_stderr_hz >= 0 ? FormatSig(t.spin_stderr_hz, 3) : std::string("?"))
@@ -409,8 +449,9 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
         }
       }
       if (fo.loss != LossKind::kNone) {
-        out << "; " << t.n_downweighted << " point(s) down-weighted below 0.5, RMS of the others "
-            << FormatSig(t.rms_inlier_residual_m, 3) << " m";
+        out << "; " << t.n_downweighted << " point(s) down-weighted below 0.5";
+        if (t.n_downweighted > 0) out << " (" << DownweightedList(t, 10) << ")";
+        out << ", RMS of the others " << FormatSig(t.rms_inlier_residual_m, 3) << " m";
       }
       out << "\n";
     }
@@ -450,6 +491,9 @@ CoefficientFile CoefficientsOf(const DiscfitOptions& o, const FitOptions& fo,
                {"max_residual_m", t.max_residual_m},
                {"rms_inlier_residual_m", t.rms_inlier_residual_m},
                {"n_downweighted", t.n_downweighted},
+               {"downweighted_t_s", DownweightedTimes(t)},
+               {"model_follows", t.model_follows},
+               {"residual_autocorrelation", t.residual_autocorrelation},
                {"noise_estimate_m", t.ballistic.noise_m},
                {"n_points", t.n_points},
                {"dims", t.dims},
@@ -468,6 +512,8 @@ CoefficientFile CoefficientsOf(const DiscfitOptions& o, const FitOptions& fo,
     if (t.spin_stderr_hz >= 0) tj["spin_stderr_hz"] = t.spin_stderr_hz;
     if (!t.spin_sense_note.empty()) tj["spin_sense_note"] = t.spin_sense_note;
     if (!t.start_note.empty()) tj["start_note"] = t.start_note;
+    if (!t.misfit_note.empty()) tj["misfit_note"] = t.misfit_note;
+    if (!t.input_note.empty()) tj["input_note"] = t.input_note;
     if (!res_paths.empty() && !t.t_s.empty()) tj["residuals_csv"] = res_paths[i];
     if (i < track_extra.size()) {
       for (const auto& [k, v] : track_extra[i].items()) tj[k] = v;
@@ -493,6 +539,7 @@ CoefficientFile CoefficientsOf(const DiscfitOptions& o, const FitOptions& fo,
                   {"iterations", r.iterations},         {"initial_cost", r.initial_cost},
                   {"final_cost", r.final_cost},         {"num_residuals", r.num_residuals},
                   {"num_parameters", r.num_parameters}, {"residual_sigma_m", r.residual_sigma_m},
+                  {"covariance_inflation", r.covariance_inflation},
                   {"rms_residual_m", r.rms_residual_m}, {"jacobian", r.jacobian},
                   {"solve_time_s", r.solve_time_s},     {"notes", r.notes}};
   extra["disc_source"] = morph_source;
@@ -676,18 +723,25 @@ json SummaryJson(const SampleSummary& s) {
 }
 
 // Population summary over the seeds whose fit converged: each coefficient over the tracks where
-// it is fitted and identifiable, the range over the landed ones.
+// it is fitted, identifiable and reliable (the unreliable ones are counted), the range over the
+// landed ones.
 json PopulationJson(const std::vector<const SeedRow*>& rows) {
   json j = json::object();
   const char* names[3] = {keys::kCD, keys::kCM, keys::kE};
   for (int c = 0; c < 3; ++c) {
     std::vector<double> v;
+    std::size_t unreliable = 0;  // identifiable, but the model did not follow the track
     for (const SeedRow* r : rows) {
       if (r->fit && r->converged && r->coef[c].fitted && r->coef[c].identifiable) {
-        v.push_back(r->coef[c].value);
+        if (r->coef[c].reliable) {
+          v.push_back(r->coef[c].value);
+        } else {
+          ++unreliable;
+        }
       }
     }
     j[names[c]] = SummaryJson(Summarize(v));
+    j[names[c]]["n_unreliable"] = unreliable;
   }
   std::vector<double> range;
   for (const SeedRow* r : rows) {
@@ -893,14 +947,14 @@ void PrintPerTrack(const DiscfitOptions& o, const FitOptions& fo, const std::str
       } else if (!c.identifiable) {
         cell += " n.i.";
       } else if (c.std_error >= 0) {
-        cell += " +- " + FormatSig(c.std_error, 2);
+        cell += " +- " + FormatSig(c.std_error, 2) + (c.reliable ? "" : " UNRELIABLE");
       }
       out << std::setw(22) << cell;
     }
     out << "  " << (r.converged ? "converged" : "NOT CONVERGED") << "\n";
   }
-  out << "(n.i.: not identifiable from this track, held at the given value; left out of the "
-         "summary)\n";
+  out << "(n.i.: not identifiable from this track, held at the given value; UNRELIABLE: the model "
+         "does not follow this track; both are left out of the summary)\n";
   auto print_summary = [&](const json& s, const std::string& indent) {
     for (const char* k : {keys::kCD, keys::kCM, keys::kE, "range_m"}) {
       out << indent << std::left << std::setw(8) << k << std::right << SummaryLine(s.at(k)) << "\n";
@@ -951,6 +1005,10 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   }
   const int it = table.Column(cm.t), ix = table.Column(cm.x), iy = table.Column(cm.y);
   const int iz = has_z ? table.Column(cm.z) : -1;
+  // disctrack's quality bits: 1 touches the frame edge, 2 several seeds as one blob. Such a
+  // centroid is not the seed's: the point is left out (4, no ellipse, is kept).
+  const int iq = table.Column("quality");
+  std::size_t n_edge = 0, n_merged = 0;
   Track t;
   t.name = path;
   t.has_z = has_z;
@@ -964,8 +1022,22 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
                        "column " + cm.t + ": time " + FormatSig(row[it], 10) +
                            " is not after the previous row's: time must be strictly increasing");
     }
+    if (iq >= 0 && std::isfinite(row[iq])) {
+      const int q = static_cast<int>(row[iq]);
+      if (q & 3) {
+        n_edge += (q & 1) != 0;
+        n_merged += (q & 1) == 0;
+        continue;
+      }
+    }
     t.t_s.push_back(time);
     t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
+  }
+  if (n_edge + n_merged > 0) {
+    t.input_note = std::to_string(n_edge + n_merged) +
+                   " point(s) flagged by disctrack left out (" + std::to_string(n_edge) +
+                   " touching the frame edge, " + std::to_string(n_merged) +
+                   " merged with another blob: column quality)";
   }
   if (morphology_notes) {
     const std::pair<const char*, double> used[] = {{"mass_kg", used_disc.mass_kg},
@@ -1238,7 +1310,8 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
   json summary, groups;
   Summaries(o, rows, &summary, &groups);
   if (o.per_track) {
-    // The top-level coefficients: population means over the identifiable per-track values.
+    // The top-level coefficients: population means over the identifiable, reliable per-track
+    // values.
     CoefficientEstimate* top[3] = {&r.c_d, &r.c_m, &r.e};
     const char* names[3] = {"C_D", "C_M", "e"};
     const char* keys3[3] = {keys::kCD, keys::kCM, keys::kE};
@@ -1255,7 +1328,7 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
       e.std_error = -1;
       e.note = !asked[c] ? "fixed at the given value"
                : n > 0   ? "per-track mode: mean over the " + std::to_string(n) +
-                             " tracks where it is identifiable (spread: summary)"
+                             " tracks where it is identifiable and reliable (spread: summary)"
                        : "per-track mode: identifiable in no track; the given value";
     }
   }

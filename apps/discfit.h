@@ -32,12 +32,12 @@ struct DiscfitOptions {
   std::optional<double> c_d, c_m, e;  // start (fitted) or value (fixed); unset: the preset's
   bool ballistic_start = true;
   std::string orientation = "auto";  // auto|fit|fixed
-  std::string spin_sense = "backspin";
+  std::string spin_sense = "both";
   double alpha0_deg = 0;
   bool phi0_given = false;
   double phi0_deg = 270;
   bool fit_spin = false;
-  std::string loss = "none";
+  std::string loss = "auto";
   double loss_scale_m = 1e-3;
   double rtol = 1e-8;
   int max_iterations = 200;

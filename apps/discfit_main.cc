@@ -80,21 +80,26 @@ int main(int argc, char** argv) {
   bool no_ballistic = false;
   app.add_flag("--no-ballistic-start", no_ballistic,
                "Start fitted C_D, C_M from the preset/options, not the ballistic estimates");
-  app.add_option("--orientation", o.orientation, "Spin axis n(0): auto (fit in 3-D), fit, fixed")
+  app.add_option("--orientation", o.orientation,
+                 "Spin axis n(0): auto (fitted in 3-D; in 2-D held in the camera plane unless "
+                 "fitting it is clearly better), fit, fixed")
       ->check(CLI::IsMember({"auto", "fit", "fixed"}))
       ->capture_default_str();
   app.add_option("--spin-sense", o.spin_sense,
-                 "backspin, topspin or both (try both, keep the better)")
+                 "backspin, topspin or both (try both per track, keep the better). C_M >= 0 "
+                 "along the sense; a declared sense the data contradict is reported")
       ->check(CLI::IsMember({"backspin", "topspin", "both"}))
       ->capture_default_str();
   cli::AddQuantity(&app, "alpha-deg", &o.alpha0_deg, " (fixed value or start)");
   double phi0_deg = std::nan("");
   auto* phi = cli::AddQuantity(&app, "phi-deg", &phi0_deg);  // default by --spin-sense
   app.add_flag("--fit-spin", o.fit_spin, "Fit each track's spin rate");
-  app.add_option("--loss", o.loss, "Robust loss: none, huber, cauchy")
-      ->check(CLI::IsMember({"none", "huber", "cauchy"}))
+  app.add_option("--loss", o.loss,
+                 "Robust loss per point: auto (Huber at 3x each track's tracking-noise "
+                 "estimate), none (plain least squares), huber, cauchy (at --loss-scale)")
+      ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
       ->capture_default_str();
-  app.add_option("--loss-scale", o.loss_scale_m, "Robust loss scale (m)")
+  app.add_option("--loss-scale", o.loss_scale_m, "Robust loss scale (m) of huber and cauchy")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--rtol", o.rtol, "Integrator relative tolerance")

@@ -260,6 +260,9 @@ class FitProblem {
       if (!coef_free_[c]) problem_->SetParameterBlockConstant(p_->coef(c));
     }
     if (coef_free_[0]) problem_->SetParameterLowerBound(&p_->c_d, 0, 1e-9);  // C_D > 0
+    // C_M >= 0: its direction is the spin sense's (n x v); a fit that wants the other direction
+    // is the other sense (FitTracks tries it).
+    if (coef_free_[1]) problem_->SetParameterLowerBound(&p_->c_m, 0, 0.0);
     if (coef_free_[2]) {
       problem_->SetParameterLowerBound(&p_->e, 0, 1e-3);  // 0 < e <= 1
       problem_->SetParameterUpperBound(&p_->e, 0, 1.0);
@@ -392,6 +395,13 @@ class FitProblem {
     if (!t.has_z) {
       // 2-D: the flight stays in the camera plane (z0 = vz0 = 0, planar orientation).
       problem_->SetManifold(p_->x0[i].data(), new ceres::SubsetManifold(6, {2, 5}));
+    }
+    if (setup_[i].bounded) {
+      for (int k = 0; k < 6; ++k) {
+        if (!t.has_z && (k == 2 || k == 5)) continue;
+        problem_->SetParameterLowerBound(p_->x0[i].data(), k, setup_[i].lower[k]);
+        problem_->SetParameterUpperBound(p_->x0[i].data(), k, setup_[i].upper[k]);
+      }
     }
     if (!setup_[i].orientation_fitted) problem_->SetParameterBlockConstant(p_->orient[i].data());
     if (!setup_[i].spin_fitted) {
@@ -553,6 +563,7 @@ double LossWeight(LossKind kind, double r, double k) {
     case LossKind::kCauchy:
       return 1.0 / (1.0 + (r / k) * (r / k));
     case LossKind::kNone:
+    case LossKind::kAuto:  // resolved to Huber per track (TrackSetup::loss_scale_m)
       break;
   }
   return 1.0;
@@ -571,11 +582,22 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
   if (!sqrt_w) sqrt_w = &local;
   sqrt_w->resize(tracks.size());
   for (std::size_t i = 0; i < tracks.size(); ++i) (*sqrt_w)[i].assign(tracks[i].t_s.size(), 1.0);
-  const int rounds = o.loss == LossKind::kNone ? 1 : 30;
+  // Start values inside the bounds (Ceres refuses an infeasible start).
+  if (free[1] && !(p->c_m >= 0)) p->c_m = 1e-3;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    if (!setup[i].bounded) continue;
+    for (int k = 0; k < 6; ++k) {
+      p->x0[i][k] = std::clamp(p->x0[i][k], setup[i].lower[k], setup[i].upper[k]);
+    }
+  }
+  bool robust = false;
+  for (const TrackSetup& su : setup) robust = robust || su.loss_scale_m > 0;
+  const LossKind kind = o.loss == LossKind::kCauchy ? LossKind::kCauchy : LossKind::kHuber;
+  const int rounds = robust ? 30 : 1;
   for (int round = 0; round < rounds; ++round) {
     fp = std::make_unique<FitProblem>(tracks, o, p, setup, free, sqrt_w);
     out.summary = fp->Solve();
-    if (o.loss == LossKind::kNone || out.summary.termination_type == ceres::FAILURE) break;
+    if (!robust || out.summary.termination_type == ceres::FAILURE) break;
     double change = 0;
     const Coefficients coef{p->c_d, p->c_m, p->e};
     for (std::size_t i = 0; i < tracks.size(); ++i) {
@@ -593,7 +615,10 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
       for (std::size_t k = 0; k < t.t_s.size(); ++k) {
         Eigen::Vector3d d = pred[k] - t.r_m[k];
         if (!t.has_z) d.z() = 0;
-        const double w = std::sqrt(LossWeight(o.loss, d.norm(), o.loss_scale_m));
+        const double w =
+            setup[i].loss_scale_m > 0
+                ? std::sqrt(LossWeight(kind, d.norm(), setup[i].loss_scale_m))
+                : 1.0;
         change = std::max(change, std::abs(w - (*sqrt_w)[i][k]));
         (*sqrt_w)[i][k] = w;
       }
@@ -605,6 +630,7 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
       break;
     }
   }
+  for (auto& q : p->orient) fit_internal::WrapOrientation(&q[0], &q[1]);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (keep) *keep = std::move(fp);
   return out;
@@ -689,12 +715,86 @@ void PoolBallistic(const FitOptions& o, FitState* state) {
   }
 }
 
+void WrapOrientation(double* alpha_rad, double* phi_rad) {
+  double a = std::remainder(*alpha_rad, 2.0 * kPi);  // [-pi, pi]
+  double p = *phi_rad;
+  if (a > kPi / 2) {
+    a = kPi - a;
+    p += kPi;
+  } else if (a < -kPi / 2) {
+    a = -kPi - a;
+    p += kPi;
+  }
+  p = std::fmod(p, 2.0 * kPi);
+  if (p < 0) p += 2.0 * kPi;
+  if (!(p < 2.0 * kPi)) p = 0.0;
+  *alpha_rad = a;
+  *phi_rad = p;
+}
+
 namespace {
-void ResetCoefficients(FitState* state) {
-  state->p.c_d = state->start.c_d;
-  state->p.c_m = state->start.c_m;
+
+// Start of a fitted C_M (bounded below by 0) for spin sense s: the ballistic k_M counts along
+// backspin's n x v, so it flips with the sense; a start at or below the bound starts just above.
+double StartCm(const FitState& st, const FitOptions& o, SpinSense s) {
+  const double c = s == SpinSense::kTopspin && o.ballistic_start ? -st.start.c_m : st.start.c_m;
+  return o.fit_c_m ? std::clamp(c, 1e-3, 10.0) : c;
+}
+
+// Start of a fitted C_D for a disc at angle of attack alpha: the ballistic drag converted with
+// the drag area and induced drag of that attitude (MODEL.md §5), not the edge-on area alone (a
+// disc flying face-on has ~ pi R / 2 d times the edge-on area). Kept in [0.02, 5].
+double StartCd(const FitState& st, const FitOptions& o, double alpha) {
+  if (!o.fit_c_d) return st.start.c_d;
+  if (!o.ballistic_start || !st.ballistic.valid) return std::clamp(st.start.c_d, 0.02, 5.0);
+  const double r = o.disc.radius_m, d = o.disc.thickness_m;
+  const double sa = std::abs(std::sin(alpha)), ca = std::abs(std::cos(alpha));
+  const double area = kPi * r * r * sa + 2.0 * d * r * ca;
+  const double c = CoefficientFromBallistic(st.ballistic.k_d_per_m, o.disc.mass_kg, area,
+                                            o.air.rho_kg_m3) -
+                   kPi * kPi * sa * sa / st.start.e;
+  return std::clamp(c, 0.02, 5.0);
+}
+
+void ResetCoefficients(FitState* state, const FitOptions& o) {
+  state->p.c_d = o.fit_c_d ? std::clamp(state->start.c_d, 0.02, 5.0) : state->start.c_d;
+  state->p.c_m = o.fit_c_m ? std::clamp(state->start.c_m, 1e-3, 10.0) : state->start.c_m;
   state->p.e = state->start.e;
 }
+
+// The box around the ballistic launch state that the fit stays in: the position within 5 % of
+// the track's extent (+ 10 x the tracking noise + 1 mm) of the ballistic start, each velocity
+// component within 25 % of the ballistic speed + 0.5 m/s.
+void SetLaunchBounds(const Track& t, const BallisticEstimate& b, TrackSetup* su) {
+  double extent = 0;
+  for (const Eigen::Vector3d& r : t.r_m) extent = std::max(extent, (r - t.r_m.front()).norm());
+  const double pos = 0.05 * extent + 10.0 * std::max(b.noise_m, 0.0) + 1e-3;
+  const double vel = 0.25 * b.v0.norm() + 0.5;
+  for (int d = 0; d < 3; ++d) {
+    su->lower[d] = b.r0[d] - pos;
+    su->upper[d] = b.r0[d] + pos;
+    su->lower[3 + d] = b.v0[d] - vel;
+    su->upper[3 + d] = b.v0[d] + vel;
+  }
+  if (!t.has_z) su->lower[2] = su->upper[2] = su->lower[5] = su->upper[5] = 0.0;
+  su->bounded = true;
+}
+
+// The robust-loss scale of a track: the given scale (huber, cauchy), 3 x the tracking noise per
+// coordinate x sqrt(dims) (auto), 0 (none, or auto without a noise estimate).
+double LossScale(const FitOptions& o, const Track& t, const BallisticEstimate& b) {
+  switch (o.loss) {
+    case LossKind::kNone:
+      return 0.0;
+    case LossKind::kHuber:
+    case LossKind::kCauchy:
+      return o.loss_scale_m;
+    case LossKind::kAuto:
+      return b.noise_m > 0 ? 3.0 * b.noise_m * std::sqrt(t.has_z ? 3.0 : 2.0) : 0.0;
+  }
+  return 0.0;
+}
+
 }  // namespace
 
 FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) {
@@ -717,6 +817,8 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
       throw FitError("track " + tracks[i].name +
                      ": no start velocity from the polynomial fit (is the track moving?)");
     }
+    setup[i].loss_scale_m = LossScale(o, tracks[i], ball[i]);
+    SetLaunchBounds(tracks[i], ball[i], &setup[i]);
   }
   // Pooled ballistic estimate (medians over the tracks) and the start values taken from it.
   PoolBallistic(o, &res);
@@ -732,7 +834,7 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
   p.x0.resize(nt);
   p.orient.resize(nt);
   p.spin.resize(nt);
-  ResetCoefficients(&res);
+  ResetCoefficients(&res, o);
   for (std::size_t i = 0; i < nt; ++i) {
     InitTrackParams(tracks[i], ball[i], o, setup[i], &p.x0[i], &p.orient[i], &p.spin[i]);
   }
@@ -743,42 +845,114 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
   return res;
 }
 
+namespace {
+
+// Per-coordinate residual scale of one single-track fit, robust to outliers: 1.4826 x the median
+// absolute residual coordinate. HUGE_VAL when the prediction fails.
+double RobustSigma(const Track& t, const FitOptions& o, const Params& q) {
+  std::vector<Eigen::Vector3d> pred;
+  try {
+    pred = PredictTrack(o, {q.c_d, q.c_m, q.e}, q.spin[0],
+                        Eigen::Vector3d(q.x0[0][0], q.x0[0][1], q.x0[0][2]),
+                        Eigen::Vector3d(q.x0[0][3], q.x0[0][4], q.x0[0][5]), q.orient[0][0],
+                        q.orient[0][1], t.t_s);
+  } catch (const Error&) {
+    return HUGE_VAL;
+  }
+  std::vector<double> a;
+  for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+    for (int d = 0; d < (t.has_z ? 3 : 2); ++d) a.push_back(std::abs(pred[k][d] - t.r_m[k][d]));
+  }
+  return 1.4826 * Median(a);
+}
+
+}  // namespace
+
 void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
   FitState& res = *state;
   const std::size_t nt = tracks.size();
-  const std::vector<TrackSetup>& setup = res.setup;
+  std::vector<TrackSetup>& setup = res.setup;
   const std::vector<BallisticEstimate>& ball = res.ball;
   const std::array<bool, 3>& free = res.free;
   Params& p = res.p;
   std::vector<std::string>& start_notes = res.start_notes;
   std::vector<double>& phi_override = res.phi_override;
-  // Orientation start of tracks whose orientation is fitted (MODEL.md §14.7: flights are
-  // sensitive to it, and a start far from the truth can end in a local minimum). Each track is
-  // first fitted alone from the default start (e held); when its residual scale
-  // stays above twice the tracking-noise estimate, a multi-start over phi0 (the default + 90,
-  // 180, 270 degrees, and the azimuth of the cross-velocity acceleration) and alpha0 (start,
-  // 20 degrees) keeps the best.
+  // Each track is fitted alone (e held) from start values of the attitude tried (C_D from the
+  // ballistic drag with that attitude's area). A 2-D track in OrientationMode::kAuto is first
+  // fitted with the orientation held in the camera plane and then with it fitted; it keeps the
+  // fitted orientation when that lowers chi^2 by more than 9 (2 more parameters: p ~ 0.01).
+  // A track whose orientation is fitted and whose residuals stay above twice the tracking-noise
+  // estimate gets a multi-start over phi0 (the start + 90, 180, 270 degrees, and the azimuth of
+  // the cross-velocity acceleration) and alpha0 (start, 20, 50 degrees), keeping the best
+  // (MODEL.md §14.7: flights are sensitive to the orientation, and a far start can end in a local
+  // minimum). Deterministic: the same starts in the same order.
+  const double kDecisive = 9.0;
   for (std::size_t i = 0; i < nt; ++i) {
-    if (!setup[i].orientation_fitted || o.phi0_given) continue;
+    if (o.phi0_given) continue;
+    const bool decide = o.orientation == OrientationMode::kAuto && !tracks[i].has_z;
+    if (!setup[i].orientation_fitted && !decide) continue;
     const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
-    auto prefit = [&](double alpha, double phi, Params* q) {
-      q->c_d = res.start.c_d;
-      q->c_m = res.start.c_m;
+    auto prefit = [&](const TrackSetup& su, double alpha, double phi,
+                      const std::array<double, 6>& x0, Params* q) {
+      q->c_d = su.orientation_fitted ? StartCd(res, o, alpha) : p.c_d;
+      q->c_m = StartCm(res, o, su.sense);
       q->e = res.start.e;
-      q->x0 = {p.x0[i]};
+      q->x0 = {x0};
       q->orient = {{alpha, phi}};
       q->spin = {p.spin[i]};
-      const Outcome out =
-          RunSolve({tracks[i]}, o, q, {setup[i]}, {free[0], free[1], false}, nullptr);
+      const Outcome out = RunSolve({tracks[i]}, o, q, {su}, {free[0], free[1], false}, nullptr);
       return std::isfinite(out.summary.final_cost) ? out.summary.final_cost : HUGE_VAL;
     };
     Params best;
-    const double cost0 = prefit(p.orient[i][0], p.orient[i][1], &best);
-    const double sigma0 = std::sqrt(2.0 * cost0 / std::max(m - 8.0, 1.0));
+    double cost0 = HUGE_VAL;
+    const double alpha_fit = o.alpha0_rad == 0.0 ? 0.1 * kDegToRad : o.alpha0_rad;
+    if (decide) {
+      // Held in the camera plane, each sense that is to be tried.
+      TrackSetup held = setup[i];
+      held.orientation_fitted = false;
+      Params qh;
+      double ch = HUGE_VAL;
+      for (SpinSense s : {SpinSense::kBackspin, SpinSense::kTopspin}) {
+        if (o.spin_sense != SpinSense::kBoth && s != setup[i].sense) continue;
+        held.sense = s;
+        Params q;
+        const double c = prefit(held, o.alpha0_rad, StartPhi(o, s), p.x0[i], &q);
+        if (c < ch) ch = c, qh = q;
+      }
+      if (!std::isfinite(ch)) continue;
+      TrackSetup fitted = setup[i];
+      fitted.orientation_fitted = true;
+      // From the held fit's state and attitude (its phi0 tells the sense).
+      const double c =
+          prefit(fitted, alpha_fit, qh.orient[0][1], qh.x0[0], &best);
+      const double s2 = 2.0 * std::min(c, ch) / std::max(m - 8.0, 1.0);
+      const double dchi2 = 2.0 * (ch - c) / std::max(s2, 1e-300);
+      const double sigma_held = RobustSigma(tracks[i], o, qh);
+      if (!(dchi2 > kDecisive)) {
+        start_notes[i] = "orientation held in the camera plane (residuals " +
+                         FormatSig(sigma_held, 3) + " m, tracking noise " +
+                         FormatSig(ball[i].noise_m, 3) +
+                         " m): fitting it lowered chi^2 by only " + FormatSig(dchi2, 3);
+        continue;
+      }
+      setup[i].orientation_fitted = true;
+      start_notes[i] = "orientation fitted: held in the camera plane it left residuals of " +
+                       FormatSig(sigma_held, 3) + " m (tracking noise " +
+                       FormatSig(ball[i].noise_m, 3) + " m; chi^2 lower by " +
+                       FormatSig(dchi2, 3) + " when fitted)";
+      cost0 = c;
+      p.x0[i] = best.x0[0];
+      p.orient[i] = best.orient[0];
+      phi_override[i] = best.orient[0][1];
+    } else {
+      cost0 = prefit(setup[i], p.orient[i][0], p.orient[i][1], p.x0[i], &best);
+    }
+    const double sigma0 = RobustSigma(tracks[i], o, best);
     if (!(ball[i].noise_m > 0) || sigma0 <= 2.0 * ball[i].noise_m) continue;
     double best_cost = cost0;
+    const std::array<double, 2> from = p.orient[i];
     std::vector<double> phis;
-    for (int k = 1; k < 4; ++k) phis.push_back(p.orient[i][1] + k * kPi / 2);
+    for (int k = 1; k < 4; ++k) phis.push_back(from[1] + k * kPi / 2);
     if (ball[i].valid && ball[i].k_m_stderr_per_m > 0 &&
         std::abs(ball[i].k_m_per_m) > 2.0 * ball[i].k_m_stderr_per_m) {
       // Azimuth of the spin axis whose Magnus force (C_M > 0, n x v) is the fitted push
@@ -789,23 +963,27 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
                        &alpha_m, &phi_m);
       phis.push_back(phi_m);
     }
-    for (double alpha : {p.orient[i][0], 20.0 * kDegToRad}) {
+    bool improved = false;
+    for (double alpha : {from[0], 20.0 * kDegToRad, 50.0 * kDegToRad}) {
       for (double phi : phis) {
         Params q;
-        const double c = prefit(alpha, phi, &q);
+        const double c = prefit(setup[i], alpha, phi, res.p.x0[i], &q);
         if (c < best_cost) {
           best_cost = c;
           best = q;
+          improved = true;
         }
       }
-      phis.push_back(p.orient[i][1]);  // the default phi0 with the second alpha0
+      if (alpha == from[0]) phis.push_back(from[1]);  // the start phi0 with the other alpha0
     }
-    if (best_cost < cost0) {
-      start_notes[i] = "multi-start: the default start left residuals of " + FormatSig(sigma0) +
-                       " m (tracking noise " + FormatSig(ball[i].noise_m) +
-                       " m); started from alpha0 = " + FormatSig(best.orient[0][0] / kDegToRad) +
-                       " deg, phi0 = " + FormatSig(best.orient[0][1] / kDegToRad) + " deg (cost " +
-                       FormatSig(best_cost) + " against " + FormatSig(cost0) + ")";
+    if (improved) {
+      start_notes[i] += std::string(start_notes[i].empty() ? "" : "; ") +
+                        "multi-start: the first start left residuals of " +
+                        FormatSig(sigma0, 3) + " m (tracking noise " +
+                        FormatSig(ball[i].noise_m, 3) + " m); started from alpha0 = " +
+                        FormatSig(best.orient[0][0] / kDegToRad, 4) + " deg, phi0 = " +
+                        FormatSig(best.orient[0][1] / kDegToRad, 4) + " deg (cost " +
+                        FormatSig(best_cost, 4) + " against " + FormatSig(cost0, 4) + ")";
       phi_override[i] = best.orient[0][1];
       p.x0[i] = best.x0[0];
       p.orient[i] = best.orient[0];
@@ -840,9 +1018,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         std::vector<TrackSetup> su = {setup[i]};
         su[0].sense = s == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
         Params q;
-        q.c_d = res.start.c_d;
-        // The ballistic k_M (counted along backspin's n x v) flips sign with the sense.
-        q.c_m = s == 0 || !o.ballistic_start ? res.start.c_m : -res.start.c_m;
+        q.c_m = StartCm(res, o, su[0].sense);
         q.e = res.start.e;
         q.x0.resize(1);
         q.orient.resize(1);
@@ -855,6 +1031,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           // pi).
           q.orient[0] = {-q.orient[0][0], q.orient[0][1] + kPi};
         }
+        q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
         const Outcome out = RunSolve(one, o, &q, su, pre, nullptr);
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
@@ -941,7 +1118,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
       }
     }
     PoolBallistic(o, &res);  // the ballistic k_M of each track now counts along its chosen sense
-    ResetCoefficients(&res);
+    ResetCoefficients(&res, o);
   }
 }
 
@@ -1047,6 +1224,7 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
       throw FitError("the solver failed: " + out.summary.message +
                      " (every start integration failed? check the track and the morphology)");
     }
+    res.c_m_at_bound = res.c_m_at_bound || (free[1] && p.c_m <= 1e-9);
     const std::size_t m = fp->num_residuals();
     const std::size_t np = fp->columns().size();
     const double cost = out.summary.final_cost;
@@ -1216,6 +1394,172 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
   res.num_residuals = final_fit.num_residuals;
   res.num_parameters = final_fit.num_parameters;
   res.residual_sigma_m = std::sqrt(sigma2);
+
+  // Per-track results, and whether the model follows each track (issue 10): inlier residuals
+  // within twice the tracking noise, no systematic runs, no launch parameter at its bound.
+  const Coefficients fitted{p.c_d, p.c_m, p.e};
+  double sum2 = 0;
+  std::size_t npts = 0;
+  double ac_num = 0, ac_den = 0;  // lag-1 autocorrelation of the inlier residuals, pooled
+  std::size_t ac_pairs = 0;
+  for (std::size_t i = 0; i < nt; ++i) {
+    const Track& t = tracks[i];
+    TrackFit tf;
+    tf.name = t.name;
+    tf.dims = t.has_z ? 3 : 2;
+    tf.n_points = t.t_s.size();
+    tf.r0 = Eigen::Vector3d(p.x0[i][0], p.x0[i][1], p.x0[i][2]);
+    tf.v0 = Eigen::Vector3d(p.x0[i][3], p.x0[i][4], p.x0[i][5]);
+    tf.alpha0_rad = p.orient[i][0];
+    tf.phi0_rad = p.orient[i][1];
+    WrapOrientation(&tf.alpha0_rad, &tf.phi0_rad);
+    tf.n0 = NormalFromAnglesT<double>(tf.v0, tf.alpha0_rad, tf.phi0_rad);
+    tf.orientation_fitted = setup[i].orientation_fitted;
+    tf.spin_hz = p.spin[i];
+    tf.spin_source = setup[i].spin_fitted ? "fitted" : t.spin_source;
+    if (!spin_notes[i].empty()) {
+      tf.spin_source = (t.spin_source.empty() ? std::string("default") : t.spin_source) +
+                       "; fitting it: " + spin_notes[i];
+    }
+    if (setup[i].spin_fitted && i < spin_var.size() && spin_var[i] >= 0) {
+      tf.spin_stderr_hz = std::sqrt(spin_var[i] * sigma2);
+    }
+    // A fitted orientation carries the sense in n itself: phi0 in (180, 360) is backspin's side.
+    tf.spin_sense = setup[i].orientation_fitted
+                        ? (std::sin(tf.phi0_rad) <= 0 ? SpinSense::kBackspin : SpinSense::kTopspin)
+                        : setup[i].sense;
+    tf.spin_sense_note = sense_notes[i];
+    tf.start_note = start_notes[i];
+    tf.input_note = t.input_note;
+    tf.t0_s = t.t_s.front();
+    tf.t_s = t.t_s;
+    tf.observed = t.r_m;
+    tf.ballistic = ball[i];
+    if (i < final_fit.launch_cov.size()) tf.launch_covariance = final_fit.launch_cov[i];
+    try {
+      tf.predicted =
+          PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad, tf.phi0_rad, t.t_s);
+    } catch (const Error& err) {
+      throw FitError("track " + t.name +
+                     ": prediction at the final parameters failed: " + err.what());
+    }
+    double s2 = 0, s2_in = 0, wcost = 0;
+    std::size_t n_in = 0;
+    std::vector<Eigen::Vector3d> inlier;  // residuals of the inliers, in time order
+    for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+      if (!t.has_z) {
+        tf.observed[k].z() = 0;
+        tf.predicted[k].z() = 0;
+      }
+      const Eigen::Vector3d d = tf.predicted[k] - tf.observed[k];
+      const double r = d.norm();
+      const double w = weights[i][k] * weights[i][k];
+      tf.weight.push_back(w);
+      s2 += r * r;
+      wcost += 0.5 * w * r * r;
+      if (w >= 0.5) {
+        s2_in += r * r;
+        ++n_in;
+        inlier.push_back(d);
+      }
+      tf.max_residual_m = std::max(tf.max_residual_m, r);
+    }
+    tf.cost = wcost;
+    tf.rms_residual_m = std::sqrt(s2 / t.t_s.size());
+    tf.n_downweighted = t.t_s.size() - n_in;
+    tf.rms_inlier_residual_m = n_in ? std::sqrt(s2_in / n_in) : 0.0;
+    const double per_coord = tf.rms_inlier_residual_m / std::sqrt(static_cast<double>(tf.dims));
+    std::vector<std::string> why;
+    if (tf.ballistic.noise_m > 0 && per_coord > 2.0 * tf.ballistic.noise_m) {
+      why.push_back("residuals of " + FormatSig(per_coord, 3) +
+                    " m per coordinate, more than twice the tracking-noise estimate " +
+                    FormatSig(tf.ballistic.noise_m, 3) + " m");
+    }
+    // Runs test (Wald-Wolfowitz) on the signs of each coordinate's inlier residuals: too few runs
+    // means residuals that follow a pattern the model does not.
+    double num = 0, den = 0, z_min = HUGE_VAL;
+    for (int c = 0; c < tf.dims; ++c) {
+      double n_pos = 0, n_neg = 0, runs = 0;
+      for (std::size_t k = 0; k < inlier.size(); ++k) {
+        const double v = inlier[k][c];
+        den += v * v;
+        if (k > 0) num += v * inlier[k - 1][c];
+        (v >= 0 ? n_pos : n_neg) += 1;
+        if (k == 0 || (v >= 0) != (inlier[k - 1][c] >= 0)) runs += 1;
+      }
+      const double n = n_pos + n_neg;
+      if (n_pos < 2 || n_neg < 2) continue;
+      const double mu = 2.0 * n_pos * n_neg / n + 1.0;
+      const double var = (mu - 1.0) * (mu - 2.0) / (n - 1.0);
+      if (var > 0) z_min = std::min(z_min, (runs - mu) / std::sqrt(var));
+    }
+    tf.residual_autocorrelation = den > 0 ? num / den : 0.0;
+    ac_num += num;
+    ac_den += den;
+    ac_pairs += inlier.size() > 1 ? tf.dims * (inlier.size() - 1) : 0;
+    // z < -3.5: one-sided p ~ 2e-4 per coordinate for white noise.
+    if (z_min < -3.5) {
+      why.push_back("systematic residuals (runs test z = " + FormatSig(z_min, 3) +
+                    ", lag-1 autocorrelation " + FormatSig(tf.residual_autocorrelation, 2) + ")");
+    }
+    const char* sn[6] = {"x0", "y0", "z0", "vx0", "vy0", "vz0"};
+    for (int k = 0; k < 6; ++k) {
+      if (!setup[i].bounded || (!t.has_z && (k == 2 || k == 5))) continue;
+      const double span = setup[i].upper[k] - setup[i].lower[k];
+      if (p.x0[i][k] <= setup[i].lower[k] + 1e-6 * span ||
+          p.x0[i][k] >= setup[i].upper[k] - 1e-6 * span) {
+        why.push_back(std::string("the launch ") + sn[k] + " " + FormatSig(p.x0[i][k], 4) +
+                      " stopped at its bound (the track's ballistic launch " +
+                      FormatSig(k < 3 ? ball[i].r0[k] : ball[i].v0[k - 3], 4) +
+                      "): the model wants a launch that the track does not show");
+      }
+    }
+    tf.model_follows = why.empty();
+    for (const std::string& w : why) {
+      tf.misfit_note += (tf.misfit_note.empty() ? "" : "; ") + w;
+    }
+    if (!tf.model_follows) {
+      res.notes.push_back("track " + t.name + ": the model does not follow it: " +
+                          tf.misfit_note +
+                          " (a local minimum, a model misfit or correlated tracking errors)");
+    }
+    sum2 += s2;
+    npts += t.t_s.size();
+    res.tracks.push_back(std::move(tf));
+  }
+  res.rms_residual_m = std::sqrt(sum2 / std::max<std::size_t>(npts, 1));
+
+  // Correlated residuals carry less information than their count: inflate the covariance by the
+  // AR(1) factor (1 + rho) / (1 - rho) of the pooled lag-1 autocorrelation, when it is
+  // significant (rho > 2 / sqrt(pairs)); at most 50.
+  double inflation = 1.0;
+  const double rho = ac_den > 0 ? ac_num / ac_den : 0.0;
+  if (ac_pairs > 0 && rho > 2.0 / std::sqrt(static_cast<double>(ac_pairs))) {
+    inflation = std::min((1.0 + rho) / std::max(1.0 - rho, 1e-9), 50.0);
+    res.notes.push_back("residuals are correlated from point to point (lag-1 autocorrelation " +
+                        FormatSig(rho, 3) + "): standard errors inflated by " +
+                        FormatSig(std::sqrt(inflation), 3));
+  }
+  res.covariance_inflation = inflation;
+  for (TrackFit& tf : res.tracks) {
+    if (tf.launch_covariance.size()) tf.launch_covariance *= inflation;
+    if (tf.spin_stderr_hz >= 0) tf.spin_stderr_hz *= std::sqrt(inflation);
+  }
+
+  // Coefficients: values, intervals that respect the bounds, identifiable and reliable.
+  std::string unreliable;
+  if (!res.converged) unreliable = "the fit did not converge (" + final_fit.termination + ")";
+  std::size_t n_misfit = 0;
+  std::string misfit_names;
+  for (const TrackFit& tf : res.tracks) {
+    if (tf.model_follows) continue;
+    if (++n_misfit <= 3) misfit_names += (misfit_names.empty() ? "" : ", ") + tf.name;
+  }
+  if (n_misfit > 0) {
+    unreliable += std::string(unreliable.empty() ? "" : "; ") + "the model does not follow " +
+                  std::to_string(n_misfit) + " of " + std::to_string(nt) + " track(s) (" +
+                  misfit_names + (n_misfit > 3 ? ", ..." : "") + ": see the tracks' misfit notes)";
+  }
   CoefficientEstimate* ce[3] = {&res.c_d, &res.c_m, &res.e};
   const double start_vals[3] = {o.start.c_d, o.start.c_m, o.start.e};
   const bool asked[3] = {o.fit_c_d, o.fit_c_m, o.fit_e};
@@ -1231,117 +1575,108 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
       e.value = start_vals[c];
       e.note = "not identifiable: " + fix_reason[c] + "; held at the given value " +
                FormatSig(start_vals[c]) + " (preset or option)";
+    } else if (!unreliable.empty()) {
+      e.reliable = false;
+      e.note = "NOT RELIABLE: " + unreliable;
     }
   }
   res.cov_names.clear();
   for (std::size_t a = 0; a < cov_coefs.size(); ++a)
     res.cov_names.push_back(kCoefNames[cov_coefs[a]]);
-  res.covariance = cov;
+  res.covariance = cov * inflation;
   res.correlation = cov;
   for (int a = 0; a < cov.rows(); ++a) {
     CoefficientEstimate& e = *ce[cov_coefs[a]];
-    e.std_error = std::sqrt(std::max(cov(a, a), 0.0));
-    e.ci95_low = e.value - 1.959963984540054 * e.std_error;
-    e.ci95_high = e.value + 1.959963984540054 * e.std_error;
+    e.std_error = std::sqrt(std::max(res.covariance(a, a), 0.0));
+    // C_D > 0, C_M >= 0, 0 < e <= 1: the interval of the logarithm (delta method), so that it
+    // stays inside the bounds; e's upper end at most 1. Equal to value +- 1.96 stderr to first
+    // order in the relative standard error.
+    constexpr double kZ = 1.959963984540054;
+    if (e.value > 0) {
+      const double rel = e.std_error / e.value;
+      e.ci95_low = e.value * std::exp(-kZ * rel);
+      e.ci95_high = e.value * std::exp(kZ * rel);
+    } else {
+      e.ci95_low = 0;
+      e.ci95_high = kZ * e.std_error;
+    }
+    if (cov_coefs[a] == 2) e.ci95_high = std::min(e.ci95_high, 1.0);
     for (int b = 0; b < cov.cols(); ++b) {
       const double d = std::sqrt(cov(a, a) * cov(b, b));
       res.correlation(a, b) = d > 0 ? cov(a, b) / d : 0.0;
     }
   }
   if (!res.converged) {
-    res.notes.push_back("NOT CONVERGED: " + final_fit.termination);
+    std::string hint = final_fit.termination;
+    if (hint.find("iteration") != std::string::npos ||
+        hint.find("Maximum number") != std::string::npos) {
+      hint += ": the solver stopped at the iteration limit (" +
+              std::to_string(o.max_iterations) +
+              ") before the fit settled; try --max-iterations " +
+              std::to_string(2 * o.max_iterations) +
+              ", and check the residual plot: a track the model does not follow keeps the "
+              "solver wandering";
+    }
+    res.notes.push_back("NOT CONVERGED: " + hint);
   }
-
-  // Per-track results.
-  const Coefficients fitted{p.c_d, p.c_m, p.e};
-  double sum2 = 0;
-  std::size_t npts = 0;
-  for (std::size_t i = 0; i < nt; ++i) {
-    const Track& t = tracks[i];
-    TrackFit tf;
-    tf.name = t.name;
-    tf.dims = t.has_z ? 3 : 2;
-    tf.n_points = t.t_s.size();
-    tf.r0 = Eigen::Vector3d(p.x0[i][0], p.x0[i][1], p.x0[i][2]);
-    tf.v0 = Eigen::Vector3d(p.x0[i][3], p.x0[i][4], p.x0[i][5]);
-    tf.alpha0_rad = p.orient[i][0];
-    tf.phi0_rad = p.orient[i][1];
-    tf.n0 = NormalFromAnglesT<double>(tf.v0, tf.alpha0_rad, tf.phi0_rad);
-    tf.orientation_fitted = setup[i].orientation_fitted;
-    tf.spin_hz = p.spin[i];
-    tf.spin_source = setup[i].spin_fitted ? "fitted" : t.spin_source;
-    if (!spin_notes[i].empty()) {
-      tf.spin_source = (t.spin_source.empty() ? std::string("default") : t.spin_source) +
-                       "; fitting it: " + spin_notes[i];
-    }
-    if (setup[i].spin_fitted && i < spin_var.size() && spin_var[i] >= 0) {
-      tf.spin_stderr_hz = std::sqrt(spin_var[i] * sigma2);
-    }
-    tf.spin_sense = setup[i].sense;
-    tf.spin_sense_note = sense_notes[i];
-    tf.start_note = start_notes[i];
-    tf.t0_s = t.t_s.front();
-    tf.t_s = t.t_s;
-    tf.observed = t.r_m;
-    tf.ballistic = ball[i];
-    if (i < final_fit.launch_cov.size()) tf.launch_covariance = final_fit.launch_cov[i];
-    try {
-      tf.predicted =
-          PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad, tf.phi0_rad, t.t_s);
-    } catch (const Error& err) {
-      throw FitError("track " + t.name +
-                     ": prediction at the final parameters failed: " + err.what());
-    }
-    double s2 = 0, s2_in = 0, wcost = 0;
-    std::size_t n_in = 0;
-    for (std::size_t k = 0; k < t.t_s.size(); ++k) {
-      if (!t.has_z) {
-        tf.observed[k].z() = 0;
-        tf.predicted[k].z() = 0;
-      }
-      const double r = (tf.predicted[k] - tf.observed[k]).norm();
-      const double w = weights[i][k] * weights[i][k];
-      tf.weight.push_back(w);
-      s2 += r * r;
-      wcost += 0.5 * w * r * r;
-      if (w >= 0.5) {
-        s2_in += r * r;
-        ++n_in;
-      }
-      tf.max_residual_m = std::max(tf.max_residual_m, r);
-    }
-    tf.cost = wcost;
-    tf.rms_residual_m = std::sqrt(s2 / t.t_s.size());
-    tf.n_downweighted = t.t_s.size() - n_in;
-    tf.rms_inlier_residual_m = n_in ? std::sqrt(s2_in / n_in) : 0.0;
-    const double per_coord = tf.rms_inlier_residual_m / std::sqrt(static_cast<double>(tf.dims));
-    if (tf.ballistic.noise_m > 0 && per_coord > 2.0 * tf.ballistic.noise_m) {
-      res.notes.push_back("track " + t.name + ": residuals (" + FormatSig(per_coord) +
-                          " m per coordinate) exceed twice the tracking-noise estimate (" +
-                          FormatSig(tf.ballistic.noise_m) +
-                          " m): a local minimum, a model misfit or correlated tracking errors");
-    }
-    sum2 += s2;
-    npts += t.t_s.size();
-    res.tracks.push_back(std::move(tf));
-  }
-  res.rms_residual_m = std::sqrt(sum2 / std::max<std::size_t>(npts, 1));
   return res;
 }
 
 }  // namespace fit_internal
 
-FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& o) {
-  o.Validate();
-  if (tracks.empty()) throw InvalidArgument("FitTracks: no tracks given");
-  for (const Track& t : tracks) t.Validate(o.min_points);
+namespace {
+
+FitResult FitOnce(const std::vector<Track>& tracks, const FitOptions& o) {
   // The stages of fitting/fit_stages.h, in the order of the procedure in fit.h.
   fit_internal::FitState state = fit_internal::BallisticStarts(tracks, o);
   fit_internal::OrientationMultiStart(tracks, o, &state);
   fit_internal::DecideSpinSense(tracks, o, &state);
   fit_internal::ProbeE(tracks, o, &state);
   const fit_internal::FinalFit final_fit = fit_internal::SolveIdentifiable(tracks, o, &state);
-  return fit_internal::AssembleResult(tracks, o, state, final_fit);
+  FitResult r = fit_internal::AssembleResult(tracks, o, state, final_fit);
+  r.c_m_at_bound = state.c_m_at_bound;
+  return r;
+}
+
+}  // namespace
+
+FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& o) {
+  o.Validate();
+  if (tracks.empty()) throw InvalidArgument("FitTracks: no tracks given");
+  for (const Track& t : tracks) t.Validate(o.min_points);
+  FitResult r = FitOnce(tracks, o);
+  if (o.spin_sense == SpinSense::kBoth || !o.fit_c_m || !r.c_m_at_bound) return r;
+  // C_M >= 0 along the declared sense stopped at 0: the data may want the other direction, i.e.
+  // the other sense. Fit that too and keep it when it is clearly better (delta chi^2 > 9).
+  FitOptions other = o;
+  other.spin_sense =
+      o.spin_sense == SpinSense::kBackspin ? SpinSense::kTopspin : SpinSense::kBackspin;
+  if (o.phi0_given) {
+    other.alpha0_rad = -o.alpha0_rad;  // n(-alpha, phi + 180 deg) = -n
+    other.phi0_rad = o.phi0_rad + kPi;
+  }
+  const std::string asked = SpinSenseName(o.spin_sense), want = SpinSenseName(other.spin_sense);
+  FitResult r2;
+  try {
+    r2 = FitOnce(tracks, other);
+  } catch (const Error&) {
+    r.notes.push_back("C_M stopped at its bound 0 with the declared " + asked +
+                      "; the fit as " + want + " failed");
+    return r;
+  }
+  const double s2 = r2.residual_sigma_m * r2.residual_sigma_m;
+  const double dchi2 = s2 > 0 ? 2.0 * (r.final_cost - r2.final_cost) / s2 : 0.0;
+  if (r2.converged && dchi2 > 9.0) {
+    r2.notes.push_back("the data want " + want + ", against the declared " + asked + ": as " +
+                       asked + " the Magnus coefficient stopped at its bound C_M = 0 (C_M < 0 "
+                       "is the other sense); as " + want + " chi^2 is lower by " +
+                       FormatSig(dchi2, 3) + ". Reported as " + want + ".");
+    r2.c_m_at_bound = true;
+    return r2;
+  }
+  r.notes.push_back("C_M stopped at its bound 0 with the declared " + asked + "; as " + want +
+                    " the fit is not clearly better (delta chi^2 " + FormatSig(dchi2, 3) + ")");
+  return r;
 }
 
 }  // namespace disc

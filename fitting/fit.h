@@ -50,6 +50,7 @@ struct Track {
   bool has_z = false;
   double spin_hz = 0;       // > 0: this track's spin; 0: FitOptions.disc.spin_hz
   std::string spin_source;  // where spin_hz came from ("metadata", "option", ...), for output
+  std::string input_note;   // what the reader left out or changed (e.g. flagged points), for output
   // Throws InvalidArgument naming the track, the field and the rule (sizes, finiteness,
   // increasing time, at least `min_points` samples).
   void Validate(std::size_t min_points) const;
@@ -140,6 +141,7 @@ struct TrackFit {
   SpinSense spin_sense = SpinSense::kBackspin;  // the sense used (never kBoth)
   std::string spin_sense_note;                  // how it was chosen when tried both ways
   std::string start_note;  // how the orientation start was chosen, when not the default
+  std::string input_note;  // Track::input_note
   double t0_s = 0;
   std::vector<double> t_s;
   std::vector<Eigen::Vector3d> observed, predicted;  // z = 0 for 2-D tracks
@@ -184,6 +186,12 @@ struct FitResult {
   // already scaled by residual_sigma_m².
   std::vector<std::string> cov_names;
   Eigen::MatrixXd covariance, correlation;
+  // Factor (>= 1) by which the covariances were inflated for residuals correlated from point to
+  // point (AR(1) factor of the pooled lag-1 autocorrelation); 1 when they are not.
+  double covariance_inflation = 1.0;
+  // The fit with the other spin sense than the one asked for, when a fitted C_M stopped at its
+  // bound 0 and that sense fits better (FitTracks): the asked sense, for the record.
+  bool c_m_at_bound = false;
   BallisticEstimate ballistic;  // pooled over tracks (median of the per-track values)
   Coefficients start;           // the start values actually used
   std::vector<std::string> notes;

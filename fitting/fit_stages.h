@@ -54,7 +54,17 @@ struct TrackSetup {
   bool orientation_fitted = false;
   bool spin_fitted = false;
   SpinSense sense = SpinSense::kBackspin;  // never kBoth
+  // Scale of this track's robust loss (m, on the point's residual norm); 0: plain least squares.
+  double loss_scale_m = 0;
+  // Box around the ballistic launch state [x y z vx vy vz] that the fit stays in (issue 10: the
+  // launch velocity within what the track shows, the position near the first points).
+  std::array<double, 6> lower{}, upper{};
+  bool bounded = false;
 };
+
+// (alpha, phi) and (pi - alpha, phi + pi) give the same spin axis (MODEL.md §14.1): brings alpha
+// into [-pi/2, pi/2] and phi into [0, 2 pi).
+void WrapOrientation(double* alpha_rad, double* phi_rad);
 
 // What the stages hand on to each other. Fields named as in FitResult mean the same.
 struct FitState {
@@ -67,6 +77,7 @@ struct FitState {
   std::array<std::string, 3> fix_reason;          // why a coefficient was dropped
   std::vector<std::string> sense_notes, spin_notes, start_notes;  // per track
   std::vector<double> phi_override;  // per track: phi0 chosen by the multi-start, or NaN
+  bool c_m_at_bound = false;         // the last full solve left a fitted C_M at its bound 0
   std::vector<std::string> notes;
   // Over the solves that count (stage 1 and the full fits), not the per-track pre-fits.
   double solve_time_s = 0;

@@ -347,10 +347,10 @@ struct FitArgs {
   std::optional<double> mass, radius, thickness, spin_hz, rho, cd, cm, e, phi_deg;
   std::string fit = "C_D,C_M,e";
   bool ballistic_start = true;
-  std::string orientation = "auto", spin_sense = "backspin";
+  std::string orientation = "auto", spin_sense = "both";
   double alpha_deg = 0;
   bool fit_spin = false;
-  std::string loss = "none";
+  std::string loss = "auto";
   double loss_scale = 1e-3, rtol = 1e-8;
   int max_iterations = 200, threads = 0;
   std::size_t min_points = 10;
@@ -804,9 +804,9 @@ PYBIND11_MODULE(_discflight, m) {
       py::arg("thickness") = py::none(), py::arg("spin_hz") = py::none(),
       py::arg("rho") = py::none(), py::arg("cd") = py::none(), py::arg("cm") = py::none(),
       py::arg("e") = py::none(), py::arg("fit") = "C_D,C_M,e", py::arg("ballistic_start") = true,
-      py::arg("orientation") = "auto", py::arg("spin_sense") = "backspin",
+      py::arg("orientation") = "auto", py::arg("spin_sense") = "both",
       py::arg("alpha_deg") = 0.0, py::arg("phi_deg") = py::none(), py::arg("fit_spin") = false,
-      py::arg("loss") = "none", py::arg("loss_scale") = 1e-3, py::arg("rtol") = 1e-8,
+      py::arg("loss") = "auto", py::arg("loss_scale") = 1e-3, py::arg("rtol") = 1e-8,
       py::arg("max_iterations") = 200, py::arg("threads") = 0, py::arg("min_points") = 10,
       py::arg("max_relative_stderr") = 0.5, py::arg("allow_mixed_fps") = false,
       py::arg("keep_unconverged") = false, py::arg("columns") = "", py::arg("units") = "",

@@ -22,9 +22,14 @@ json EntryToJson(const CoefficientEntry& c) {
   j["stderr"] = c.std_error >= 0 ? json(c.std_error) : json(nullptr);
   j["fitted"] = c.fitted;
   j["identifiable"] = c.identifiable;
+  j["reliable"] = c.reliable;
   if (c.std_error >= 0 && c.identifiable) {
-    j["ci95"] = {c.value - 1.959963984540054 * c.std_error,
-                 c.value + 1.959963984540054 * c.std_error};
+    if (c.has_ci95) {
+      j["ci95"] = {c.ci95_low, c.ci95_high};
+    } else {
+      j["ci95"] = {c.value - 1.959963984540054 * c.std_error,
+                   c.value + 1.959963984540054 * c.std_error};
+    }
   }
   j["note"] = c.note;
   return j;
@@ -52,6 +57,15 @@ CoefficientEntry EntryFromJson(const json& c, const std::string& name, const std
   e.fitted = c.at("fitted").get<bool>();
   if (c.contains("identifiable") && c.at("identifiable").is_boolean()) {
     e.identifiable = c.at("identifiable").get<bool>();
+  }
+  if (c.contains("reliable") && c.at("reliable").is_boolean()) {
+    e.reliable = c.at("reliable").get<bool>();
+  }
+  if (c.contains("ci95") && c.at("ci95").is_array() && c.at("ci95").size() == 2 &&
+      c.at("ci95")[0].is_number() && c.at("ci95")[1].is_number()) {
+    e.has_ci95 = true;
+    e.ci95_low = c.at("ci95")[0].get<double>();
+    e.ci95_high = c.at("ci95")[1].get<double>();
   }
   if (c.contains("note") && c.at("note").is_string()) e.note = c.at("note").get<std::string>();
   return e;

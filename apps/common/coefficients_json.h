@@ -4,7 +4,7 @@
 //   "format": "discflight-coefficients", "format_version": 1,
 //   "coefficients": {
 //     "c_d": {"value": 0.30, "stderr": 0.01, "fitted": true, "identifiable": true,
-//             "ci95": [0.28, 0.32], "note": ""},
+//             "reliable": true, "ci95": [0.28, 0.32], "note": ""},
 //     "c_m": {...}, "e": {...}
 //   },
 //   "disc": {"mass_kg": ..., "radius_m": ..., "thickness_m": ..., "spin_hz": ...},
@@ -30,7 +30,12 @@ struct CoefficientEntry {
   double std_error = -1;  // < 0: not available (fixed, or not identifiable)
   bool fitted = false;
   bool identifiable = true;
-  std::string note;  // why not identifiable, or where a fixed value came from
+  bool reliable = true;  // false: the model did not follow the data (see note)
+  // The 95 % interval as the fit reported it (it respects the coefficient's bounds); without
+  // it, value +- 1.96 stderr.
+  bool has_ci95 = false;
+  double ci95_low = 0, ci95_high = 0;
+  std::string note;  // why not identifiable or not reliable, or where a fixed value came from
 };
 
 struct CoefficientFile {
