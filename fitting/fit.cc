@@ -1497,10 +1497,15 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     ac_num += num;
     ac_den += den;
     ac_pairs += inlier.size() > 1 ? tf.dims * (inlier.size() - 1) : 0;
-    // z < -3.5: one-sided p ~ 2e-4 per coordinate for white noise.
-    if (z_min < -3.5) {
-      why.push_back("systematic residuals (runs test z = " + FormatSig(z_min, 3) +
-                    ", lag-1 autocorrelation " + FormatSig(tf.residual_autocorrelation, 2) + ")");
+    // Systematic residuals: a lag-1 autocorrelation above 0.5. Tracking errors are often mildly
+    // correlated (motion blur, pixel phase: the real seed track in ../shared/data has 0.39, and
+    // too few runs for white noise, z = -3.6); the covariance inflation below covers that. A
+    // smooth misfit of the size of the noise already gives about 0.5, and white noise of 100
+    // points stays below 0.3.
+    if (tf.residual_autocorrelation > 0.5) {
+      why.push_back("systematic residuals (lag-1 autocorrelation " +
+                    FormatSig(tf.residual_autocorrelation, 2) + " > 0.5; runs test z = " +
+                    FormatSig(z_min, 3) + ")");
     }
     const char* sn[6] = {"x0", "y0", "z0", "vx0", "vy0", "vz0"};
     for (int k = 0; k < 6; ++k) {
