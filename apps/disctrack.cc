@@ -389,7 +389,10 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
     vo.warnings.push_back(w);
   }
   const double fps = tr.fps;
-  const std::string fps_source = tr.fps_source == FpsSource::kContainer ? "container" : "--fps";
+  // A cine header's rate is the camera's acquisition rate, not a playback rate: no warning.
+  const std::string fps_source = tr.fps_source == FpsSource::kOptions ? "--fps"
+                                 : info.fps_from_camera               ? "camera header"
+                                                                      : "container";
   const long frames = tr.frames;
   const bool calibrated = tr.calibrated;
   const Calibration& cal = tr.calibration;
@@ -471,6 +474,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
   js["fps"] = fps;
   js["fps_source"] = fps_source;
   js["container_fps"] = NumOrNull(info.container_fps > 0 ? info.container_fps : NAN);
+  if (!info.camera.empty()) {
+    nlohmann::json cam = nlohmann::json::object();
+    for (const auto& [k, v] : info.camera) cam[k] = v;
+    js["camera"] = cam;
+  }
   js["calibrated"] = calibrated;
   js["scale_m_per_px"] = NumOrNull(calibrated ? cal.scale_m_per_px : NAN);
   js["origin_px"] = {cal.origin_px.x, cal.origin_px.y};
@@ -544,11 +552,14 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
         {"fps", FormatDouble(fps)},
         {"fps_source", fps_source},
         {"container_fps", FormatDouble(info.container_fps)},
-        {"reader", info.is_sequence ? "image sequence"
-                                    : std::string("FFmpeg ") + info.codec +
-                                          (info.raw_packets ? " (raw packets)" : "")},
+        {"reader", !info.reader.empty() ? info.reader
+                   : info.is_sequence   ? "image sequence"
+                                        : std::string("FFmpeg ") + info.codec +
+                                            (info.raw_packets ? " (raw packets)" : "")},
         {"t_s", "frame / fps"},
         {"calibration", cal_text}};
+    // What the file states about the recording (cine: camera_fps, exposure_s, trigger time).
+    tt.metadata.insert(tt.metadata.end(), info.camera.begin(), info.camera.end());
     if (calibrated) {
       tt.metadata.insert(tt.metadata.end(), {{"scale_m_per_px", FormatDouble(cal.scale_m_per_px)},
                                              {"origin_px", FormatDouble(cal.origin_px.x) + " " +

@@ -3,7 +3,8 @@
 #   tracking <- apps;  apps, python, bench and tests may include any module.
 # and that third-party headers stay where they belong: core and ballistic use only the standard
 # library and Eigen; model no OpenCV or Ceres; fitting no OpenCV; tracking nothing of the model;
-# no Ceres or SUNDIALS type in a module's public header; CLI11 only in apps/.
+# no Ceres, SUNDIALS or FFmpeg (libav*) type in a module's public header and FFmpeg only in
+# tracking; CLI11 only in apps/.
 # Usage: cmake -DROOT=<source dir> -P check_layering.cmake   (fails listing every violation)
 if(NOT ROOT)
   message(FATAL_ERROR "check_layering: set -DROOT=<source dir>")
@@ -17,12 +18,12 @@ set(allowed_fitting "core;model;ballistic")
 set(project_modules core ballistic model tracking fitting apps python bench tests sample_tracks)
 
 # Third-party include prefixes a module must not use.
-set(banned_core "opencv2/;ceres/;sundials/;cvode/;nvector/;sunmatrix/;sunlinsol/;CLI/;nlohmann/;gtest/")
+set(banned_core "opencv2/;ceres/;sundials/;cvode/;nvector/;sunmatrix/;sunlinsol/;CLI/;nlohmann/;gtest/;libav")
 set(banned_ballistic "${banned_core}")
-set(banned_model "opencv2/;ceres/;CLI/;gtest/")
+set(banned_model "opencv2/;ceres/;CLI/;gtest/;libav")
 set(banned_tracking "ceres/;sundials/;cvode/;CLI/;gtest/")
-set(banned_fitting "opencv2/;CLI/;gtest/")
-set(banned_public_headers "ceres/;sundials/;cvode/;nvector/;sunmatrix/;sunlinsol/")
+set(banned_fitting "opencv2/;CLI/;gtest/;libav")
+set(banned_public_headers "ceres/;sundials/;cvode/;nvector/;sunmatrix/;sunlinsol/;libav")
 
 set(violations "")
 foreach(module core ballistic model tracking fitting)

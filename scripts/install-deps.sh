@@ -4,6 +4,7 @@ set -euo pipefail
 pkgs=(cmake g++ make pkg-config
       libeigen3-dev libsundials-dev libceres-dev libopencv-dev
       libcli11-dev libgtest-dev nlohmann-json3-dev
+      libavformat-dev libavcodec-dev libavutil-dev  # tracking/ffmpeg_source.cc (16-bit grey video)
       gnuplot-nox ffmpeg clang-format
       python3-dev pybind11-dev python3-numpy python3-pytest python3-pandas python3-matplotlib
       clang libclang-rt-14-dev)  # libFuzzer and the sanitizers for scripts/fuzz.sh

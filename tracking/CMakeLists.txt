@@ -2,7 +2,9 @@
 add_library(disc_tracking
   background.cc
   calibration.cc
+  cine_source.cc
   detector.cc
+  ffmpeg_source.cc
   frame_source.cc
   linker.cc
   synthetic_camera.cc
@@ -10,3 +12,8 @@ add_library(disc_tracking
 )
 target_include_directories(disc_tracking PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_tracking PUBLIC disc_core disc_ballistic opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+# libavformat/libavcodec for grey video of more than 8 bits (ffmpeg_source.cc); private: no
+# FFmpeg type in a public header, and only tracking links it.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)
+target_link_libraries(disc_tracking PRIVATE PkgConfig::LIBAV)

@@ -10,6 +10,8 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "tracking/cine_source.h"
+#include "tracking/ffmpeg_source.h"
 
 namespace disc {
 namespace {
@@ -237,6 +239,8 @@ std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path, bool raw
   if (IsImageFile(path)) {
     return std::make_unique<ImageSequenceSource>(path, std::vector<std::string>{path});
   }
+  if (IsCinePath(path)) return OpenCineSource(path);
+  if (auto deep = OpenHighDepthGreyVideo(path)) return deep;  // > 8-bit grey: OpenCV gives 8
   return std::make_unique<VideoFileSource>(path, raw_fast_path);
 }
 

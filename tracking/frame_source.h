@@ -1,11 +1,15 @@
-// Frames from a video file (OpenCV's FFmpeg backend: AVI, MOV, MP4, MKV, Phantom .cine where
-// FFmpeg reads it) or an image sequence (PNG/TIFF, 8 or 16 bit; a folder, or a printf pattern
-// such as "frames/img_%05d.png").
+// Frames from a video file or an image sequence (PNG/TIFF, 8 or 16 bit; a folder, or a printf
+// pattern such as "frames/img_%05d.png"). Video files: Phantom .cine (.cin) by the cine reader
+// (tracking/cine_source.h, uncompressed 8/16-bit grey); grey video of more than 8 bits per pixel
+// (FFV1 gray16le, raw 16-bit grey in MKV/AVI) through libavcodec directly
+// (tracking/ffmpeg_source.h), since OpenCV would reduce it to 8 bit; every other video (AVI, MOV,
+// MP4, MKV) through OpenCV's FFmpeg backend.
 #pragma once
 
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace disc {
@@ -24,6 +28,13 @@ struct FrameSourceInfo {
   bool grey_bgr = false;     // 3 channels that are equal in frame 0 (grey video decoded as BGR)
   bool raw_packets = false;  // frames are the container's packets (uncompressed 8-bit grey)
   std::string codec;         // FourCC text reported by FFmpeg ("" for image sequences)
+  // How the frames are read, for provenance ("Phantom cine, 16-bit grey"); "" for the OpenCV
+  // reader and image sequences (the caller names them from the fields above).
+  std::string reader;
+  // Recording settings the file states (cine header: camera_fps, exposure_s, trigger_time_utc,
+  // ...) as `key, value` text, for the track metadata; empty for other sources.
+  std::vector<std::pair<std::string, std::string>> camera;
+  bool fps_from_camera = false;  // container_fps is the camera's acquisition rate (cine header)
 };
 
 // Sequential frame reader. Frames are returned in their native type (CV_8UC1, CV_8UC3,

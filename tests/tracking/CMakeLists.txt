@@ -1,6 +1,7 @@
 add_executable(tracking_tests
   background_test.cc
   calibration_test.cc
+  camera_formats_test.cc
   render_test.cc
   render_cli_test.cc
   disctrack_test.cc
@@ -12,7 +13,7 @@ target_link_libraries(tracking_tests PRIVATE
   disc_track_app disc_render_app disc_tracking disc_model GTest::gtest_main)
 target_compile_definitions(tracking_tests PRIVATE DISCTRACK_EXE="$<TARGET_FILE:disctrack>")
 add_dependencies(tracking_tests disctrack)
-set(_fast "Background.*:Calibration.*:Render.*:SyntheticCamera.*:TrackVideo.*")
+set(_fast "Background.*:Calibration.*:Render.*:SyntheticCamera.*:TrackVideo.*:Cine.*")
 gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30 TEST_FILTER "${_fast}"
                      PROPERTIES LABELS fast)
 gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30 TEST_FILTER "-${_fast}"
