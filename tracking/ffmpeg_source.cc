@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <mutex>
 
 #include "core/error.h"
 
@@ -10,6 +11,7 @@ extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 #include <libavutil/error.h>
+#include <libavutil/log.h>
 #include <libavutil/pixdesc.h>
 }
 
@@ -60,6 +62,10 @@ struct Decoder {
 // Opens the container and finds its best video stream; false (no error) when FFmpeg cannot open
 // it or it has no video stream, so the caller falls back to the OpenCV reader.
 bool OpenContainer(const std::string& path, Decoder* d, const AVCodec** codec) {
+  // The library never prints: FFmpeg's log (probing notes such as "detected only with low
+  // score") is silenced; failures come back as return codes and become VideoErrors.
+  static std::once_flag quiet;
+  std::call_once(quiet, [] { av_log_set_level(AV_LOG_QUIET); });
   AVFormatContext* raw = nullptr;
   if (avformat_open_input(&raw, path.c_str(), nullptr, nullptr) < 0) return false;
   d->fmt.reset(raw);
