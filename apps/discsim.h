@@ -83,6 +83,10 @@ struct SweepOptions {
   int threads = 0;  // 0: every core
   bool resume = false;
   std::string shard = "1/1";  // K/N: rows with index % N == K-1
+  // Integrate each flight alone (model/simulate.h) instead of several side by side in SIMD lanes
+  // (model/batch_simulate.h; rk45 only, cvode always runs one by one). Same columns and rules;
+  // ranges differ within the integration error.
+  bool per_flight = false;
   bool progress = true;
   std::string plot_prefix;  // figures of the finished sweep
   PlotOptions plot;

@@ -122,6 +122,9 @@ int main(int argc, char** argv) {
   cli::AddOutOption(sweep_cmd, &sweep.out, "Output CSV (rows stream to OUT.partial)");
   cli::AddThreadsOption(sweep_cmd, &sweep.threads);
   sweep_cmd->add_flag("--resume", sweep.resume, "Finish an interrupted sweep (OUT.partial)");
+  sweep_cmd->add_flag("--per-flight", sweep.per_flight,
+                      "Integrate each flight alone (the slower reference path) instead of "
+                      "several side by side in SIMD lanes");
   sweep_cmd->add_option("--shard", sweep.shard, "Compute slice K of N (index % N == K-1)")
       ->capture_default_str();
   bool quiet = false;

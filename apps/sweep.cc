@@ -28,6 +28,7 @@
 #include "core/error.h"
 #include "core/format.h"
 #include "core/version.h"
+#include "model/batch_simulate.h"
 
 namespace disc {
 namespace {
@@ -361,9 +362,8 @@ void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vect
   }
 }
 
-// One flight of the grid as a row of the sweep CSV (kColumns).
-std::vector<double> FlyRow(const Grid& grid, const FlightSpec& base, const IntegratorOptions& io,
-                           long idx) {
+// The flight at a flat index of the grid.
+FlightSpec SpecAt(const Grid& grid, const FlightSpec& base, long idx) {
   const std::vector<double> v = grid.At(idx);  // height, phi, spin, beta, speed
   FlightSpec s = base;
   s.launch.height_m = v[0];
@@ -371,7 +371,12 @@ std::vector<double> FlyRow(const Grid& grid, const FlightSpec& base, const Integ
   s.model.disc.spin_hz = v[2];
   s.launch.beta_rad = v[3] * kDegToRad;
   s.launch.speed_m_s = v[4];
-  const FlightResult r = Simulate(s, io);
+  return s;
+}
+
+// One flight of the grid as a row of the sweep CSV (kColumns).
+std::vector<double> RowOf(const Grid& grid, long idx, const FlightResult& r) {
+  const std::vector<double> v = grid.At(idx);
   const double status = r.landed ? 0 : (r.status.rfind("no landing", 0) == 0 ? 1 : 2);
   return {static_cast<double>(idx),
           v[1],
@@ -393,6 +398,7 @@ struct SweepSetup {
   FlightSpec base;
   IntegratorOptions io;
   Grid grid;
+  bool batched = true;                // lanes of model/batch_simulate.h, else one by one
   std::vector<std::string> warnings;  // from the setup (e.g. a coefficient file's model)
 };
 SweepSetup PrepareSweep(const SweepOptions& o) {
@@ -403,7 +409,53 @@ SweepSetup PrepareSweep(const SweepOptions& o) {
     throw InvalidArgument("--normal cannot be combined with a sweep over phi0; use angles");
   }
   p.grid = MakeGrid(o, p.base);
+  p.batched = !o.per_flight && p.io.kind == IntegratorKind::kRungeKutta;
   return p;
+}
+
+// How the flights were integrated, for the file's metadata (resume and merge compare it).
+std::string LanesMeta(const SweepSetup& p) {
+  return p.batched
+             ? std::to_string(BatchLanes()) + " (flights side by side, model/batch_simulate.h)"
+             : "1 (one flight at a time)";
+}
+
+// One worker of a sweep: takes chunks of positions in `todo` from `take(&start, &end)` until it
+// returns false, emits every finished flight as emit(position, row) and calls flushed(n) after
+// about every chunk's worth of n rows. Batched, the lanes pull flights across chunk ends, so they
+// stay full until the work runs out.
+void FlyPositions(const SweepSetup& p, const std::vector<long>& todo,
+                  const std::function<bool(long*, long*)>& take,
+                  const std::function<void(long, std::vector<double>&&)>& emit,
+                  const std::function<void(long)>& flushed) {
+  constexpr long kFlushEvery = 16;
+  if (!p.batched) {
+    long start = 0, end = 0;
+    while (take(&start, &end)) {
+      for (long j = start; j < end; ++j) {
+        const FlightResult r = Simulate(SpecAt(p.grid, p.base, todo[j]), p.io);
+        emit(j, RowOf(p.grid, todo[j], r));
+      }
+      flushed(end - start);
+    }
+    return;
+  }
+  long start = 0, end = 0, pending = 0;
+  auto next = [&](FlightSpec* spec, long* tag) {
+    if (start == end && !take(&start, &end)) return false;
+    *tag = start;
+    *spec = SpecAt(p.grid, p.base, todo[start++]);
+    return true;
+  };
+  auto done = [&](long j, FlightResult&& r) {
+    emit(j, RowOf(p.grid, todo[j], r));
+    if (++pending >= kFlushEvery) {
+      flushed(pending);
+      pending = 0;
+    }
+  };
+  SimulateBatch(p.base.formulation, p.io, next, done);
+  if (pending > 0) flushed(pending);
 }
 
 }  // namespace
@@ -430,17 +482,19 @@ SweepTable ComputeSweep(const SweepOptions& o,
   std::condition_variable workers_done;
   int finished = 0;
   std::exception_ptr worker_error;
+  auto take = [&](long* start, long* end) {
+    if (stop) return false;
+    const long chunk = 16;
+    *start = next.fetch_add(chunk);
+    if (*start >= total) return false;
+    *end = std::min(*start + chunk, total);
+    return true;
+  };
+  auto emit = [&](long j, std::vector<double>&& row) { table.rows[j] = std::move(row); };
+  auto flushed = [&](long n) { done += n; };
   auto worker = [&]() {
     try {
-      for (;;) {
-        if (stop) break;
-        const long chunk = 16;
-        const long start = next.fetch_add(chunk);
-        if (start >= total) break;
-        const long end = std::min(start + chunk, total);
-        for (long j = start; j < end; ++j) table.rows[j] = FlyRow(p.grid, p.base, p.io, todo[j]);
-        done += end - start;
-      }
+      FlyPositions(p, todo, take, emit, flushed);
     } catch (...) {
       std::lock_guard<std::mutex> lock(mu);
       if (!worker_error) worker_error = std::current_exception();
@@ -502,6 +556,7 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
   for (const auto& kv : params) {
     if (!swept.count(kv.first)) fixed.push_back(kv);
   }
+  fixed.emplace_back("lanes", LanesMeta(setup));
   Meta identity = IdentityMeta(grid, fixed);
   identity.emplace_back("shard", std::to_string(shard_k) + "/" + std::to_string(shard_n));
   Meta meta = {{"format", "discflight-sweep 1"},
@@ -594,20 +649,20 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
       local.clear();
       progress.Update(done_count);
     };
+    auto take = [&](long* start, long* end) {
+      if (g_interrupted) return false;
+      const long chunk = 16;
+      *start = next.fetch_add(chunk);
+      if (*start >= static_cast<long>(todo.size())) return false;
+      *end = std::min<long>(*start + chunk, static_cast<long>(todo.size()));
+      return true;
+    };
+    auto emit = [&](long, std::vector<double>&& row) {
+      buffer += RowText(row);
+      local.push_back(std::move(row));
+    };
     try {
-      for (;;) {
-        if (g_interrupted) break;
-        const long chunk = 16;
-        const long start = next.fetch_add(chunk);
-        if (start >= static_cast<long>(todo.size())) break;
-        const long end = std::min<long>(start + chunk, static_cast<long>(todo.size()));
-        for (long j = start; j < end; ++j) {
-          std::vector<double> row = FlyRow(grid, base, io, todo[j]);
-          buffer += RowText(row);
-          local.push_back(std::move(row));
-        }
-        flush();
-      }
+      FlyPositions(setup, todo, take, emit, [&](long) { flush(); });
     } catch (...) {
       std::lock_guard<std::mutex> lock(mu);
       worker_error = std::current_exception();

@@ -1,0 +1,130 @@
+// A fixed number of doubles operated on element by element: the SIMD lanes of the batched
+// integrator (model/batch_simulate.h). Every operation is a plain loop over the lanes, forced
+// inline, so the compiler turns it into vector instructions of whatever width the enclosing
+// function is compiled for (SSE2 in the generic x86-64 build, AVX2 in a target_clones copy).
+// Lanes never mix: lane i of a result depends only on lane i of the operands, and every
+// operation is correctly rounded IEEE arithmetic (no fused multiply-add, no approximations), so a
+// lane computes bit for bit what a scalar loop would.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#if defined(__GNUC__)
+#define DISC_LANES_INLINE inline __attribute__((always_inline))
+#else
+#define DISC_LANES_INLINE inline
+#endif
+
+namespace disc {
+
+template <int W>
+struct Lanes {
+  static constexpr int kWidth = W;
+  alignas(8 * W) double v[W];
+
+  Lanes() = default;
+  DISC_LANES_INLINE Lanes(double x) {  // NOLINT: broadcast, implicit on purpose
+    for (int i = 0; i < W; ++i) v[i] = x;
+  }
+  DISC_LANES_INLINE double& operator[](int i) { return v[i]; }
+  DISC_LANES_INLINE double operator[](int i) const { return v[i]; }
+};
+
+// A lane mask: all bits set (true) or clear, so selects compile to blends.
+template <int W>
+struct LaneMask {
+  alignas(8 * W) std::int64_t m[W];
+  DISC_LANES_INLINE bool operator[](int i) const { return m[i] != 0; }
+};
+
+#define DISC_LANES_BINARY(OP)                                                    \
+  template <int W>                                                               \
+  DISC_LANES_INLINE Lanes<W> operator OP(const Lanes<W>& a, const Lanes<W>& b) { \
+    Lanes<W> r;                                                                  \
+    for (int i = 0; i < W; ++i) r.v[i] = a.v[i] OP b.v[i];                       \
+    return r;                                                                    \
+  }                                                                              \
+  template <int W>                                                               \
+  DISC_LANES_INLINE Lanes<W> operator OP(double a, const Lanes<W>& b) {          \
+    Lanes<W> r;                                                                  \
+    for (int i = 0; i < W; ++i) r.v[i] = a OP b.v[i];                            \
+    return r;                                                                    \
+  }                                                                              \
+  template <int W>                                                               \
+  DISC_LANES_INLINE Lanes<W> operator OP(const Lanes<W>& a, double b) {          \
+    Lanes<W> r;                                                                  \
+    for (int i = 0; i < W; ++i) r.v[i] = a.v[i] OP b;                            \
+    return r;                                                                    \
+  }                                                                              \
+  template <int W>                                                               \
+  DISC_LANES_INLINE Lanes<W>& operator OP##=(Lanes<W>& a, const Lanes<W>& b) {   \
+    for (int i = 0; i < W; ++i) a.v[i] = a.v[i] OP b.v[i];                       \
+    return a;                                                                    \
+  }
+DISC_LANES_BINARY(+)
+DISC_LANES_BINARY(-)
+DISC_LANES_BINARY(*)
+DISC_LANES_BINARY(/)
+#undef DISC_LANES_BINARY
+
+template <int W>
+DISC_LANES_INLINE Lanes<W> operator-(const Lanes<W>& a) {
+  Lanes<W> r;
+  for (int i = 0; i < W; ++i) r.v[i] = -a.v[i];
+  return r;
+}
+
+#define DISC_LANES_COMPARE(NAME, OP)                                              \
+  template <int W>                                                                \
+  DISC_LANES_INLINE LaneMask<W> NAME(const Lanes<W>& a, const Lanes<W>& b) {      \
+    LaneMask<W> r;                                                                \
+    for (int i = 0; i < W; ++i) r.m[i] = a.v[i] OP b.v[i] ? std::int64_t{-1} : 0; \
+    return r;                                                                     \
+  }
+DISC_LANES_COMPARE(Greater, >)
+DISC_LANES_COMPARE(LessEqual, <=)
+#undef DISC_LANES_COMPARE
+
+template <int W>
+DISC_LANES_INLINE LaneMask<W> operator|(const LaneMask<W>& a, const LaneMask<W>& b) {
+  LaneMask<W> r;
+  for (int i = 0; i < W; ++i) r.m[i] = a.m[i] | b.m[i];
+  return r;
+}
+template <int W>
+DISC_LANES_INLINE LaneMask<W> operator~(const LaneMask<W>& a) {
+  LaneMask<W> r;
+  for (int i = 0; i < W; ++i) r.m[i] = ~a.m[i];
+  return r;
+}
+
+// mask ? a : b, lane by lane.
+template <int W>
+DISC_LANES_INLINE Lanes<W> Select(const LaneMask<W>& mask, const Lanes<W>& a, const Lanes<W>& b) {
+  Lanes<W> r;
+  for (int i = 0; i < W; ++i) r.v[i] = mask.m[i] ? a.v[i] : b.v[i];
+  return r;
+}
+
+// Correctly rounded square root (a vector sqrt where math-errno is off, as in batch_simulate.cc).
+template <int W>
+DISC_LANES_INLINE Lanes<W> Sqrt(const Lanes<W>& a) {
+  Lanes<W> r;
+  for (int i = 0; i < W; ++i) r.v[i] = std::sqrt(a.v[i]);
+  return r;
+}
+template <int W>
+DISC_LANES_INLINE Lanes<W> Abs(const Lanes<W>& a) {
+  Lanes<W> r;
+  for (int i = 0; i < W; ++i) r.v[i] = std::fabs(a.v[i]);
+  return r;
+}
+template <int W>
+DISC_LANES_INLINE Lanes<W> Max(const Lanes<W>& a, const Lanes<W>& b) {
+  Lanes<W> r;
+  for (int i = 0; i < W; ++i) r.v[i] = a.v[i] > b.v[i] ? a.v[i] : b.v[i];
+  return r;
+}
+
+}  // namespace disc
