@@ -98,9 +98,11 @@ int main(int argc, char** argv) {
                       "fitted launch to its ground, in the track's coordinates and clock");
 
   disc::SweepOptions sweep;
-  // Sweeps default to rtol 1e-6: ranges agree with CVODE at rtol 1e-12 to ~5e-6 m over a sample
-  // of the Table 4.4 grid (bench_model), far inside the 1 mm the issue asks, at 2.5x the speed
-  // of 1e-8. `discsim fly` keeps 1e-8.
+  // Sweeps default to rtol 1e-6: ranges agree with CVODE at rtol 1e-12 to ~1.5e-5 m over random
+  // samples of the Table 4.4 grid (bench_model). 1e-5 needs 0.69x the right-hand sides and passes
+  // a 300-flight sample (1.9e-4 m), but over the whole grid some sensitive flights then move by
+  // 0.12 m (measured per flight at phi0 137.5, beta0 40, spin 1100 Hz), so it is not the default.
+  // `discsim fly` keeps 1e-8.
   sweep.setup.rtol = 1e-6;
   ModelCli sweep_cli;
   CLI::App* sweep_cmd = app.add_subcommand(
