@@ -219,8 +219,11 @@ TEST(DiscsimCli, KilledSweepResumesToTheSameResult) {
 TEST(DiscsimCli, ASecondSweepOnOneOutputIsRefused) {
   const auto dir = testing::TempDir();
   const std::string out = (dir / "s.csv").string();
+  // One by one (--per-flight) the first sweep lasts about 2 s on one core, long enough for the
+  // two refused runs; batched it can end before the second of them starts.
   const std::string grid =
-      " sweep -q --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 -j 1 ";
+      " sweep -q --per-flight --preset ruellia --phi 90:270:1 --beta 0:60:2 --spin 500,1000,1500 "
+      "-j 1 ";
   const std::string pid_file = (dir / "pid").string();
   ASSERT_EQ(std::system(
                 (kExe + grid + "-o " + out + " > /dev/null 2>&1 & echo $! > " + pid_file).c_str()),
