@@ -1009,27 +1009,6 @@ void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions
   CheckFrameRates(tracks, o);
 }
 
-nlohmann::json DiscfitCoefficientJson(const DiscfitOptions& o, const DiscfitSetup& s,
-                                      const std::vector<Track>& tracks, const FitResult& r) {
-  // As RunDiscfit's joint fit: each track's landing with the shared coefficients (in-memory
-  // tracks carry no metadata, so the ground is --ground-height's, or none).
-  const std::vector<GroundInfo> ground = GroundHeights(
-      o, std::vector<std::vector<std::pair<std::string, std::string>>>(tracks.size()));
-  std::vector<json> track_extra(tracks.size());
-  for (std::size_t i = 0; i < tracks.size() && i < r.tracks.size(); ++i) {
-    SeedRow row;
-    row.ground = ground[i];
-    row.coef[0] = r.c_d;
-    row.coef[1] = r.c_m;
-    row.coef[2] = r.e;
-    if (ground[i].height_m) {
-      row.landing = LandTrack(s.fit, row.coef, r.tracks[i], tracks[i], *ground[i].height_m);
-    }
-    track_extra[i]["landing"] = LandingJson(row);
-  }
-  return ToJson(CoefficientsOf(o, s.fit, s.morph_source, {}, r, track_extra, {{"mode", "joint"}}));
-}
-
 // Above this many points per track a warning suggests --thin (issue 13: 3.3 M points took
 // 3 min and 2.6 GB).
 constexpr std::size_t kLargeTrackPoints = 20000;
@@ -1082,44 +1061,28 @@ void Summaries(const DiscfitOptions& o, const std::vector<SeedRow>& rows, json* 
   *groups = {{"key", o.group_by}, {"values", values}};
 }
 
-}  // namespace
+// RunDiscfit's fits of tracks read into memory: the joint fit, or with o.per_track one fit per
+// track (in parallel over o.threads, warnings for those that fail or do not converge) gathered
+// into one FitResult whose top-level coefficients are the population means; each track's
+// landing where its ground is known; the population summaries.
+struct FitStage {
+  FitResult r;                     // the joint fit, or the per-track fits gathered
+  std::vector<FitResult> singles;  // per-track mode
+  std::vector<SeedRow> rows;       // rows[i].fit points into r.tracks
+  std::size_t n_converged = 0;     // tracks whose fit converged
+  json summary, groups;
+};
 
-int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err) {
-  // disctrack's summary.csv sits beside the track files it sums up, so `discfit tracks/*.csv`
-  // picks it up: skipped, saying so.
-  DiscfitOptions o = options;
-  o.tracks.clear();
-  for (const std::string& path : options.tracks) {
-    if (IsSummaryTable(path)) {
-      err << "discfit: warning: " << path
-          << " is disctrack's summary table, not a track: skipped\n";
-    } else {
-      o.tracks.push_back(path);
-    }
-  }
-  if (o.tracks.empty()) throw InvalidArgument("no track files given");
-  if (o.output.empty()) throw InvalidArgument("--out: a coefficient JSON path is required");
-  if (!o.group_by.empty() && !o.per_track) {
-    throw InvalidArgument("--group-by needs --per-track (a joint fit has one set of coefficients)");
-  }
-
-  const FitSetup setup = BuildFitOptions(o);
-  const FitOptions& fo = setup.fo;
-  std::vector<std::string> morph_notes;
-  std::vector<std::vector<std::pair<std::string, std::string>>> meta;
-  const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes, &meta);
-  const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
-  for (const Track& t : tracks) {  // said before the fit, which may take long
-    if (t.t_s.size() > kLargeTrackPoints) {
-      err << "discfit: warning: " << t.name << ": " << t.t_s.size() << " points (more than "
-          << kLargeTrackPoints << "): the fit's time and memory grow with the points; --thin N "
-          << "keeps every Nth point\n";
-    }
-  }
+void RunFitStage(const DiscfitOptions& o, const FitOptions& fo, const std::vector<Track>& tracks,
+                 const std::vector<std::vector<std::pair<std::string, std::string>>>& meta,
+                 std::ostream& err, FitStage* st) {
   const std::vector<GroundInfo> ground = GroundHeights(o, meta);
   const std::size_t nt = tracks.size();
-
-  std::vector<SeedRow> rows(nt);
+  FitResult& r = st->r;
+  std::vector<FitResult>& singles = st->singles;
+  std::vector<SeedRow>& rows = st->rows;
+  rows.resize(nt);
+  singles.resize(nt);
   for (std::size_t i = 0; i < nt; ++i) {
     rows[i].file = tracks[i].name;
     rows[i].ground = ground[i];
@@ -1129,10 +1092,9 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
     }
   }
 
-  FitResult r;                         // the joint fit, or the per-track fits gathered
-  std::vector<FitResult> singles(nt);  // per-track mode
   if (!o.per_track) {
     r = FitTracks(tracks, fo);
+    st->n_converged = r.converged ? nt : 0;
     for (std::size_t i = 0; i < nt; ++i) {
       rows[i].fit = &r.tracks[i];
       rows[i].coef[0] = r.c_d;
@@ -1227,16 +1189,10 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
         "per-track mode: the top-level coefficients are the population means "
         "(summary); each track's own fit is under tracks[i].coefficients");
     r.ballistic.note = "per-track mode: see tracks[i].ballistic";
-    if (n_conv == 0 && !o.keep_unconverged) {
-      for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
-      err << "discfit: *** NO TRACK'S FIT CONVERGED ***; nothing written (--keep-unconverged "
-             "keeps the result)\n";
-      return 1;
-    }
+    st->n_converged = n_conv;
   }
 
-  json summary, groups;
-  Summaries(o, rows, &summary, &groups);
+  Summaries(o, rows, &st->summary, &st->groups);
   if (o.per_track) {
     // The top-level coefficients: population means over the identifiable per-track values.
     CoefficientEstimate* top[3] = {&r.c_d, &r.c_m, &r.e};
@@ -1245,7 +1201,7 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
     const bool asked[3] = {fo.fit_c_d, fo.fit_c_m, fo.fit_e};
     const double given[3] = {fo.start.c_d, fo.start.c_m, fo.start.e};
     for (int c = 0; c < 3; ++c) {
-      const json& s = summary.at(keys3[c]);
+      const json& s = st->summary.at(keys3[c]);
       const int n = s.at("n").get<int>();
       CoefficientEstimate& e = *top[c];
       e.name = names[c];
@@ -1259,30 +1215,17 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
                        : "per-track mode: identifiable in no track; the given value";
     }
   }
+}
 
-  for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
-  if (!o.quiet) {
-    if (o.per_track) {
-      PrintPerTrack(o, fo, setup.morph_source, rows, summary, groups, out);
-    } else {
-      PrintSummary(o, fo, setup.morph_source, tracks, r, out);
-    }
-    PrintLandings(rows, out);
-  }
-  if (!o.per_track) {
-    WarnMisfit(fo, r, "", err);
-    if (!r.converged) {
-      err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
-      if (!o.keep_unconverged) {
-        err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
-               "raise --max-iterations\n";
-        return 1;
-      }
-      err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
-    }
-  }
-
-  std::vector<json> track_extra(nt);
+// The JSON members RunDiscfit adds to the coefficient file's tracks[i] (landing, group, a
+// per-track fit's own coefficients) and to its top level (mode, summaries).
+void StageJson(const DiscfitOptions& o, const FitStage& st, std::vector<json>* track_extra_out,
+               json* top_extra_out) {
+  const std::size_t nt = st.rows.size();
+  const auto& rows = st.rows;
+  const auto& singles = st.singles;
+  std::vector<json>& track_extra = *track_extra_out;
+  track_extra.assign(nt, json());
   for (std::size_t i = 0; i < nt; ++i) {
     json& x = track_extra[i];
     x["landing"] = LandingJson(rows[i]);
@@ -1303,11 +1246,83 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
       }
     }
   }
-  json top_extra = {{"mode", o.per_track ? "per-track" : "joint"}};
+  json& top_extra = *top_extra_out;
+  top_extra = {{"mode", o.per_track ? "per-track" : "joint"}};
   if (o.per_track) {
-    top_extra["summary"] = summary;
-    if (!groups.is_null()) top_extra["summary_by_group"] = groups;
+    top_extra["summary"] = st.summary;
+    if (!st.groups.is_null()) top_extra["summary_by_group"] = st.groups;
   }
+}
+
+}  // namespace
+
+int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& err) {
+  // disctrack's summary.csv sits beside the track files it sums up, so `discfit tracks/*.csv`
+  // picks it up: skipped, saying so.
+  DiscfitOptions o = options;
+  o.tracks.clear();
+  for (const std::string& path : options.tracks) {
+    if (IsSummaryTable(path)) {
+      err << "discfit: warning: " << path
+          << " is disctrack's summary table, not a track: skipped\n";
+    } else {
+      o.tracks.push_back(path);
+    }
+  }
+  if (o.tracks.empty()) throw InvalidArgument("no track files given");
+  if (o.output.empty()) throw InvalidArgument("--out: a coefficient JSON path is required");
+  if (!o.group_by.empty() && !o.per_track) {
+    throw InvalidArgument("--group-by needs --per-track (a joint fit has one set of coefficients)");
+  }
+
+  const FitSetup setup = BuildFitOptions(o);
+  const FitOptions& fo = setup.fo;
+  std::vector<std::string> morph_notes;
+  std::vector<std::vector<std::pair<std::string, std::string>>> meta;
+  const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes, &meta);
+  const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
+  for (const Track& t : tracks) {  // said before the fit, which may take long
+    if (t.t_s.size() > kLargeTrackPoints) {
+      err << "discfit: warning: " << t.name << ": " << t.t_s.size() << " points (more than "
+          << kLargeTrackPoints << "): the fit's time and memory grow with the points; --thin N "
+          << "keeps every Nth point\n";
+    }
+  }
+  FitStage st;
+  RunFitStage(o, fo, tracks, meta, err, &st);
+  if (o.per_track && st.n_converged == 0 && !o.keep_unconverged) {
+    for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
+    err << "discfit: *** NO TRACK'S FIT CONVERGED ***; nothing written (--keep-unconverged "
+           "keeps the result)\n";
+    return 1;
+  }
+  const FitResult& r = st.r;
+  const std::vector<SeedRow>& rows = st.rows;
+  for (const std::string& n : morph_notes) err << "discfit: warning: " << n << "\n";
+  if (!o.quiet) {
+    if (o.per_track) {
+      PrintPerTrack(o, fo, setup.morph_source, rows, st.summary, st.groups, out);
+    } else {
+      PrintSummary(o, fo, setup.morph_source, tracks, r, out);
+    }
+    PrintLandings(rows, out);
+  }
+  if (!o.per_track) {
+    WarnMisfit(fo, r, "", err);
+    if (!r.converged) {
+      err << "discfit: *** THE FIT DID NOT CONVERGE *** (" << r.termination << ")\n";
+      if (!o.keep_unconverged) {
+        err << "discfit: nothing written; rerun with --keep-unconverged to keep the result, or "
+               "raise --max-iterations\n";
+        return 1;
+      }
+      err << "discfit: --keep-unconverged: writing the unconverged result (converged: false)\n";
+    }
+  }
+
+  std::vector<json> track_extra;
+  json top_extra;
+  StageJson(o, st, &track_extra, &top_extra);
   if (!o.table_csv.empty()) {
     WriteSeedTable(o, rows);
     if (!o.quiet) out << "wrote " << o.table_csv << " (one row per track)\n";
@@ -1319,6 +1334,20 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
     }
   }
   return 0;  // converged, or unconverged and kept on request
+}
+
+nlohmann::json DiscfitFitJson(
+    const DiscfitOptions& o, const DiscfitSetup& setup, const std::vector<Track>& tracks,
+    const std::vector<std::vector<std::pair<std::string, std::string>>>& metadata,
+    std::ostream& err, bool* accepted) {
+  FitStage st;
+  RunFitStage(o, setup.fit, tracks, metadata, err, &st);
+  *accepted = o.keep_unconverged || (o.per_track ? st.n_converged > 0 : st.r.converged);
+  if (!o.per_track) WarnMisfit(setup.fit, st.r, "", err);
+  std::vector<json> track_extra;
+  json top_extra;
+  StageJson(o, st, &track_extra, &top_extra);
+  return ToJson(CoefficientsOf(o, setup.fit, setup.morph_source, {}, st.r, track_extra, top_extra));
 }
 
 }  // namespace disc

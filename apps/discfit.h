@@ -69,16 +69,24 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
 
 // The pieces of RunDiscfit, for callers that hold tracks in memory (the Python module):
 // the validated fit options and morphology source RunDiscfit uses (throws InvalidArgument),
-// its frame-rate check of the tracks (throws Error), and the coefficient JSON it writes for a
-// result (without residual files).
+// its frame-rate check of the tracks (throws Error), and its fit stage.
 struct DiscfitSetup {
   FitOptions fit;
   std::string morph_source;
 };
 DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& options);
 void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& options);
-nlohmann::json DiscfitCoefficientJson(const DiscfitOptions& options, const DiscfitSetup& setup,
-                                      const std::vector<Track>& tracks, const FitResult& result);
+// RunDiscfit's fits of `tracks` (joint, or each on its own with options.per_track), each track's
+// landing where its ground is known (its metadata launch_height_m, else ground_height_m), and
+// the coefficient JSON RunDiscfit writes for them (without residual files). `metadata[i]` is
+// track i's `# key: value` lines (empty when it has none); options.tracks names the tracks.
+// Warnings go to `err` as RunDiscfit prints them. `accepted` is false where RunDiscfit would
+// write nothing and exit 1 (the joint fit, or with per_track every track's fit, did not
+// converge, and not keep_unconverged).
+nlohmann::json DiscfitFitJson(
+    const DiscfitOptions& options, const DiscfitSetup& setup, const std::vector<Track>& tracks,
+    const std::vector<std::vector<std::pair<std::string, std::string>>>& metadata,
+    std::ostream& err, bool* accepted);
 
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,

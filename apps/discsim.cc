@@ -25,14 +25,31 @@ const std::vector<std::string>& OverrideNames() {
   return names;
 }
 
+namespace {
+
+bool HasCoefficients(const SimSetup& s) {
+  return !s.coefficients_file.empty() || !s.coefficients_json.is_null();
+}
+
+// The name of a setup's coefficient file in messages ("coefficients" for JSON given in memory).
+std::string CoefficientsName(const SimSetup& s) {
+  return s.coefficients_file.empty() ? "coefficients" : s.coefficients_file;
+}
+
+// The setup's coefficient file: coefficients_file read, or the JSON given in its place.
+CoefficientFile SetupCoefficients(const SimSetup& s) {
+  return s.coefficients_file.empty() ? FromJson(s.coefficients_json, "coefficients")
+                                     : ReadCoefficientFile(s.coefficients_file);
+}
+
+}  // namespace
+
 FlightSpec BuildSpec(const SimSetup& s, std::vector<std::string>* warnings) {
   FlightSpec spec = Preset(s.preset);
   spec.formulation = ParseFormulation(s.model);
-  if (!s.coefficients_file.empty() || !s.coefficients_json.is_null()) {
-    const std::string where = s.coefficients_file.empty() ? "coefficients" : s.coefficients_file;
-    const CoefficientFile c = s.coefficients_file.empty()
-                                  ? FromJson(s.coefficients_json, "coefficients")
-                                  : ReadCoefficientFile(s.coefficients_file);
+  if (HasCoefficients(s)) {
+    const std::string where = CoefficientsName(s);
+    const CoefficientFile c = SetupCoefficients(s);
     if (!c.converged && !s.allow_unconverged) {
       throw InputError(where, 0,
                        "the fit did not converge (\"converged\": false); pass "
@@ -218,25 +235,15 @@ TrackTable TrajectoryTable(const FlightResult& r) {
 
 namespace {
 
-// A fitted track of a coefficient file, replayed: where its frame and clock lie.
-struct Replay {
-  bool active = false;
-  int index = 0;  // from 1
-  std::string file;
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // simulation frame -> track coordinates
-  double t0_s = 0;                                   // the track's first observation
-  double ground_y_m = 0;
-  nlohmann::json landing;  // what discfit predicted
-};
-
 // The coefficients a flight uses and where they came from (stdout unless JSON), with a warning
 // for each coefficient the file held fixed or could not identify. `c` is the coefficients object
 // used (top level, or a track's own).
 std::string DescribeCoefficients(const SimSetup& s, const nlohmann::json& c,
                                  const std::string& where, const FlightSpec& spec,
                                  std::ostream& err) {
+  const std::string file = CoefficientsName(s);
   std::ostringstream d;
-  d << "coefficients from " << s.coefficients_file << " (" << where << "):";
+  d << "coefficients from " << file << " (" << where << "):";
   const std::pair<const char*, double> used[] = {{keys::kCD, spec.model.coef.c_d},
                                                  {keys::kCM, spec.model.coef.c_m},
                                                  {keys::kE, spec.model.coef.e}};
@@ -253,12 +260,12 @@ std::string DescribeCoefficients(const SimSetup& s, const nlohmann::json& c,
     const bool fitted = e->value("fitted", false), identifiable = e->value("identifiable", true);
     if (!fitted) {
       d << " (fixed)";
-      err << "discsim: warning: " << s.coefficients_file << ": " << key
+      err << "discsim: warning: " << file << ": " << key
           << " was held fixed in the fit, not fitted: " << FormatSig(value, 5)
           << " is the value given to discfit, not a measurement\n";
     } else if (!identifiable) {
       d << " (not identifiable)";
-      err << "discsim: warning: " << s.coefficients_file << ": " << key
+      err << "discsim: warning: " << file << ": " << key
           << " was not identifiable from the tracks: " << FormatSig(value, 5)
           << " is the value given to discfit, not a measurement\n";
     } else if (e->contains("stderr") && e->at("stderr").is_number()) {
@@ -308,9 +315,10 @@ Eigen::Vector3d Vec3(const nlohmann::json& j, const char* key, const std::string
 
 // The flight of a fitted track: its coefficients (its own in a per-track fit), spin and launch
 // state; the launch height is the fitted launch point above the track's ground.
-FlightSpec ReplaySpec(const FlyOptions& o, Replay* rp, std::string* coef_note, std::ostream& err) {
+FlightSpec ReplaySpec(const FlyOptions& o, FlyReplay* rp, std::string* coef_note,
+                      std::ostream& err) {
   const SimSetup& s = o.setup;
-  if (s.coefficients_file.empty()) {
+  if (!HasCoefficients(s)) {
     throw InvalidArgument("--track needs --coefficients FILE (the JSON written by discfit)");
   }
   for (const char* k :
@@ -322,8 +330,8 @@ FlightSpec ReplaySpec(const FlyOptions& o, Replay* rp, std::string* coef_note, s
   }
   if (!s.normal.empty()) throw InvalidArgument("--normal cannot be combined with --track");
   FlightSpec spec = BuildSpec(s);
-  const CoefficientFile cf = ReadCoefficientFile(s.coefficients_file);
-  const std::string& path = s.coefficients_file;
+  const CoefficientFile cf = SetupCoefficients(s);
+  const std::string path = CoefficientsName(s);
   const nlohmann::json tracks =
       cf.extra.contains("tracks") ? cf.extra.at("tracks") : nlohmann::json(nullptr);
   const nlohmann::json& t = FindTrack(tracks, o.track, path, &rp->index);
@@ -385,35 +393,30 @@ FlightSpec ReplaySpec(const FlyOptions& o, Replay* rp, std::string* coef_note, s
 
 }  // namespace
 
-int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
+FlyPlan PlanFly(const FlyOptions& o, std::ostream& err) {
+  FlyPlan p;
   std::vector<std::string> warnings;
-  Replay rp;
-  std::string coef_note;
-  const FlightSpec spec = [&] {
-    if (!o.track.empty()) return ReplaySpec(o, &rp, &coef_note, err);
+  FlyReplay& rp = p.replay;
+  p.spec = [&] {
+    if (!o.track.empty()) return ReplaySpec(o, &rp, &p.coef_note, err);
     FlightSpec sp = BuildSpec(o.setup, &warnings);
-    if (!o.setup.coefficients_file.empty()) {
-      const CoefficientFile cf = ReadCoefficientFile(o.setup.coefficients_file);
-      coef_note = DescribeCoefficients(o.setup, ToJson(cf).at("coefficients"),
-                                       "the fit's shared coefficients", sp, err);
-      coef_note += "\n  launch: preset " + o.setup.preset +
-                   " and options, not a fitted track (--track K replays track K's fitted launch)";
+    if (HasCoefficients(o.setup)) {
+      const CoefficientFile cf = SetupCoefficients(o.setup);
+      p.coef_note = DescribeCoefficients(o.setup, ToJson(cf).at("coefficients"),
+                                         "the fit's shared coefficients", sp, err);
+      p.coef_note += "\n  launch: preset " + o.setup.preset +
+                     " and options, not a fitted track (--track K replays track K's fitted launch)";
     }
     return sp;
   }();
   for (const std::string& w : warnings) err << "discsim: warning: " << w << "\n";
-  const IntegratorOptions io = BuildIntegrator(o.setup);
-  if (!o.trajectory_csv.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
-    throw InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
-  }
-  if (!o.plot_prefix.empty()) o.plot.Validate();
-  SampleRequest req;
-  req.dt_s = o.dt_s;
-  req.times_s = o.times_s;
+  p.io = BuildIntegrator(o.setup);
+  p.req.dt_s = o.dt_s;
+  p.req.times_s = o.times_s;
   for (std::size_t i = 0; i < o.times_s.size(); ++i) {
-    if (rp.active) req.times_s[i] -= rp.t0_s;  // track clock -> flight clock
-    if (!std::isfinite(req.times_s[i]) || req.times_s[i] < 0 ||
-        (i > 0 && !(req.times_s[i] > req.times_s[i - 1]))) {
+    if (rp.active) p.req.times_s[i] -= rp.t0_s;  // track clock -> flight clock
+    if (!std::isfinite(p.req.times_s[i]) || p.req.times_s[i] < 0 ||
+        (i > 0 && !(p.req.times_s[i] > p.req.times_s[i - 1]))) {
       throw InvalidArgument(
           "--times: expected increasing finite times >= " +
           std::string(rp.active ? "the track's first time " + FormatDouble(rp.t0_s)
@@ -421,20 +424,58 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
           ", got " + FormatDouble(o.times_s[i]) + " at position " + std::to_string(i + 1));
     }
   }
-  const bool want_traj = !o.trajectory_csv.empty();
-  const bool sampled = want_traj || !o.plot_prefix.empty();
-  FlightResult r = Simulate(spec, io, sampled ? &req : nullptr);
-  if (rp.active) {
+  return p;
+}
+
+FlightResult FlyPlanned(const FlyPlan& p, bool sampled) {
+  FlightResult r = Simulate(p.spec, p.io, sampled ? &p.req : nullptr);
+  if (p.replay.active) {
     // Into the track's own coordinates and clock, so that the samples overlay its points.
     for (Sample& smp : r.trajectory) {
-      smp.r += rp.offset;
-      smp.t_s += rp.t0_s;
+      smp.r += p.replay.offset;
+      smp.t_s += p.replay.t0_s;
     }
   }
-  const Eigen::Vector3d landing_point =
-      Eigen::AngleAxisd(spec.launch.azimuth_rad, Eigen::Vector3d::UnitY()) *
-          Eigen::Vector3d(r.downrange_m, 0, r.lateral_m) +
-      rp.offset;
+  return r;
+}
+
+namespace {
+
+Eigen::Vector3d LandingPoint(const FlyPlan& p, const FlightResult& r) {
+  return Eigen::AngleAxisd(p.spec.launch.azimuth_rad, Eigen::Vector3d::UnitY()) *
+             Eigen::Vector3d(r.downrange_m, 0, r.lateral_m) +
+         p.replay.offset;
+}
+
+}  // namespace
+
+nlohmann::json ReplayJson(const FlyPlan& p, const FlightResult& r) {
+  const FlyReplay& rp = p.replay;
+  if (!rp.active) return nullptr;
+  const Eigen::Vector3d lp = LandingPoint(p, r);
+  return {{"index", rp.index},
+          {"file", rp.file},
+          {"t0_s", rp.t0_s},
+          {"ground_y_m", rp.ground_y_m},
+          {"landing_time_s", rp.t0_s + r.flight_time_s},
+          {"landing_point_m", {lp.x(), lp.y(), lp.z()}},
+          {"discfit_landing", rp.landing}};
+}
+
+int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
+  const FlyPlan plan = PlanFly(o, err);
+  const FlightSpec& spec = plan.spec;
+  const IntegratorOptions& io = plan.io;
+  const FlyReplay& rp = plan.replay;
+  const std::string& coef_note = plan.coef_note;
+  if (!o.trajectory_csv.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
+    throw InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
+  }
+  if (!o.plot_prefix.empty()) o.plot.Validate();
+  const bool want_traj = !o.trajectory_csv.empty();
+  const bool sampled = want_traj || !o.plot_prefix.empty();
+  const FlightResult r = FlyPlanned(plan, sampled);
+  const Eigen::Vector3d landing_point = LandingPoint(plan, r);
   const bool failed = !r.landed && r.status.rfind("no landing", 0) != 0;
   if (failed) {
     err << "discsim: error: integration failed: " << r.status << "\n";
@@ -489,15 +530,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
     j["steps"] = r.steps;
     j["rhs_evals"] = r.rhs_evals;
     if (!coef_note.empty()) j["coefficients_source"] = coef_note;
-    if (rp.active) {
-      j["track"] = {{"index", rp.index},
-                    {"file", rp.file},
-                    {"t0_s", rp.t0_s},
-                    {"ground_y_m", rp.ground_y_m},
-                    {"landing_time_s", rp.t0_s + r.flight_time_s},
-                    {"landing_point_m", {landing_point.x(), landing_point.y(), landing_point.z()}},
-                    {"discfit_landing", rp.landing}};
-    }
+    if (rp.active) j["track"] = ReplayJson(plan, r);
     if (want_traj) j["trajectory_csv"] = o.trajectory_csv;
     j["parameters"] = SetupJson(o.setup, spec, io);
     j["version"] = disc::Version();

@@ -2,6 +2,7 @@
 // discsim_main.cc only parses options.
 #pragma once
 
+#include <Eigen/Core>
 #include <functional>
 #include <iosfwd>
 #include <map>
@@ -73,6 +74,35 @@ struct FlyOptions {
 // Prints a summary (or JSON) on `out`. Returns the exit code: 0 landed or not landed within
 // t_max, 1 when the integration failed (message on `err`).
 int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err);
+
+// The parts of RunFly, for callers that print nothing (the Python module).
+// A fitted track of a coefficient file, replayed: where its frame and clock lie.
+struct FlyReplay {
+  bool active = false;
+  int index = 0;  // from 1
+  std::string file;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // simulation frame -> track coordinates
+  double t0_s = 0;                                   // the track's first observation
+  double ground_y_m = 0;
+  nlohmann::json landing;  // what discfit predicted
+};
+// The flight RunFly flies: the setup's, or with o.track the replayed track's fitted launch.
+struct FlyPlan {
+  FlightSpec spec;
+  IntegratorOptions io;
+  SampleRequest req;      // o.dt_s, o.times_s (on the flight's clock)
+  FlyReplay replay;       // active with o.track
+  std::string coef_note;  // where the coefficients came from; empty without a coefficient file
+};
+// RunFly's checks and setup; its warnings go to `err` ("discsim: warning: ..." lines). Throws
+// InvalidArgument / InputError as RunFly. (The --dt check of --trajectory is the caller's.)
+FlyPlan PlanFly(const FlyOptions& o, std::ostream& err);
+// Simulates the plan (sampling the trajectory when `sampled`); a replay's trajectory is moved
+// into the track's coordinates and clock.
+FlightResult FlyPlanned(const FlyPlan& p, bool sampled);
+// `discsim fly --json`'s "track" member of a replay (index, file, t0_s, ground_y_m,
+// landing_time_s, landing_point_m, discfit_landing); null when not a replay.
+nlohmann::json ReplayJson(const FlyPlan& p, const FlightResult& r);
 
 struct SweepOptions {
   SimSetup setup;

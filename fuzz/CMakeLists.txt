@@ -3,6 +3,7 @@
 # instrumentation and address + undefined-behaviour sanitizers (top-level CMakeLists.txt).
 set(_targets
   fuzz_track_csv:disc_app_common
+  fuzz_tracker_export:disc_app_common
   fuzz_coefficients_json:disc_app_common
   fuzz_config_toml:disc_cli
   fuzz_grid:disc_sim_app)

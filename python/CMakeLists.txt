@@ -60,7 +60,7 @@ if(DISC_BUILD_TESTS)
         "DISCTRACK=$<TARGET_FILE:disctrack>"
         "DISC_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
         "MPLBACKEND=Agg")
-    foreach(suite fly sweep fit track errors interrupt example)
+    foreach(suite fly sweep fit per_track track errors interrupt example)
       add_test(NAME python.${suite}
                COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
                        ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${suite}.py)

@@ -149,6 +149,7 @@ struct PythonInterrupt {
   std::atomic<bool> raised{false};
   // Called with the GIL released; true to keep going.
   bool Check() {
+    if (raised) return false;  // fitting threads of a per-track fit keep asking
     py::gil_scoped_acquire gil;
     if (PyErr_CheckSignals() != 0) {
       raised = true;
@@ -225,39 +226,49 @@ void FillSetup(disc::SimSetup* s, const std::string& preset, const std::string& 
 
 // ---- fly ------------------------------------------------------------------------------------
 
+// Each "TOOL: warning: MESSAGE" line of a tool's warning stream as a Python warning (MESSAGE).
+void WarnLines(const std::string& text) {
+  if (text.empty()) return;
+  const py::object warn = py::module_::import("warnings").attr("warn");
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto w = line.find(": warning: ");
+    warn(w == std::string::npos ? line : line.substr(w + 11));
+  }
+}
+
 py::dict Fly(const std::string& preset, const std::string& model, const py::object& coefficients,
-             const Quantities& q, const std::optional<std::vector<double>>& normal,
-             const std::string& integrator, double rtol, double atol, double t_max, long max_steps,
-             double dt, const std::optional<std::vector<double>>& times, bool trajectory) {
+             const py::object& track, const Quantities& q,
+             const std::optional<std::vector<double>>& normal, const std::string& integrator,
+             double rtol, double atol, double t_max, long max_steps, double dt,
+             const std::optional<std::vector<double>>& times, bool trajectory) {
   disc::FlyOptions o;
   FillSetup(&o.setup, preset, model, coefficients, q, normal, integrator, rtol, atol, t_max,
             max_steps);
   o.dt_s = dt;
   if (times) o.times_s = *times;
-  disc::FlightSpec spec;
-  disc::IntegratorOptions io;
+  if (!track.is_none()) {
+    // A number from 1 or a track's file name, as `discsim fly --track K`.
+    if (py::isinstance<py::bool_>(track) ||
+        !(py::isinstance<py::int_>(track) || py::isinstance<py::str>(track))) {
+      throw disc::InvalidArgument("track: expected a track number from 1 or a track file name");
+    }
+    o.track = py::str(track).cast<std::string>();
+  }
+  disc::FlyPlan plan;
   disc::FlightResult r;
+  std::ostringstream warnings;
   {
     py::gil_scoped_release nogil;
     // RunFly's checks and calls, without its printing.
-    spec = disc::BuildSpec(o.setup);
-    io = disc::BuildIntegrator(o.setup);
+    plan = disc::PlanFly(o, warnings);
     if (trajectory && o.times_s.empty() && !(o.dt_s > 0 && std::isfinite(o.dt_s))) {
       throw disc::InvalidArgument("--dt = " + std::to_string(o.dt_s) + ": must be > 0");
     }
-    for (std::size_t i = 0; i < o.times_s.size(); ++i) {
-      if (!std::isfinite(o.times_s[i]) || o.times_s[i] < 0 ||
-          (i > 0 && !(o.times_s[i] > o.times_s[i - 1]))) {
-        throw disc::InvalidArgument("--times: expected increasing finite times >= 0, got " +
-                                    disc::FormatDouble(o.times_s[i]) + " at position " +
-                                    std::to_string(i + 1));
-      }
-    }
-    disc::SampleRequest req;
-    req.dt_s = o.dt_s;
-    req.times_s = o.times_s;
-    r = disc::Simulate(spec, io, trajectory ? &req : nullptr);
+    r = disc::FlyPlanned(plan, trajectory);
   }
+  WarnLines(warnings.str());
   if (!r.landed && r.status.rfind("no landing", 0) != 0) {
     throw disc::Error("integration failed: " + r.status);  // discsim fly: exit 1
   }
@@ -276,7 +287,9 @@ py::dict Fly(const std::string& preset, const std::string& model, const py::obje
   d["landing_phi_deg"] = r.landing_phi_rad / disc::kDegToRad;
   d["steps"] = r.steps;
   d["rhs_evals"] = r.rhs_evals;
-  d["parameters"] = FromJson(disc::SetupJson(o.setup, spec, io));
+  if (!plan.coef_note.empty()) d["coefficients_source"] = plan.coef_note;
+  if (plan.replay.active) d["track"] = FromJson(disc::ReplayJson(plan, r));
+  d["parameters"] = FromJson(disc::SetupJson(o.setup, plan.spec, plan.io));
   d["version"] = disc::Version();
   if (trajectory) d["trajectory"] = TableDict(disc::TrajectoryTable(r));
   return d;
@@ -358,6 +371,9 @@ struct FitArgs {
   bool allow_mixed_fps = false, keep_unconverged = false;
   std::string columns, units, dims = "auto";
   bool progress = false;
+  bool per_track = false;
+  std::optional<double> ground_height;
+  std::string group_by;
 };
 
 // One track given in memory: a dict or DataFrame with t_s, x_m, y_m[, z_m] in SI units,
@@ -459,7 +475,14 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
   o.columns = a.columns;
   o.units = a.units;
   o.dims = a.dims;
+  o.per_track = a.per_track;
+  o.ground_height_m = a.ground_height;
+  o.group_by = a.group_by;
   o.command_line = "discflight.fit (Python)";
+  if (!o.group_by.empty() && !o.per_track) {
+    throw disc::InvalidArgument(
+        "--group-by needs --per-track (a joint fit has one set of coefficients)");
+  }
 
   // One track or a list of them.
   std::vector<py::object> items;
@@ -478,15 +501,17 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
 
   const disc::DiscfitSetup setup = disc::BuildDiscfitSetup(o);
   std::vector<disc::Track> tracks;
+  std::vector<std::vector<std::pair<std::string, std::string>>> metadata;
   std::vector<std::string> morph_notes;
   const py::object path_like = py::module_::import("os").attr("PathLike");
   for (std::size_t i = 0; i < items.size(); ++i) {
     const py::object& it = items[i];
+    metadata.emplace_back();
     if (py::isinstance<py::str>(it) || py::isinstance(it, path_like)) {
       const std::string path = py::str(it).cast<std::string>();
       o.tracks.push_back(path);
-      disc::Track t =
-          disc::ReadTrackForFit(path, o, setup.fit.disc.spin_hz, setup.fit.disc, &morph_notes);
+      disc::Track t = disc::ReadTrackForFit(path, o, setup.fit.disc.spin_hz, setup.fit.disc,
+                                            &morph_notes, &metadata.back());
       tracks.push_back(std::move(t));
     } else {
       const std::string name = "tracks[" + std::to_string(i) + "]";
@@ -501,6 +526,10 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
       } else if (py::hasattr(it, "attrs")) {
         meta = py::dict(it.attr("attrs"));  // pandas DataFrame.attrs
       }
+      for (const auto& kv : meta) {  // launch_height_m, the group_by key, as a file's metadata
+        metadata.back().emplace_back(py::str(kv.first).cast<std::string>(),
+                                     py::str(kv.second).cast<std::string>());
+      }
       tracks.push_back(TrackFromTable(table, meta, name, o, setup.fit.disc));
     }
     disc::Track& t = tracks.back();
@@ -511,22 +540,24 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
   disc::CheckTrackFrameRates(tracks, o);
 
   PythonInterrupt interrupt;
-  disc::FitOptions fo = setup.fit;
+  disc::DiscfitSetup run = setup;
   const auto start = std::chrono::steady_clock::now();
-  long iterations = 0;
-  fo.keep_going = [&]() {
-    ++iterations;
+  std::atomic<long> iterations{0};  // per_track: asked from several fitting threads
+  run.fit.keep_going = [&]() {
+    const long n = ++iterations;
     if (a.progress) {
-      ProgressLine("fit: iteration", iterations, iterations,
+      ProgressLine("fit: iteration", n, n,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     return interrupt.Check();
   };
-  disc::FitResult r;
+  json result;
+  bool accepted = false;
+  std::ostringstream warnings;
   {
     py::gil_scoped_release nogil;
     try {
-      r = disc::FitTracks(tracks, fo);
+      result = disc::DiscfitFitJson(o, run, tracks, metadata, warnings, &accepted);
     } catch (const disc::FitError&) {
       if (!interrupt.raised) throw;
     }
@@ -535,12 +566,14 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
   if (a.progress) py::module_::import("sys").attr("stderr").attr("write")("\n");
   const py::object warn = py::module_::import("warnings").attr("warn");
   for (const std::string& n : morph_notes) warn(n);
-  if (!r.converged && !o.keep_unconverged) {
-    throw disc::Error("the fit did not converge (" + r.termination +
-                      "); pass keep_unconverged=True to keep the result, or raise "
-                      "max_iterations");
+  WarnLines(warnings.str());
+  if (!accepted) {
+    const std::string why = result.at("fit").at("termination").get<std::string>();
+    throw disc::Error(
+        std::string(o.per_track ? "no track's fit converged" : "the fit did not converge") + " (" +
+        why + "); pass keep_unconverged=True to keep the result, or raise max_iterations");
   }
-  return FromJson(disc::DiscfitCoefficientJson(o, setup, tracks, r)).cast<py::dict>();
+  return FromJson(result).cast<py::dict>();
 }
 
 // ---- track ----------------------------------------------------------------------------------
@@ -697,7 +730,7 @@ PYBIND11_MODULE(_discflight, m) {
   m.def(
       "fly",
       [](const std::string& preset, const std::string& model, const py::object& coefficients,
-         std::optional<double> phi_deg, std::optional<double> beta_deg,
+         const py::object& track, std::optional<double> phi_deg, std::optional<double> beta_deg,
          std::optional<double> alpha_deg, std::optional<double> azimuth_deg,
          std::optional<double> speed, std::optional<double> height, std::optional<double> spin_hz,
          std::optional<double> mass, std::optional<double> radius, std::optional<double> thickness,
@@ -708,22 +741,24 @@ PYBIND11_MODULE(_discflight, m) {
          std::optional<std::vector<double>> times, bool trajectory) {
         const Quantities q{phi_deg, beta_deg,  alpha_deg, azimuth_deg, speed, height, spin_hz, mass,
                            radius,  thickness, cd,        cm,          e,     rho,    g};
-        return Fly(preset, model, coefficients, q, normal, integrator, rtol, atol, t_max, max_steps,
-                   dt, times, trajectory);
+        return Fly(preset, model, coefficients, track, q, normal, integrator, rtol, atol, t_max,
+                   max_steps, dt, times, trajectory);
       },
       py::kw_only(), py::arg("preset") = "ruellia", py::arg("model") = "vector",
-      py::arg("coefficients") = py::none(), py::arg("phi_deg") = py::none(),
-      py::arg("beta_deg") = py::none(), py::arg("alpha_deg") = py::none(),
-      py::arg("azimuth_deg") = py::none(), py::arg("speed") = py::none(),
-      py::arg("height") = py::none(), py::arg("spin_hz") = py::none(), py::arg("mass") = py::none(),
-      py::arg("radius") = py::none(), py::arg("thickness") = py::none(), py::arg("cd") = py::none(),
-      py::arg("cm") = py::none(), py::arg("e") = py::none(), py::arg("rho") = py::none(),
-      py::arg("g") = py::none(), py::arg("normal") = py::none(), py::arg("integrator") = "rk45",
-      py::arg("rtol") = 1e-8, py::arg("atol") = 0.0, py::arg("t_max") = 10.0,
-      py::arg("max_steps") = 200000, py::arg("dt") = 0.001, py::arg("times") = py::none(),
-      py::arg("trajectory") = true,
+      py::arg("coefficients") = py::none(), py::arg("track") = py::none(),
+      py::arg("phi_deg") = py::none(), py::arg("beta_deg") = py::none(),
+      py::arg("alpha_deg") = py::none(), py::arg("azimuth_deg") = py::none(),
+      py::arg("speed") = py::none(), py::arg("height") = py::none(),
+      py::arg("spin_hz") = py::none(), py::arg("mass") = py::none(), py::arg("radius") = py::none(),
+      py::arg("thickness") = py::none(), py::arg("cd") = py::none(), py::arg("cm") = py::none(),
+      py::arg("e") = py::none(), py::arg("rho") = py::none(), py::arg("g") = py::none(),
+      py::arg("normal") = py::none(), py::arg("integrator") = "rk45", py::arg("rtol") = 1e-8,
+      py::arg("atol") = 0.0, py::arg("t_max") = 10.0, py::arg("max_steps") = 200000,
+      py::arg("dt") = 0.001, py::arg("times") = py::none(), py::arg("trajectory") = true,
       "One flight, as `discsim fly --json` (plus the trajectory as NumPy arrays keyed by the\n"
-      "track CSV columns of `discsim fly --trajectory`; trajectory=False skips sampling).");
+      "track CSV columns of `discsim fly --trajectory`; trajectory=False skips sampling).\n"
+      "coefficients: a coefficient JSON path or the dict fit() returns; track=K (a number from\n"
+      "1 or a track's file name) replays that track's fitted launch, as `discsim fly --track`.");
 
   m.def(
       "sweep",
@@ -765,7 +800,8 @@ PYBIND11_MODULE(_discflight, m) {
          double loss_scale, double rtol, int max_iterations, int threads, std::size_t min_points,
          double max_relative_stderr, bool allow_mixed_fps, bool keep_unconverged,
          const std::string& columns, const std::string& units, const std::string& dims,
-         bool progress) {
+         bool progress, bool per_track, std::optional<double> ground_height,
+         const std::string& group_by) {
         FitArgs a;
         a.preset = preset;
         a.model = model;
@@ -797,6 +833,9 @@ PYBIND11_MODULE(_discflight, m) {
         a.units = units;
         a.dims = dims;
         a.progress = progress;
+        a.per_track = per_track;
+        a.ground_height = ground_height;
+        a.group_by = group_by;
         return Fit(tracks, a);
       },
       py::arg("tracks"), py::kw_only(), py::arg("preset") = "ruellia", py::arg("model") = "vector",
@@ -810,8 +849,12 @@ PYBIND11_MODULE(_discflight, m) {
       py::arg("max_iterations") = 200, py::arg("threads") = 0, py::arg("min_points") = 10,
       py::arg("max_relative_stderr") = 0.5, py::arg("allow_mixed_fps") = false,
       py::arg("keep_unconverged") = false, py::arg("columns") = "", py::arg("units") = "",
-      py::arg("dims") = "auto", py::arg("progress") = false,
+      py::arg("dims") = "auto", py::arg("progress") = false, py::arg("per_track") = false,
+      py::arg("ground_height") = py::none(), py::arg("group_by") = "",
       "Fits C_D, C_M, e as `discfit` does; returns the content of the coefficient JSON.\n"
+      "per_track=True fits every track on its own (`discfit --per-track`); ground_height=H\n"
+      "predicts each track's landing H below its first point (`--ground-height`; a track's\n"
+      "launch_height_m metadata takes precedence).\n"
       "tracks: a path, a dict of arrays (t_s, x_m, y_m[, z_m]), a pandas DataFrame, a\n"
       "(data, metadata) tuple from read_track, or a list of these.");
 

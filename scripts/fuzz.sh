@@ -17,7 +17,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -gt 0 ] || targets=(track_csv coefficients_json config_toml grid)
+[ ${#targets[@]} -gt 0 ] || targets=(track_csv tracker_export coefficients_json config_toml grid)
 build=build/fuzz
 CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDISC_FUZZ=ON \
   -DDISC_BUILD_TESTS=OFF -DDISC_BUILD_BENCH=OFF -DDISC_WITH_TRACKING=OFF \
