@@ -93,6 +93,13 @@ TrackTable ReadTrackCsv(std::istream& in, const std::string& name) {
     t.columns = Split(s, sep);
     for (std::size_t i = 0; i < t.columns.size(); ++i) {
       if (t.columns[i].empty()) throw InputError(name, at, "empty column name in header");
+      // A tab-separated header (a Tracker export) may hold commas in a name; the track CSV
+      // format cannot write such a name back (found by fuzz_tracker_export).
+      if (t.columns[i].find(',') != std::string::npos) {
+        throw InputError(name, at,
+                         "column name \"" + t.columns[i] +
+                             "\" holds a comma (tab-separated header): rename the column");
+      }
       for (std::size_t j = 0; j < i; ++j) {
         if (t.columns[i] == t.columns[j]) {
           throw InputError(name, at, "duplicate column " + t.columns[i]);
@@ -122,9 +129,12 @@ TrackTable ReadTrackCsv(std::istream& in, const std::string& name) {
   };
   while (std::getline(in, line)) {
     ++ln;
-    if (ln == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::string s = Trim(line);
+    std::string s = Trim(line);
+    // A UTF-8 BOM before the header is no content: on line 1, and also repeated, after blank
+    // lines or spaces (fuzz_tracker_export: kept, it started the first column's name, and the
+    // file written back lost it).
+    while (!have_header && s.rfind("\xEF\xBB\xBF", 0) == 0) s = Trim(s.substr(3));
     if (s.empty()) continue;
     if (s[0] == '#') {
       if (have_header) continue;  // comments after the header are ignored

@@ -99,6 +99,11 @@ TEST(TrackCsv, ReadsTrackerExportsWithANameLineAndTabsOrCommas) {
   EXPECT_EQ(u.Meta("track_name"), "");
   // A row with the wrong separator count names the separator it expected.
   ExpectError("mass A\nt\tx\ty\n0\t1\t2\n0.1,1,2\n", "f.csv:4: expected 3 fields, got 1 (tab");
+  // fuzz_tracker_export: a comma in a tab-separated header's name could not be written back.
+  ExpectError("mass A\nt\tx,y\n0\t1\n", "f.csv:2: column name \"x,y\" holds a comma");
+  // fuzz_tracker_export: a BOM before a header after blank lines is not part of its first name.
+  std::istringstream bom("\n\xEF\xBB\xBFt_s,x_m\n0,1\n");
+  EXPECT_EQ(ReadTrackCsv(bom, "bom.csv").columns, (std::vector<std::string>{"t_s", "x_m"}));
 }
 
 TEST(TrackCsv, ReadsTheRealTrackerExport) {
