@@ -7,7 +7,9 @@
 #   2. the sweep tests of apps_tests (RunSweep.*, the CLI's kill/resume, lock, shard and
 #      partial-file tests, which run the TSan discsim too).
 # Every TSan report goes to build/tsan/reports/; the script fails when there is one. Not in CI
-# (a TSan build of its own); about 10 min with the build on the 2-core machine, 2 min without.
+# (a TSan build of its own). Measured on the shared 2-core machine at load 20: the runs 280 s
+# (the two CLI kill/lock tests most of it), an incremental build 181 s; the first build took
+# about an hour there (ccache had nothing for these flags).
 #   scripts/tsan.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
