@@ -3,6 +3,7 @@
 `discsim fly --coefficients F --track K`, to the last digit (JSON doubles round-trip)."""
 import copy
 import json
+import re
 
 import numpy as np
 import pytest
@@ -23,6 +24,8 @@ def comparable(j):
     j = copy.deepcopy(j)
     j.pop("provenance", None)
     j["fit"].pop("solve_time_s", None)
+    # The notes name the tracks (a path, or tracks[i] for data given in memory).
+    j["fit"]["notes"] = [re.sub(r"^track \S+: ", "track: ", n) for n in j["fit"]["notes"]]
     for t in j["tracks"]:
         t.pop("file", None)
     return j
