@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -383,6 +384,49 @@ FlightSpec ReplaySpec(const FlyOptions& o, Replay* rp, std::string* coef_note, s
   return spec;
 }
 
+// The observed points of the replayed track, for the figures. The coefficient file records each
+// track's path as discfit was given it: tried as it stands (relative to the working folder) and
+// relative to the coefficient file's folder. Without it the figures are drawn with a note.
+FlightOverlay ObservedOverlay(const Replay& rp, const std::string& coefficients_file,
+                              std::ostream& err) {
+  FlightOverlay ov;
+  ov.ground_y_m = rp.ground_y_m;
+  const std::filesystem::path recorded(rp.file);
+  std::vector<std::filesystem::path> tried = {recorded};
+  if (recorded.is_relative()) {
+    tried.push_back(std::filesystem::path(coefficients_file).parent_path() / recorded);
+  }
+  std::string why = "no track file recorded in " + coefficients_file;
+  for (const std::filesystem::path& p : tried) {
+    if (rp.file.empty() || !std::filesystem::is_regular_file(p)) continue;
+    try {
+      const TrackTable t = ReadTrackCsv(p.string());
+      if (!t.HasColumn("t_s") || !t.HasColumn("x_m") || !t.HasColumn("y_m")) {
+        why = "track file " + p.string() + " has no t_s, x_m, y_m columns (not in metres)";
+        break;
+      }
+      const auto ts = t.Values("t_s"), xs = t.Values("x_m"), ys = t.Values("y_m");
+      const std::vector<double> zs = t.HasColumn("z_m") ? t.Values("z_m") : std::vector<double>();
+      for (std::size_t k = 0; k < ts.size(); ++k) {
+        ov.observed.push_back({ts[k], xs[k], ys[k], zs.empty() ? 0.0 : zs[k]});
+      }
+      ov.observed_label = "observed (" + p.filename().string() + ", " +
+                          std::to_string(ov.observed.size()) + " points)";
+      return ov;
+    } catch (const Error& e) {
+      why = "track file " + p.string() + " cannot be read: " + e.what();
+      break;
+    }
+  }
+  if (!rp.file.empty() && ov.observed.empty() && why.rfind("no track file", 0) == 0) {
+    why = "track file " + rp.file + " not found";
+    if (tried.size() > 1) why += " (nor as " + tried.back().string() + ")";
+  }
+  ov.note = "observed points not drawn: " + why;
+  err << "discsim: note: " << ov.note << "\n";
+  return ov;
+}
+
 }  // namespace
 
 int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
@@ -464,12 +508,24 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
   if (!o.plot_prefix.empty()) {
     const auto& l = spec.launch;
     std::ostringstream title;
-    auto r6 = [](double v) { return FormatDouble(std::round(v * 1e6) / 1e6); };
-    title << "model " << FormulationName(spec.formulation) << ", preset " << o.setup.preset
-          << ", phi0 " << r6(l.phi0_rad / kDegToRad) << " deg, beta0 " << r6(l.beta_rad / kDegToRad)
-          << " deg, spin " << r6(spec.model.disc.spin_hz) << " Hz, V0 " << r6(l.speed_m_s)
-          << " m/s, h " << r6(l.height_m) << " m";
-    figures = PlotFlight(r, spec.model.disc.mass_kg, title.str(), o.plot_prefix, o.plot, err);
+    const auto n = TitleNumber;
+    title << "model " << FormulationName(spec.formulation) << ", preset " << o.setup.preset;
+    if (rp.active) {
+      // The launch of a fitted track: its spin axis is a vector (phi0 is not a launch option).
+      title << ", replay of track " << rp.index << " (" << rp.file << ")\nC_D "
+            << n(spec.model.coef.c_d) << ", C_M " << n(spec.model.coef.c_m) << ", e "
+            << n(spec.model.coef.e) << ", beta0 " << n(l.beta_rad / kDegToRad) << " deg, spin "
+            << n(spec.model.disc.spin_hz) << " Hz, V0 " << n(l.speed_m_s) << " m/s, h "
+            << n(l.height_m) << " m above the ground";
+    } else {
+      title << ", phi0 " << n(l.phi0_rad / kDegToRad) << " deg, beta0 " << n(l.beta_rad / kDegToRad)
+            << " deg, spin " << n(spec.model.disc.spin_hz) << " Hz, V0 " << n(l.speed_m_s)
+            << " m/s, h " << n(l.height_m) << " m";
+    }
+    const FlightOverlay overlay =
+        rp.active ? ObservedOverlay(rp, o.setup.coefficients_file, err) : FlightOverlay();
+    figures =
+        PlotFlight(r, spec.model.disc.mass_kg, title.str(), o.plot_prefix, o.plot, err, overlay);
   }
   if (o.json) {
     nlohmann::json j;

@@ -1,7 +1,6 @@
 #include "apps/fit_plots.h"
 
 #include <cmath>
-#include <filesystem>
 #include <ostream>
 #include <sstream>
 
@@ -16,14 +15,24 @@ std::string CoefficientLine(const nlohmann::json& fit) {
   std::string s;
   const std::pair<const char*, const char*> names[] = {
       {keys::kCD, "C_D"}, {keys::kCM, "C_M"}, {keys::kE, "e"}};
+  // A per-track fit's top-level values are population means (their spread is in `summary`).
+  const bool per_track = fit.value("mode", std::string()) == "per-track";
   for (const auto& [key, label] : names) {
     const auto& c = fit.at("coefficients").at(key);
-    s += std::string(s.empty() ? "" : ", ") + label + " " +
-         FormatSig(c.at("value").get<double>(), 4);
-    if (c.contains("stderr") && c.at("stderr").is_number()) {
+    s += std::string(s.empty() ? (per_track ? "per-track fits, means: " : "") : ", ") + label +
+         " " + TitleNumber(c.at("value").get<double>());
+    if (c.contains("stderr") && c.at("stderr").is_number() && c.at("stderr").get<double>() >= 0) {
       s += " ± " + FormatSig(c.at("stderr").get<double>(), 2);
     } else if (!c.value("fitted", false)) {
       s += " (fixed)";
+    } else if (per_track && fit.contains("summary") && fit.at("summary").contains(key)) {
+      const auto& sum = fit.at("summary").at(key);
+      const int n = sum.value("n", 0);
+      if (n >= 2 && sum.contains("sd") && sum.at("sd").is_number()) {
+        s += " (sd " + FormatSig(sum.at("sd").get<double>(), 2) + ", n " + std::to_string(n) + ")";
+      } else if (n == 0) {
+        s += " (not identifiable)";
+      }
     } else {
       s += " (not identifiable)";
     }
@@ -45,7 +54,15 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
   std::ostringstream d;
   d << "# one block per track (gnuplot index i): t_s x_obs_m y_obs_m x_pred_m y_pred_m "
        "x_res_mm y_res_mm [z_obs_m z_pred_m z_res_mm]\n";
-  std::vector<std::string> names;
+  std::vector<std::string> sources;
+  for (std::size_t i = 0; i < residuals.size(); ++i) {
+    sources.push_back(residuals[i].Meta("source", "track " + std::to_string(i + 1)));
+  }
+  const std::vector<std::string> names = ShortTrackNames(sources);
+  const TrackStyle style(residuals.size());
+  // With many tracks a few are named by a label at their last observed point.
+  std::string path_labels;
+  std::vector<std::string> residual_labels(3);
   bool three_d = false;
   for (std::size_t i = 0; i < residuals.size(); ++i) {
     const TrackTable& t = residuals[i];
@@ -60,11 +77,15 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
       zp = t.Values("z_pred_m");
       zr = t.Values("z_res_m");
     }
-    std::string name = std::filesystem::path(t.Meta("source", "track " + std::to_string(i + 1)))
-                           .filename()
-                           .string();
-    names.push_back(name);
+    const std::string& name = names[i];
     d << "# track " << i + 1 << ": " << name << "\n";
+    if (!ts.empty()) {
+      const std::string label = std::to_string(i + 1) + " " + name;
+      path_labels += style.Label(i, label, xo.back(), yo.back());
+      residual_labels[0] += style.Label(i, label, ts.back(), 1e3 * xr.back());
+      residual_labels[1] += style.Label(i, label, ts.back(), 1e3 * yr.back());
+      if (z) residual_labels[2] += style.Label(i, label, ts.back(), 1e3 * zr.back());
+    }
     for (std::size_t k = 0; k < ts.size(); ++k) {
       d << FormatDouble(ts[k]) << ' ' << FormatDouble(xo[k]) << ' ' << FormatDouble(yo[k]) << ' '
         << FormatDouble(xp[k]) << ' ' << FormatDouble(yp[k]) << ' ' << FormatDouble(1e3 * xr[k])
@@ -77,17 +98,19 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
     d << "\n\n";
   }
   const std::string data = d.str();
-  const std::string head = "set grid\nset key outside right top box opaque noenhanced\n";
+  const std::string head =
+      "set grid\nset key outside right top box opaque noenhanced\n" + style.Setup();
   std::string paths =
       "set title " +
-      GnuplotText("Observed (points) and fitted (lines) paths, model " + model + "\n" + coef) +
-      " noenhanced\n" + head + "set xlabel 'x (m)'\nset ylabel 'y (m)'\nplot ";
+      GnuplotText("Observed (points) and fitted (lines) paths of " + std::to_string(names.size()) +
+                  (names.size() == 1 ? " track" : " tracks") + ", model " + model + "\n" + coef) +
+      " noenhanced\n" + head + path_labels + "set xlabel 'x (m)'\nset ylabel 'y (m)'\nplot ";
   for (std::size_t i = 0; i < names.size(); ++i) {
-    const std::string idx = std::to_string(i), lc = "lc " + std::to_string(i + 1);
+    const std::string idx = std::to_string(i), lc = style.Colour(i);
     paths += std::string(i ? ", " : "") + "@DATA@ index " + idx +
-             " using 2:3 with points pt 7 ps 0.6 " + lc + " title " +
-             GnuplotQuote(names[i] + " observed") + ", @DATA@ index " + idx +
-             " using 4:5 with lines lw 2 " + lc + " title " + GnuplotQuote(names[i] + " fitted");
+             " using 2:3 with points pt 7 ps 0.6 " + lc + " " +
+             style.Title(names[i] + " observed") + ", @DATA@ index " + idx +
+             " using 4:5 with lines lw 2 " + lc + " " + style.Title(names[i] + " fitted");
   }
   fw.Write("paths", data, paths + "\n");
   const int panels = three_d ? 3 : 2;
@@ -97,11 +120,12 @@ std::vector<std::string> PlotFit(const nlohmann::json& fit,
   const char* axis[3] = {"x", "y", "z"};
   const int col[3] = {6, 7, 10};
   for (int a = 0; a < panels; ++a) {
-    res += "set ylabel '" + std::string(axis[a]) + " residual (mm)'\nplot ";
+    res += "unset label\n" + residual_labels[a] + "set ylabel '" + std::string(axis[a]) +
+           " residual (mm)'\nplot ";
     for (std::size_t i = 0; i < names.size(); ++i) {
       res += std::string(i ? ", " : "") + "@DATA@ index " + std::to_string(i) +
-             " using 1:" + std::to_string(col[a]) + " with linespoints pt 7 ps 0.4 lc " +
-             std::to_string(i + 1) + " title " + GnuplotQuote(names[i]);
+             " using 1:" + std::to_string(col[a]) + " with linespoints pt 7 ps 0.4 " +
+             style.Colour(i) + " " + style.Title(names[i]);
     }
     res += "\n";
   }

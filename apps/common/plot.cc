@@ -3,10 +3,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "core/atomic_output.h"
 #include "core/error.h"
+#include "core/format.h"
 
 namespace disc {
 
@@ -39,6 +41,60 @@ std::string GnuplotText(const std::string& s) {
       q += c;
   }
   return q + "\"";
+}
+
+std::string TitleNumber(double v) { return FormatSig(v, 4); }
+
+std::string ViridisPalette() {
+  // matplotlib's viridis at 0, 1/9, ..., 1.
+  return "set palette defined (0 '#440154', 1 '#482878', 2 '#3e4989', 3 '#31688e', "
+         "4 '#26828e', 5 '#1f9e89', 6 '#35b779', 7 '#6ece58', 8 '#b5de2b', 9 '#fde725')\n";
+}
+
+TrackStyle::TrackStyle(std::size_t n_tracks)
+    : n_(n_tracks), every_(n_tracks < kManyTracks ? 1 : (n_tracks + 7) / 8) {}
+
+std::string TrackStyle::Setup() const {
+  if (!many()) return "";
+  return ViridisPalette() + "unset key\nset cbrange [1:" + std::to_string(n_) +
+         "]\nset cblabel 'track number'\nset colorbox\n";
+}
+
+std::string TrackStyle::Colour(std::size_t i) const {
+  if (!many()) return "lc " + std::to_string(i + 1);
+  return "lc palette cb " + std::to_string(i + 1);
+}
+
+std::string TrackStyle::Title(const std::string& label) const {
+  return many() ? std::string("notitle") : "title " + GnuplotQuote(label);
+}
+
+bool TrackStyle::Labelled(std::size_t i) const {
+  return many() && (i % every_ == 0 || i + 1 == n_);
+}
+
+std::string TrackStyle::Label(std::size_t i, const std::string& text, double x, double y) const {
+  if (!Labelled(i)) return "";
+  return "set label " + GnuplotQuote(text) + " at first " + FormatDouble(x) + "," +
+         FormatDouble(y) + " offset char 0.5,0.5 noenhanced font ',9' tc palette cb " +
+         std::to_string(i + 1) + " front\n";
+}
+
+std::vector<std::string> ShortTrackNames(const std::vector<std::string>& paths) {
+  std::vector<std::string> names;
+  std::set<std::string> seen;
+  bool repeated = false;
+  for (const std::string& p : paths) {
+    names.push_back(std::filesystem::path(p).filename().string());
+    repeated = repeated || !seen.insert(names.back()).second;
+  }
+  if (!repeated) return names;
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    const std::filesystem::path p(paths[i]);
+    const std::string parent = p.parent_path().filename().string();
+    if (!parent.empty()) names[i] = parent + "/" + names[i];
+  }
+  return names;
 }
 
 FigureWriter::FigureWriter(const std::string& prefix, const PlotOptions& opt) : opt_(opt) {

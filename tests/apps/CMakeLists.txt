@@ -4,6 +4,7 @@ add_executable(apps_tests
   discsim_test.cc
   discsim_cli_test.cc
   plot_test.cc
+  figure_style_test.cc
   cli_vocabulary_test.cc
   help_examples_test.cc
 )
@@ -36,6 +37,7 @@ if(TARGET disctrack AND TARGET discfit)
   target_link_libraries(demo_tests PRIVATE disc_app_common GTest::gtest_main)
   target_compile_definitions(demo_tests PRIVATE
     DEMO_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/run_demo.sh"
+    DEMO_BATCH_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/run_demo_batch.sh"
     DEMO_BIN_DIR="$<TARGET_FILE_DIR:discsim>")
   add_dependencies(demo_tests discsim disctrack discfit demo_report)
   gtest_discover_tests(demo_tests TEST_PREFIX "demo." DISCOVERY_TIMEOUT 60
