@@ -17,7 +17,7 @@ namespace {
 
 std::string Common(const std::string& title) {
   return "set title " + GnuplotText(title) +
-         " noenhanced\nset grid\nset key outside right top box opaque\n"
+         " noenhanced\nset grid\nset key outside right top box opaque noenhanced\n"
          "set datafile missing 'NaN'\n";
 }
 

@@ -105,7 +105,9 @@ TEST(FigureStyle, FewTracksHaveALegend) {
   EXPECT_NE(gp.find("title 'track_2.csv fitted'"), std::string::npos);
   EXPECT_EQ(gp.find("unset key"), std::string::npos);
   EXPECT_EQ(Count(gp, "set label"), 0);
-  if (GnuplotAvailable()) EXPECT_TRUE(PictureExists(dir / "f_paths.png"));
+  if (GnuplotAvailable()) {
+    EXPECT_TRUE(PictureExists(dir / "f_paths.png"));
+  }
 }
 
 TEST(FigureStyle, ManyTracksAreColouredByNumberAndAFewLabelled) {
@@ -168,7 +170,9 @@ TEST(FigureStyle, FlightTitlesAreRoundedAndThe3DViewHasEqualScales) {
   EXPECT_NE(gp.find("beta0 33.33 deg"), std::string::npos);
   const std::string gp3 = testing::Slurp(dir / "f_3d.gp");
   EXPECT_NE(gp3.find("set view equal xyz"), std::string::npos) << gp3;
-  if (GnuplotAvailable()) EXPECT_TRUE(PictureExists(dir / "f_3d.png"));
+  if (GnuplotAvailable()) {
+    EXPECT_TRUE(PictureExists(dir / "f_3d.png"));
+  }
 }
 
 TEST(FigureStyle, SweepMapsUseViridisAndLabelledContours) {
@@ -302,7 +306,9 @@ TEST(FigureStyle, ReplayPlotShowsTheObservedPointsOrSaysWhyNot) {
   EXPECT_EQ(gp.find("index 1"), std::string::npos);
   EXPECT_NE(gp.find("observed points not drawn: track file seed.csv not found"), std::string::npos)
       << gp;
-  if (GnuplotAvailable()) EXPECT_TRUE(PictureExists(dir / "gone_side.png"));
+  if (GnuplotAvailable()) {
+    EXPECT_TRUE(PictureExists(dir / "gone_side.png"));
+  }
 }
 #endif
 
