@@ -10,7 +10,6 @@
 
 #include "apps/common/coefficients_json.h"
 #include "apps/common/plot.h"
-#include "apps/common/track_csv.h"
 #include "test_util.h"
 
 namespace disc {
@@ -23,6 +22,15 @@ bool IsPng(const std::filesystem::path& p, unsigned want_w, unsigned want_h) {
   const unsigned w = (b[16] << 24) | (b[17] << 16) | (b[18] << 8) | b[19];
   const unsigned h = (b[20] << 24) | (b[21] << 16) | (b[22] << 8) | b[23];
   return w == want_w && h == want_h;
+}
+
+// Rows of a CSV table with text columns: lines that are neither metadata nor the header.
+int DataRows(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  int rows = -1;  // the header
+  while (std::getline(in, line)) rows += !line.empty() && line[0] != '#';
+  return rows;
 }
 
 TEST(Demo, PipelineRecoversTheCoefficientsAndDrawsEveryFigure) {
@@ -94,8 +102,10 @@ TEST(Demo, BatchTrueLandingRangesLieInsideTheReportedIntervals) {
   ASSERT_EQ(fit.at("mode"), "per-track");
   ASSERT_EQ(fit.at("tracks").size(), 5u);
   // disctrack's batch: one folder per video and one summary row per seed.
-  const TrackTable summary = ReadTrackCsv((out / "tracks" / "summary.csv").string());
-  EXPECT_EQ(summary.rows.size(), 5u);
+  EXPECT_EQ(DataRows(out / "tracks" / "summary.csv"), 5);
+  for (int k = 1; k <= 5; ++k) {
+    EXPECT_TRUE(std::filesystem::is_directory(out / "tracks" / ("seed" + std::to_string(k))));
+  }
   std::ifstream firsts(out / "truth" / "first_points.txt");
   int n = 0, range_inside = 0, coef_inside = 0, coef_intervals = 0;
   std::string line;
@@ -138,7 +148,7 @@ TEST(Demo, BatchTrueLandingRangesLieInsideTheReportedIntervals) {
   // Ten 95 % intervals: at least 8 hold the truth with probability 0.988.
   EXPECT_GE(coef_inside, 8) << coef_inside << " of " << coef_intervals;
   // The dispersal table, the summary and the map.
-  EXPECT_EQ(ReadTrackCsv((out / "seeds.csv").string()).rows.size(), 5u);
+  EXPECT_EQ(DataRows(out / "seeds.csv"), 5);
   EXPECT_EQ(fit.at("summary").at("range_m").at("n"), 5);
   EXPECT_NE(r.out.find("true range inside the 95 % interval: 5 of 5 seeds"), std::string::npos);
   if (GnuplotAvailable()) {
