@@ -514,7 +514,7 @@ int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err) {
       // The launch of a fitted track: its spin axis is a vector (phi0 is not a launch option).
       title << ", replay of track " << rp.index << " (" << rp.file << ")\nC_D "
             << n(spec.model.coef.c_d) << ", C_M " << n(spec.model.coef.c_m) << ", e "
-            << n(spec.model.coef.e) << ", beta0 " << n(l.beta_rad / kDegToRad) << " deg, spin "
+            << n(spec.model.coef.e) << "\nbeta0 " << n(l.beta_rad / kDegToRad) << " deg, spin "
             << n(spec.model.disc.spin_hz) << " Hz, V0 " << n(l.speed_m_s) << " m/s, h "
             << n(l.height_m) << " m above the ground";
     } else {
