@@ -75,6 +75,10 @@ std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg,
                                         : raw_step <= 2 * decade ? 2
                                         : raw_step <= 5 * decade ? 5
                                                                  : 10);
+  // The top and 3-D views share the lateral range, so that rounding noise of a planar flight
+  // (1e-12 m) is not blown up to fill the top view.
+  const std::string lateral_range =
+      "set yrange [" + FormatDouble(z_mid - z_half) + ":" + FormatDouble(z_mid + z_half) + "]\n";
   const std::string data = d.str();
   const std::string title = overlay.note.empty() ? title_in : title_in + "\n" + overlay.note;
   const std::string land = r.landed ? "landed after " + TitleNumber(r.flight_time_s) +
@@ -95,7 +99,7 @@ std::vector<std::string> PlotFlight(const FlightResult& r, double mass_kg,
                "\n");
   fw.Write("top", data,
            Common("Top view\n" + title + "\n" + land) +
-               "set xlabel 'downrange x (m)'\nset ylabel 'lateral z (m)'\n"
+               "set xlabel 'downrange x (m)'\nset ylabel 'lateral z (m)'\n" + lateral_range +
                "plot @DATA@ index 0 using 2:4 with lines lw 2 lc rgb '#d62728' title "
                "'trajectory'" +
                (observed ? ", @DATA@ index 1 using 2:4 with points pt 7 ps 0.6 lc rgb '#ff7f0e' "
