@@ -951,6 +951,8 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   }
   const int it = table.Column(cm.t), ix = table.Column(cm.x), iy = table.Column(cm.y);
   const int iz = has_z ? table.Column(cm.z) : -1;
+  // Per-point uncertainty (disctrack's sigma_m, in the positions' length unit): weights.
+  const int is = table.Column("sigma_m");
   Track t;
   t.name = path;
   t.has_z = has_z;
@@ -966,6 +968,15 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     }
     t.t_s.push_back(time);
     t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
+    if (is >= 0) {
+      if (!(row[is] > 0)) {
+        throw InputError(path, line,
+                         "column sigma_m: " + FormatSig(row[is]) +
+                             ": must be > 0 (a standard "
+                             "deviation; drop the column to fit unweighted)");
+      }
+      t.sigma_m.push_back(row[is] * lscale);
+    }
   }
   if (morphology_notes) {
     const std::pair<const char*, double> used[] = {{"mass_kg", used_disc.mass_kg},
@@ -1235,6 +1246,17 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
     }
   }
 
+  {
+    std::size_t weighted = 0;
+    for (const Track& t : tracks) weighted += !t.sigma_m.empty();
+    if (weighted > 0) {
+      r.notes.push_back("points weighted by 1/sigma_m (the tracks' sigma_m column) in " +
+                        std::to_string(weighted) + " of " + std::to_string(nt) +
+                        " track(s); residuals scaled by the RMS sigma_m" +
+                        std::string(o.per_track ? " of each track" : " of all tracks") +
+                        ", so equal sigmas give the unweighted fit");
+    }
+  }
   json summary, groups;
   Summaries(o, rows, &summary, &groups);
   if (o.per_track) {

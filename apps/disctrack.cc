@@ -507,12 +507,13 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
     TrackTable tt;
     if (calibrated) {
-      tt.columns = {"frame",         "t_s",           "x_m",       "y_m",
-                    "x_px",          "y_px",          "area_px",   "intensity",
-                    "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
+      tt.columns = {"frame",     "t_s",     "x_m",       "y_m",           "x_px",
+                    "y_px",      "area_px", "intensity", "semi_major_px", "semi_minor_px",
+                    "angle_deg", "quality", "sigma_px",  "sigma_m"};
     } else {
-      tt.columns = {"frame",     "t_s",           "x_px",          "y_px",      "area_px",
-                    "intensity", "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
+      tt.columns = {"frame",     "t_s",       "x_px",          "y_px",
+                    "area_px",   "intensity", "semi_major_px", "semi_minor_px",
+                    "angle_deg", "quality",   "sigma_px"};
     }
     for (std::size_t i = 0; i < t.points.size(); ++i) {
       const PixelTrackPoint& p = t.points[i];
@@ -522,9 +523,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
         row.push_back(t.y_m[i]);
       }
       for (double v : {p.det.x_px, p.det.y_px, p.det.area_px, p.det.intensity, p.det.semi_major_px,
-                       p.det.semi_minor_px, p.det.angle_deg, static_cast<double>(p.det.quality)}) {
+                       p.det.semi_minor_px, p.det.angle_deg, static_cast<double>(p.det.quality),
+                       p.det.sigma_px}) {
         row.push_back(v);
       }
+      if (calibrated) row.push_back(p.det.sigma_px * cal.scale_m_per_px);
       tt.rows.push_back(std::move(row));
     }
     const BallisticEstimate& k = t.ballistic;
@@ -574,7 +577,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
          {"gate_px", FormatDouble(o.gate_px)},
          {"max_gap", std::to_string(o.max_gap)},
          {"min_length", std::to_string(o.min_length)},
-         {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}});
+         {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"},
+         {"sigma_px",
+          "standard deviation of x_px and of y_px from the noise, the blob's contrast and size "
+          "(propagated through the centroid, first order)" +
+              std::string(calibrated ? "; sigma_m = sigma_px x scale_m_per_px" : "")}});
     // What disctrack was told about the seed, for discfit (it reads these keys).
     if (want_c) {
       tt.SetMeta(keys::kMass, FormatDouble(o.mass_kg));

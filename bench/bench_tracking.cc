@@ -2,6 +2,7 @@
 // (uncompressed, as high-speed cameras store it) and as FFV1: decoding alone, and decoding plus
 // detection plus linking (RunDisctrack's tracking pass; the background scan is reported apart).
 // Run pinned to one core for the issue's figures:  taskset -c 0 bench_tracking [frames] [dir]
+// The centroid section (issue 14) runs last; `bench_tracking --centroids` runs it alone.
 //
 // Measured 2026-12-13 on the shared 2-core build machine (load 3-4 from other builds, so +-40 %),
 // 1000 frames, one core:
@@ -15,6 +16,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
@@ -24,6 +26,8 @@
 #include "apps/disctrack.h"
 #include "apps/render.h"
 #include "tracking/frame_source.h"
+#include "tracking/synthetic_camera.h"
+#include "tracking/track_video.h"
 
 namespace {
 
@@ -54,10 +58,120 @@ double DecodeOnly(const std::string& path, long* frames) {
   return Seconds(t0);
 }
 
+// ---------------------------------------------------------------- centroids at the noise limit
+// Issue 14 part 2: centroid error against the camera's truth and against the Cramér-Rao bound of
+// each frame (tracking/synthetic_camera.h), and the estimated sigma_px against the measured
+// scatter, on 120 frames of 320 x 160 px per scene, TrackVideo over the frames in memory.
+
+class FramesInMemory : public disc::FrameSource {
+ public:
+  explicit FramesInMemory(std::vector<cv::Mat> frames) : frames_(std::move(frames)) {
+    info_.path = "memory";
+    info_.size = frames_.at(0).size();
+    info_.depth = frames_[0].depth();
+    info_.channels = frames_[0].channels();
+  }
+  bool Read(cv::Mat* frame) override {
+    if (next_ >= frames_.size()) return false;
+    *frame = frames_[next_++];
+    return true;
+  }
+  bool Skip() override { return next_ < frames_.size() && ++next_ > 0; }
+  void Rewind() override { next_ = 0; }
+
+ private:
+  std::vector<cv::Mat> frames_;
+  std::size_t next_ = 0;
+};
+
+void CentroidScene(const std::string& name, disc::SyntheticCameraOptions cam,
+                   const disc::SyntheticSeed& seed) {
+  const double scale = 2e-4, fps = 2000;
+  cam.width = 320, cam.height = 160;
+  cam.scale_m_per_px = scale;
+  cam.origin_px = {20, 130};
+  cam.fps = fps;
+  disc::SyntheticCamera camera(cam, {seed});
+  std::vector<cv::Mat> frames;
+  std::vector<disc::SeedTruth> truth;
+  const long n_frames = 120;
+  for (long f = 0; f < n_frames; ++f) frames.push_back(camera.Render(f, &truth));
+  std::map<long, disc::SeedTruth> at;
+  for (const disc::SeedTruth& t : truth) at[t.frame] = t;
+  FramesInMemory src(frames);
+  disc::TrackingOptions o;
+  o.fps = fps;
+  o.scale_m_per_px = scale;
+  o.origin_px = {20, 130};
+  const disc::TrackingResult r = disc::TrackVideo(src, o);
+  double e2 = 0, c2 = 0, s2 = 0;
+  long n = 0, nc = 0;
+  for (const disc::VideoTrack& t : r.tracks) {
+    for (const disc::PixelTrackPoint& p : t.points) {
+      if (p.det.quality != 0) continue;
+      const disc::SeedTruth& tr = at.at(p.frame);
+      e2 += std::pow(p.det.x_px - tr.centroid_x_px, 2) + std::pow(p.det.y_px - tr.centroid_y_px, 2);
+      s2 += p.det.sigma_px * p.det.sigma_px;
+      ++n;
+      if (p.frame % 3 == 0) {
+        const disc::PositionBound b = disc::PositionCramerRao(cam, seed, p.frame);
+        if (b.valid) c2 += b.x_px * b.x_px + b.y_px * b.y_px, ++nc;
+      }
+    }
+  }
+  if (n == 0 || nc == 0) {
+    std::cout << "  " << name << ": no clean detection (" << r.tracks.size() << " tracks)\n";
+    return;
+  }
+  const double rms = std::sqrt(e2 / n), crb = std::sqrt(c2 / nc);
+  const double contrast = std::fabs(cam.disc_level - cam.background) / cam.noise_sigma;
+  std::cout << "  " << name << " (contrast/noise " << contrast << "): " << n
+            << " points, centroid RMS " << rms << " px (2-D), Cramer-Rao bound " << crb
+            << " px, RMS/bound " << rms / crb << "; sigma_px " << std::sqrt(s2 / n)
+            << " vs measured per-axis " << rms / std::sqrt(2.0) << "\n";
+}
+
+void CentroidSection() {
+  std::cout << "centroids (issue 14): 2-D RMS error vs truth and vs the Cramer-Rao bound; seed "
+               "at 1 m/s, exposure 0.1 ms (0.5 px blur), 8 bit\n";
+  disc::SyntheticSeed seed;
+  for (int i = 0; i <= 140; ++i) {
+    const double t = -0.002 + i * 0.0005;
+    seed.t_s.push_back(t);
+    seed.x_m.push_back(0.004 + 0.5 * t);
+    seed.y_m.push_back(0.004 + 0.2 * t - 4.9 * t * t);
+    seed.vx_m_s.push_back(0.5);
+    seed.vy_m_s.push_back(0.2 - 9.8 * t);
+  }
+  disc::SyntheticCameraOptions defaults;  // discsim render's defaults: bright, 0.01 noise
+  defaults.exposure_s = 1e-4;
+  defaults.gradient_x = 2e-4, defaults.gradient_y = -1e-4;
+  CentroidScene("bright, gradient, render defaults, r 6.25 px", defaults, seed);
+  disc::SyntheticCameraOptions dark = defaults;
+  dark.background = 0.7, dark.disc_level = 0.12, dark.gradient_x = 8e-4;
+  dark.noise_sigma = 0.015;
+  CentroidScene("dark on backlit gradient", dark, seed);
+  disc::SyntheticCameraOptions dim = defaults;
+  dim.background = 0.1, dim.disc_level = 0.35, dim.texture = 0.03;
+  CentroidScene("dim bright seed, textured", dim, seed);
+  disc::SyntheticCameraOptions dimmer = dim;
+  dimmer.disc_level = 0.22;
+  CentroidScene("dimmer still, textured", dimmer, seed);
+  disc::SyntheticSeed small = seed;
+  small.radius_m = 6e-4;  // 3 px
+  disc::SyntheticCameraOptions tex = dark;
+  tex.background = 0.6, tex.disc_level = 0.15, tex.texture = 0.08;
+  CentroidScene("dark 3 px seed, textured", tex, small);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   cv::setNumThreads(1);
+  if (argc > 1 && std::string(argv[1]) == "--centroids") {  // that section only
+    CentroidSection();
+    return 0;
+  }
   const long frames = argc > 1 ? std::stol(argv[1]) : 1000;
   const fs::path dir = argc > 2 ? fs::path(argv[2]) : fs::temp_directory_path() / "bench_tracking";
   fs::create_directories(dir);
@@ -138,5 +252,6 @@ int main(int argc, char** argv) {
                 << " tracks\n";
     }
   }
+  CentroidSection();
   return 0;
 }

@@ -96,6 +96,16 @@ void Track::Validate(std::size_t min_points) const {
                             ": time must be strictly increasing");
     }
   }
+  if (!sigma_m.empty() && sigma_m.size() != t_s.size()) {
+    throw InvalidArgument(who + ": " + std::to_string(sigma_m.size()) + " sigma_m values but " +
+                          std::to_string(t_s.size()) + " times");
+  }
+  for (std::size_t i = 0; i < sigma_m.size(); ++i) {
+    if (!(std::isfinite(sigma_m[i]) && sigma_m[i] > 0)) {
+      throw InvalidArgument(who + ": sigma_m[" + std::to_string(i) +
+                            "] = " + FormatSig(sigma_m[i]) + ": must be a finite number > 0");
+    }
+  }
   if (!(spin_hz >= 0) || !std::isfinite(spin_hz)) {
     throw InvalidArgument(who + ": spin_hz = " + FormatSig(spin_hz) +
                           ": must be >= 0 (0 = default)");
@@ -169,9 +179,22 @@ void Shoot(Formulation form, const ModelConstants<T>& k, const Vec3T<T>& r0, con
   if (next < n) throw IntegrationError("integration stopped before the last observation");
 }
 
+// RMS of every given Track::sigma_m over all tracks (points of tracks without sigma_m keep
+// weight 1, i.e. count as this sigma); 1 when no track has sigma_m.
+double SigmaReference(const std::vector<Track>& tracks) {
+  double s2 = 0;
+  std::size_t n = 0;
+  for (const Track& t : tracks) {
+    for (double s : t.sigma_m) s2 += s * s;
+    n += t.sigma_m.size();
+  }
+  return n > 0 ? std::sqrt(s2 / static_cast<double>(n)) : 1.0;
+}
+
 struct ShootingResidual {
   const Track* track;
   const std::vector<double>* sqrt_w;  // per-point weights of the robust loss (IRLS), or null
+  double sigma_ref;                   // Track::sigma_m is divided by it (see fit.h)
   int dims;
   Formulation form;
   double mass, radius, thickness, rho, g;
@@ -189,7 +212,8 @@ struct ShootingResidual {
     try {
       Shoot<T>(form, k, r0, v0, orient[0], orient[1], track->t_s, rk,
                [&](std::size_t i, const Vec3T<T>& p) {
-                 const double w = sqrt_w ? (*sqrt_w)[i] : 1.0;
+                 const double w = (sqrt_w ? (*sqrt_w)[i] : 1.0) *
+                                  (track->sigma_m.empty() ? 1.0 : sigma_ref / track->sigma_m[i]);
                  for (int d = 0; d < dims; ++d) {
                    residuals[dims * i + d] = T(w) * (p[d] - T(track->r_m[i][d]));
                  }
@@ -367,6 +391,7 @@ class FitProblem {
     const int dims = t.has_z ? 3 : 2;
     auto* f = new ShootingResidual{&t,
                                    sqrt_w_ ? &(*sqrt_w_)[i] : nullptr,
+                                   SigmaReference(tracks_),
                                    dims,
                                    o_.formulation,
                                    o_.disc.mass_kg,

@@ -50,8 +50,14 @@ struct Track {
   bool has_z = false;
   double spin_hz = 0;       // > 0: this track's spin; 0: FitOptions.disc.spin_hz
   std::string spin_source;  // where spin_hz came from ("metadata", "option", ...), for output
+  // Per-point position standard deviation (m, each coordinate), e.g. disctrack's sigma_m column;
+  // empty: unweighted. Residuals are divided by sigma_m / sigma_ref, sigma_ref the RMS of every
+  // given sigma_m over all tracks (points of tracks without sigma_m count as sigma_ref), so equal
+  // sigmas give exactly the unweighted fit and residuals keep their metre scale.
+  std::vector<double> sigma_m;
   // Throws InvalidArgument naming the track, the field and the rule (sizes, finiteness,
-  // increasing time, at least `min_points` samples).
+  // increasing time, at least `min_points` samples, sigma_m empty or one finite value > 0 per
+  // sample).
   void Validate(std::size_t min_points) const;
 };
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/robust.h"
 #include "core/units.h"
 #include "tracking/background.h"
 
@@ -14,6 +15,138 @@ namespace {
 
 cv::Rect Grow(const cv::Rect& r, int by) {
   return {r.x - by, r.y - by, r.width + 2 * by, r.height + 2 * by};
+}
+
+// The blob whose centre is refined, and what the refinement needs around it.
+struct Aperture {
+  double a = 0, b = 0;          // semi-axes (px), a along the angle
+  double cos_t = 1, sin_t = 0;  // of the major axis, image coordinates
+  double ring = 3;              // width of the background ring outside the aperture (px)
+  double noise_var = 0;         // variance of one pixel of the background-subtracted frame
+};
+
+// Coverage-weighted centre of a blob (see Detector::DetectIn). `d` is the signed, polarity-
+// corrected residual frame - median background over `patch` (absolute pixel rectangle);
+// `g` the same pixels' frame value and `G` their median background, both in that signed space;
+// `other` marks pixels of other blobs (skipped). On success replaces *x, *y (absolute px) and
+// sets *sx2, *sy2 (variances, px^2).
+bool RefineCentre(const cv::Mat& d, const cv::Mat& G, const cv::Mat& other, const cv::Rect& patch,
+                  const Aperture& ap, double* x, double* y, double* sx2, double* sy2) {
+  const double ao = ap.a + ap.ring, bo = ap.b + ap.ring;
+  const double sigma_n = std::sqrt(ap.noise_var);
+  double cx = *x, cy = *y;
+  bool ok = false;
+  std::vector<double> core_g;
+  for (int iter = 0; iter < 4; ++iter) {
+    // Normalised elliptical radius^2 of a pixel about the current centre: <= 1 inside.
+    auto q2 = [&](int i, int j, double sa, double sb) {
+      const double dx = patch.x + i - cx, dy = patch.y + j - cy;
+      const double u = dx * ap.cos_t + dy * ap.sin_t, v = -dx * ap.sin_t + dy * ap.cos_t;
+      return (u * u) / (sa * sa) + (v * v) / (sb * sb);
+    };
+    // Plane b0 + b1 dx + b2 dy over the ring, least squares; the second pass clips outliers
+    // (other seeds, the blob's blur tail) at 3.5 noise sigmas of the first pass's plane.
+    cv::Matx31d beta(0, 0, 0);
+    double ring_xx = 0, ring_yy = 0;  // second moments of the ring pixels about the centre
+    for (int pass = 0; pass < 2; ++pass) {
+      cv::Matx33d A = cv::Matx33d::zeros();
+      cv::Matx31d r(0, 0, 0);
+      int n = 0;
+      ring_xx = ring_yy = 0;
+      for (int j = 0; j < patch.height; ++j) {
+        const float* dp = d.ptr<float>(j);
+        const unsigned char* op = other.ptr<unsigned char>(j);
+        for (int i = 0; i < patch.width; ++i) {
+          if (op[i]) continue;
+          if (q2(i, j, ap.a, ap.b) <= 1.0 || q2(i, j, ao, bo) > 1.0) continue;
+          const double dx = patch.x + i - cx, dy = patch.y + j - cy;
+          if (pass == 1 &&
+              std::fabs(dp[i] - (beta(0) + beta(1) * dx + beta(2) * dy)) > 3.5 * sigma_n)
+            continue;
+          const cv::Matx31d f(1, dx, dy);
+          A += f * f.t();
+          r += f * static_cast<double>(dp[i]);
+          ring_xx += dx * dx;
+          ring_yy += dy * dy;
+          ++n;
+        }
+      }
+      if (n < 12 || !cv::solve(A, r, beta, cv::DECOMP_CHOLESKY)) {
+        beta = cv::Matx31d(0, 0, 0);
+        ring_xx = ring_yy = 0;
+        break;
+      }
+    }
+    // Seed level in the signed space: the median frame value of the aperture's core pixels
+    // (signal >= 80 % of its maximum).
+    double smax = 0;
+    for (int j = 0; j < patch.height; ++j) {
+      const float* dp = d.ptr<float>(j);
+      for (int i = 0; i < patch.width; ++i) {
+        if (other.at<unsigned char>(j, i) || q2(i, j, ap.a, ap.b) > 1.0) continue;
+        const double dx = patch.x + i - cx, dy = patch.y + j - cy;
+        smax = std::max(smax, dp[i] - (beta(0) + beta(1) * dx + beta(2) * dy));
+      }
+    }
+    if (!(smax > 0)) return ok;
+    core_g.clear();
+    std::vector<double> core_bg;
+    for (int j = 0; j < patch.height; ++j) {
+      const float* dp = d.ptr<float>(j);
+      const float* Gp = G.ptr<float>(j);
+      for (int i = 0; i < patch.width; ++i) {
+        if (other.at<unsigned char>(j, i) || q2(i, j, ap.a, ap.b) > 1.0) continue;
+        const double dx = patch.x + i - cx, dy = patch.y + j - cy;
+        const double plane = beta(0) + beta(1) * dx + beta(2) * dy;
+        if (dp[i] - plane < 0.8 * smax) continue;
+        core_g.push_back(Gp[i] + dp[i]);
+        core_bg.push_back(Gp[i] + plane);
+      }
+    }
+    const double level = Median(core_g);
+    const double k0 = level - Median(core_bg);
+    // Weighted sums: w = s / K (coverage), K = level - local background, floored at half the
+    // core's contrast so that a pixel of nearly seed-coloured background is not amplified.
+    // Besides the weights, sums for the variance: S_n[k] = sum of dx^k / K^n (and dy).
+    double W = 0, Wx = 0, Wy = 0;
+    double s2[3] = {0, 0, 0}, t2[3] = {0, 0, 0}, s1[3] = {0, 0, 0}, t1[3] = {0, 0, 0};
+    for (int j = 0; j < patch.height; ++j) {
+      const float* dp = d.ptr<float>(j);
+      const float* Gp = G.ptr<float>(j);
+      for (int i = 0; i < patch.width; ++i) {
+        if (other.at<unsigned char>(j, i) || q2(i, j, ap.a, ap.b) > 1.0) continue;
+        const double dx = patch.x + i - cx, dy = patch.y + j - cy;
+        const double plane = beta(0) + beta(1) * dx + beta(2) * dy;
+        const double k = k0 > 0 ? std::max(0.5 * k0, level - (Gp[i] + plane)) : 1.0;
+        const double w = (dp[i] - plane) / k;
+        W += w;
+        Wx += w * dx;
+        Wy += w * dy;
+        const double ik = 1.0 / k, ik2 = ik * ik;
+        s2[0] += ik2, s2[1] += dx * ik2, s2[2] += dx * dx * ik2;
+        t2[0] += ik2, t2[1] += dy * ik2, t2[2] += dy * dy * ik2;
+        s1[0] += ik, s1[1] += dx * ik, s1[2] += dx * dx * ik;
+        t1[0] += ik, t1[1] += dy * ik, t1[2] += dy * dy * ik;
+      }
+    }
+    if (!(W > 0)) return ok;
+    const double mx = Wx / W, my = Wy / W;
+    const double step = std::hypot(mx, my);
+    if (!(step < ap.a)) return ok;  // ran off: keep the previous estimate
+    // Variance at the new centre (first order): the pixel noise through the weights,
+    // noise x sum (x - c)^2 / K^2 / W^2, plus the plane's slope error (variance noise / ring
+    // moment), which shifts the centre by slope x sum (x - c)^2 / K / W.
+    auto about = [](const double* m, double c) { return m[2] - 2 * c * m[1] + c * c * m[0]; };
+    const double vx = about(s2, mx), vy = about(t2, my);
+    const double ax = about(s1, mx), ay = about(t1, my);
+    *sx2 = ap.noise_var * (vx + (ring_xx > 0 ? ax * ax / ring_xx : 0)) / (W * W);
+    *sy2 = ap.noise_var * (vy + (ring_yy > 0 ? ay * ay / ring_yy : 0)) / (W * W);
+    cx += mx, cy += my;
+    ok = true;
+    if (step < 1e-3) break;
+  }
+  *x = cx, *y = cy;
+  return ok;
 }
 
 }  // namespace
@@ -223,6 +356,49 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
     if (ang >= 180.0) ang -= 180.0;
     det.angle_deg = ang;
     if (!(l1 > 0) || !(l2 > 0) || area < 3) det.quality |= kQualityDegenerate;
+    // The moment centroid above starts the threshold-free refinement.
+    {
+      Aperture ap;
+      // 1 px beyond the moment ellipse reaches the anti-aliased rim; a wider aperture adds only
+      // noise (measured: +0.5 px raises the RMS error by 20-30 %, +1.5 px by 50-80 %, issue 14).
+      const double grow = 1.0;
+      ap.a = std::max(det.semi_major_px, 1.0) + grow;
+      ap.b = std::max(det.semi_minor_px, 1.0) + grow;
+      ap.cos_t = std::cos(ang * kDegToRad);
+      ap.sin_t = std::sin(ang * kDegToRad);
+      const double sn2 = std::max(options_.noise_sigma * options_.noise_sigma, 1.0 / 12.0);
+      ap.noise_var =
+          sn2 *
+          (1.0 + (options_.background_frames > 0 ? kPi / (2.0 * options_.background_frames) : 0.0));
+      const int ext = static_cast<int>(std::ceil(ap.a + ap.ring)) + 2;
+      const int px = static_cast<int>(std::lround(det.x_px)),
+                py = static_cast<int>(std::lround(det.y_px));
+      const cv::Rect patch = cv::Rect(px - ext, py - ext, 2 * ext + 1, 2 * ext + 1) & region_;
+      cv::Mat g, G = background_(patch).clone(), other(patch.size(), CV_8U, cv::Scalar(0));
+      ToGray32F(frame, patch, &g);
+      if (options_.polarity == Polarity::kDark) {
+        g = -g;
+        G = -G;
+      }
+      const cv::Mat dp = g - G;
+      const cv::Rect shared = patch & window;
+      for (int y = shared.y; y < shared.y + shared.height; ++y) {
+        const int* lb = labels.ptr<int>(y - window.y);
+        for (int x = shared.x; x < shared.x + shared.width; ++x) {
+          const int l = lb[x - window.x];
+          if (l != 0 && l != c) other.at<unsigned char>(y - patch.y, x - patch.x) = 1;
+        }
+      }
+      double x = det.x_px, y = det.y_px, sx2 = 0, sy2 = 0;
+      if (patch.area() > 0 && RefineCentre(dp, G, other, patch, ap, &x, &y, &sx2, &sy2)) {
+        det.x_px = x;
+        det.y_px = y;
+        det.sigma_px = std::sqrt(0.5 * (sx2 + sy2));
+      } else {
+        // The moment centroid's own noise: noise x sum (x - c)^2 / S0^2 over its region.
+        det.sigma_px = std::sqrt(ap.noise_var * 0.5 * (mxx + myy) * area) / s0;
+      }
+    }
     const cv::Rect abs_box(window.x + box.x, window.y + box.y, box.width, box.height);
     const cv::Rect abs_grown = Grow(abs_box, m);
     if (abs_grown.x < region_.x || abs_grown.y < region_.y ||

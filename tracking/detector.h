@@ -15,12 +15,17 @@ struct DetectorOptions {
   double threshold = 0;  // grey levels above (bright) / below (dark) the background; > 0
   int min_area_px = 3;   // components smaller or larger are ignored
   int max_area_px = 100000;
-  int margin_px = 2;       // the centroid sums over the component grown by this many pixels,
+  int margin_px = 2;       // the blob's moments sum over the component grown by this many pixels,
                            // so the faint anti-aliased rim is not cut off by the threshold
   int acquire_stride = 2;  // grid step of the full-frame acquisition search (seeds must span
                            // at least this many pixels)
   bool grey_bgr = false;   // BGR frames of a grey video: acquisition reads one channel
-  void Validate() const;   // throws TrackingOptionError
+  // Noise of one frame (grey levels) and the number of frames in the median background: the
+  // centroid's standard deviation (Detection::sigma_px) is propagated from them. 0 noise: only
+  // the rounding to integer grey levels is counted.
+  double noise_sigma = 0;
+  int background_frames = 0;  // 0: the background's own noise is not counted
+  void Validate() const;      // throws TrackingOptionError
 };
 
 // Quality flags of a detection (bit mask; 0 is a clean detection).
@@ -31,9 +36,12 @@ enum DetectionQuality : int {
 };
 
 struct Detection {
-  double x_px = 0, y_px = 0;  // intensity-weighted centroid, OpenCV image coordinates
-  double area_px = 0;         // pixels above threshold
-  double intensity = 0;       // summed background-subtracted signal (grey levels)
+  // Centroid, OpenCV image coordinates: the coverage-weighted centre of the blob in an elliptical
+  // aperture centred on it, over a plane fitted to the local background (see DetectIn).
+  double x_px = 0, y_px = 0;
+  double sigma_px = 0;   // standard deviation of x_px and of y_px (RMS of the two) from the noise
+  double area_px = 0;    // pixels above threshold
+  double intensity = 0;  // summed background-subtracted signal (grey levels)
   double semi_major_px = 0, semi_minor_px = 0;  // of the uniform ellipse with these moments
   double angle_deg = 0;  // major axis, from image +x towards image +y (down), in [0, 180)
   int quality = 0;
@@ -47,6 +55,15 @@ class Detector {
 
   // Detections whose pixels lie in `window` (clipped to the region). Blobs touching the window
   // edge are flagged `touches_window`; the caller may retry with a larger window.
+  //
+  // Centroid: components of the thresholded frame find the blobs; the position is then measured
+  // free of the threshold. An elliptical aperture (the blob's moment ellipse grown by 1 px) is
+  // centred on the current estimate; a plane fitted to the ring around it (3 px wide,
+  // outliers clipped) is the local background left over by the median background; each pixel's
+  // weight is its coverage by the seed, signal / (seed level - background), so that an opaque
+  // seed over an uneven background is not pulled towards its brighter-contrast side. Up to
+  // four passes, re-centred each time. sigma_px propagates the pixel noise (frame and median
+  // background) and the plane's slope error through that estimator (first order).
   std::vector<Detection> DetectIn(const cv::Mat& frame, const cv::Rect& window) const;
 
   // Full-frame acquisition on a grid of step `acquire_stride`: windows around clusters of

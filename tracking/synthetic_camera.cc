@@ -229,6 +229,23 @@ long SyntheticCamera::FramesToEnd() const {
 }
 
 cv::Mat SyntheticCamera::Render(long f, std::vector<SeedTruth>* truth) {
+  cv::Mat img = Draw(f, truth);
+  if (options_.noise_sigma > 0) {
+    rng_.fill(noise_, cv::RNG::NORMAL, 0.0, options_.noise_sigma);
+    img += noise_;
+  }
+  cv::Mat out;
+  img.convertTo(out, options_.bit_depth == 16 ? CV_16U : CV_8U, full_scale());  // rounds, saturates
+  return out;
+}
+
+cv::Mat SyntheticCamera::RenderExpected(long frame) const {
+  cv::Mat img = Draw(frame, nullptr);
+  img *= full_scale();
+  return img;
+}
+
+cv::Mat SyntheticCamera::Draw(long f, std::vector<SeedTruth>* truth) const {
   const SyntheticCameraOptions& o = options_;
   const double s = o.scale_m_per_px, ox = o.origin_px.x, oy = o.origin_px.y;
   const cv::Rect frame_rect(0, 0, o.width, o.height);
@@ -289,13 +306,35 @@ cv::Mat SyntheticCamera::Render(long f, std::vector<SeedTruth>* truth) {
     const cv::Mat blended = part.mul(1.0 - cov) + o.disc_level * cov;
     blended.copyTo(img(box));
   }
-  if (o.noise_sigma > 0) {
-    rng_.fill(noise_, cv::RNG::NORMAL, 0.0, o.noise_sigma);
-    img += noise_;
-  }
-  cv::Mat out;
-  img.convertTo(out, o.bit_depth == 16 ? CV_16U : CV_8U, full_scale());  // rounds and saturates
-  return out;
+  return img;
+}
+
+PositionBound PositionCramerRao(const SyntheticCameraOptions& options, const SyntheticSeed& seed,
+                                long frame) {
+  // Central differences of the noise-free image over a shift of the whole trajectory by
+  // +-h px along image x and y (image y down = lab -y).
+  const double h = 0.05, s = options.scale_m_per_px;
+  auto shifted = [&](double dx_px, double dy_px) {
+    SyntheticSeed sd = seed;
+    for (double& x : sd.x_m) x += dx_px * s;
+    for (double& y : sd.y_m) y -= dy_px * s;
+    SyntheticCameraOptions o = options;
+    o.drop_frames.clear();
+    return SyntheticCamera(o, {sd}).RenderExpected(frame);
+  };
+  const cv::Mat gx = (shifted(h, 0) - shifted(-h, 0)) / (2 * h);
+  const cv::Mat gy = (shifted(0, h) - shifted(0, -h)) / (2 * h);
+  const double fs = options.bit_depth == 16 ? 65535.0 : 255.0;
+  // Gaussian noise plus the rounding to integer grey levels (uniform, variance 1/12).
+  const double var = std::pow(options.noise_sigma * fs, 2) + 1.0 / 12.0;
+  const double jxx = gx.dot(gx) / var, jyy = gy.dot(gy) / var, jxy = gx.dot(gy) / var;
+  PositionBound b;
+  const double det = jxx * jyy - jxy * jxy;
+  if (!(det > 0)) return b;  // the seed is not in the frame: no information
+  b.x_px = std::sqrt(jyy / det);
+  b.y_px = std::sqrt(jxx / det);
+  b.valid = true;
+  return b;
 }
 
 }  // namespace disc

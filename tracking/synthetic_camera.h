@@ -73,13 +73,28 @@ class SyntheticCamera {
   // Noise comes from one stream seeded with noise_seed, drawn in call order: rendering frames
   // 0, 1, 2 ... in turn reproduces `discsim render`.
   cv::Mat Render(long frame, std::vector<SeedTruth>* truth);
+  // The noise-free, unrounded image of `frame` (CV_32F, grey levels of full scale); draws no noise.
+  cv::Mat RenderExpected(long frame) const;
 
  private:
+  cv::Mat Draw(long frame, std::vector<SeedTruth>* truth) const;  // CV_32F, fractions
   SyntheticCameraOptions options_;
   std::vector<SyntheticSeed> seeds_;
   cv::Mat background_;  // CV_32F, fractions of full scale
   cv::Mat noise_;
   cv::RNG rng_;
 };
+
+// Cramér-Rao bound of the image position of one seed in one frame: the smallest standard
+// deviation (px, per image axis) any unbiased estimator of the seed's position can reach from
+// that frame, for the camera's Gaussian noise plus the rounding to integer grey levels, with the
+// background, the seed's shape, blur and level known. From the Fisher information of the
+// noise-free image's derivatives with respect to a shift of the seed (central differences).
+struct PositionBound {
+  double x_px = 0, y_px = 0;
+  bool valid = false;  // false: the seed draws nothing in that frame
+};
+PositionBound PositionCramerRao(const SyntheticCameraOptions& options, const SyntheticSeed& seed,
+                                long frame);
 
 }  // namespace disc

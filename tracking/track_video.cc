@@ -222,6 +222,8 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   dop.max_area_px = o.max_area_px;
   dop.acquire_stride = o.acquire_stride;
   dop.grey_bgr = info.grey_bgr;
+  dop.noise_sigma = bg.noise_sigma;
+  dop.background_frames = bg.frames_used;
   const Detector detector(bg.image, dop, roi);
   LinkerOptions lop;
   lop.gate_px = o.gate_px;

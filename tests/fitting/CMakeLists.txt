@@ -6,6 +6,7 @@ add_executable(fitting_tests
   sample_tracks_test.cc
   landing_test.cc
   per_track_test.cc
+  weights_test.cc
 )
 target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_sim_app disc_app_common
                       GTest::gtest_main)

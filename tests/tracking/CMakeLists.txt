@@ -6,13 +6,14 @@ add_executable(tracking_tests
   disctrack_test.cc
   bad_input_test.cc
   synthetic_camera_test.cc
+  centroid_test.cc
   track_video_test.cc
 )
 target_link_libraries(tracking_tests PRIVATE
   disc_track_app disc_render_app disc_tracking disc_model GTest::gtest_main)
 target_compile_definitions(tracking_tests PRIVATE DISCTRACK_EXE="$<TARGET_FILE:disctrack>")
 add_dependencies(tracking_tests disctrack)
-set(_fast "Background.*:Calibration.*:Render.*:SyntheticCamera.*:TrackVideo.*")
+set(_fast "Background.*:Centroid.*:Calibration.*:Render.*:SyntheticCamera.*:TrackVideo.*")
 gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30 TEST_FILTER "${_fast}"
                      PROPERTIES LABELS fast)
 gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30 TEST_FILTER "-${_fast}"

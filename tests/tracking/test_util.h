@@ -14,8 +14,35 @@
 
 #include "../common/test_util.h"
 #include "apps/common/track_csv.h"
+#include "tracking/frame_source.h"
 
 namespace disc::testing {
+
+// Frames held in memory (what a camera SDK or the Python module would hand over).
+class MemorySource : public FrameSource {
+ public:
+  MemorySource(std::vector<cv::Mat> frames, double container_fps) : frames_(std::move(frames)) {
+    info_.path = "memory";
+    info_.size = frames_.at(0).size();
+    info_.depth = frames_[0].depth();
+    info_.channels = frames_[0].channels();
+    info_.container_fps = container_fps;
+  }
+  bool Read(cv::Mat* frame) override {
+    if (position_ >= static_cast<long>(frames_.size())) return false;
+    *frame = frames_[position_++];
+    return true;
+  }
+  bool Skip() override {
+    if (position_ >= static_cast<long>(frames_.size())) return false;
+    ++position_;
+    return true;
+  }
+  void Rewind() override { position_ = 0; }
+
+ private:
+  std::vector<cv::Mat> frames_;
+};
 
 // Writes a trajectory CSV sampled every dt from `f(t) -> {x, y}` with velocities by central
 // differences of f and an optional constant spin axis.

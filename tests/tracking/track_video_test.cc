@@ -17,34 +17,9 @@
 namespace disc {
 namespace {
 
+using testing::MemorySource;
 using testing::TempDir;
 using testing::WriteTrajectory;
-
-// Frames held in memory (what a camera SDK or the Python module would hand over).
-class MemorySource : public FrameSource {
- public:
-  MemorySource(std::vector<cv::Mat> frames, double container_fps) : frames_(std::move(frames)) {
-    info_.path = "memory";
-    info_.size = frames_.at(0).size();
-    info_.depth = frames_[0].depth();
-    info_.channels = frames_[0].channels();
-    info_.container_fps = container_fps;
-  }
-  bool Read(cv::Mat* frame) override {
-    if (position_ >= static_cast<long>(frames_.size())) return false;
-    *frame = frames_[position_++];
-    return true;
-  }
-  bool Skip() override {
-    if (position_ >= static_cast<long>(frames_.size())) return false;
-    ++position_;
-    return true;
-  }
-  void Rewind() override { position_ = 0; }
-
- private:
-  std::vector<cv::Mat> frames_;
-};
 
 constexpr double kScale = 2e-4, kFps = 2000;
 const cv::Point2d kOrigin(10, 110);
