@@ -18,7 +18,7 @@ target_compile_definitions(fitting_tests PRIVATE
   MAKE_SAMPLE_TRACKS_EXE="$<TARGET_FILE:make_sample_tracks>")
 # Label fast (ctest -L fast): the unit-sized suites; the fits over many tracks and the CLI runs
 # are slow.
-set(_fast "Ballistic.*:FitStages.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*")
+set(_fast "Ballistic.*:FitStages.*:FitWeights.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*")
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
                      PROPERTIES TIMEOUT 300 LABELS fast)
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "-${_fast}"
