@@ -2,6 +2,7 @@
 // discsim_main.cc only parses options.
 #pragma once
 
+#include <Eigen/Core>
 #include <functional>
 #include <iosfwd>
 #include <map>
@@ -74,6 +75,35 @@ struct FlyOptions {
 // t_max, 1 when the integration failed (message on `err`).
 int RunFly(const FlyOptions& o, std::ostream& out, std::ostream& err);
 
+// The parts of RunFly, for callers that print nothing (the Python module).
+// A fitted track of a coefficient file, replayed: where its frame and clock lie.
+struct FlyReplay {
+  bool active = false;
+  int index = 0;  // from 1
+  std::string file;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // simulation frame -> track coordinates
+  double t0_s = 0;                                   // the track's first observation
+  double ground_y_m = 0;
+  nlohmann::json landing;  // what discfit predicted
+};
+// The flight RunFly flies: the setup's, or with o.track the replayed track's fitted launch.
+struct FlyPlan {
+  FlightSpec spec;
+  IntegratorOptions io;
+  SampleRequest req;      // o.dt_s, o.times_s (on the flight's clock)
+  FlyReplay replay;       // active with o.track
+  std::string coef_note;  // where the coefficients came from; empty without a coefficient file
+};
+// RunFly's checks and setup; its warnings go to `err` ("discsim: warning: ..." lines). Throws
+// InvalidArgument / InputError as RunFly. (The --dt check of --trajectory is the caller's.)
+FlyPlan PlanFly(const FlyOptions& o, std::ostream& err);
+// Simulates the plan (sampling the trajectory when `sampled`); a replay's trajectory is moved
+// into the track's coordinates and clock.
+FlightResult FlyPlanned(const FlyPlan& p, bool sampled);
+// `discsim fly --json`'s "track" member of a replay (index, file, t0_s, ground_y_m,
+// landing_time_s, landing_point_m, discfit_landing); null when not a replay.
+nlohmann::json ReplayJson(const FlyPlan& p, const FlightResult& r);
+
 struct SweepOptions {
   SimSetup setup;
   // Grids: "start:stop:step" (stop included when on the grid, as Mathematica's Range), a
@@ -83,6 +113,10 @@ struct SweepOptions {
   int threads = 0;  // 0: every core
   bool resume = false;
   std::string shard = "1/1";  // K/N: rows with index % N == K-1
+  // Integrate each flight alone (model/simulate.h) instead of several side by side in SIMD lanes
+  // (model/batch_simulate.h; rk45 only, cvode always runs one by one). Same columns and rules;
+  // ranges differ within the integration error.
+  bool per_flight = false;
   bool progress = true;
   std::string plot_prefix;  // figures of the finished sweep
   PlotOptions plot;

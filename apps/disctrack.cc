@@ -389,7 +389,10 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
     vo.warnings.push_back(w);
   }
   const double fps = tr.fps;
-  const std::string fps_source = tr.fps_source == FpsSource::kContainer ? "container" : "--fps";
+  // A cine header's rate is the camera's acquisition rate, not a playback rate: no warning.
+  const std::string fps_source = tr.fps_source == FpsSource::kOptions ? "--fps"
+                                 : info.fps_from_camera               ? "camera header"
+                                                                      : "container";
   const long frames = tr.frames;
   const bool calibrated = tr.calibrated;
   const Calibration& cal = tr.calibration;
@@ -471,6 +474,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
   js["fps"] = fps;
   js["fps_source"] = fps_source;
   js["container_fps"] = NumOrNull(info.container_fps > 0 ? info.container_fps : NAN);
+  if (!info.camera.empty()) {
+    nlohmann::json cam = nlohmann::json::object();
+    for (const auto& [k, v] : info.camera) cam[k] = v;
+    js["camera"] = cam;
+  }
   js["calibrated"] = calibrated;
   js["scale_m_per_px"] = NumOrNull(calibrated ? cal.scale_m_per_px : NAN);
   js["origin_px"] = {cal.origin_px.x, cal.origin_px.y};
@@ -507,12 +515,13 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
     TrackTable tt;
     if (calibrated) {
-      tt.columns = {"frame",         "t_s",           "x_m",       "y_m",
-                    "x_px",          "y_px",          "area_px",   "intensity",
-                    "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
+      tt.columns = {"frame",     "t_s",     "x_m",       "y_m",           "x_px",
+                    "y_px",      "area_px", "intensity", "semi_major_px", "semi_minor_px",
+                    "angle_deg", "quality", "sigma_px",  "sigma_m"};
     } else {
-      tt.columns = {"frame",     "t_s",           "x_px",          "y_px",      "area_px",
-                    "intensity", "semi_major_px", "semi_minor_px", "angle_deg", "quality"};
+      tt.columns = {"frame",     "t_s",       "x_px",          "y_px",
+                    "area_px",   "intensity", "semi_major_px", "semi_minor_px",
+                    "angle_deg", "quality",   "sigma_px"};
     }
     for (std::size_t i = 0; i < t.points.size(); ++i) {
       const PixelTrackPoint& p = t.points[i];
@@ -522,9 +531,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
         row.push_back(t.y_m[i]);
       }
       for (double v : {p.det.x_px, p.det.y_px, p.det.area_px, p.det.intensity, p.det.semi_major_px,
-                       p.det.semi_minor_px, p.det.angle_deg, static_cast<double>(p.det.quality)}) {
+                       p.det.semi_minor_px, p.det.angle_deg, static_cast<double>(p.det.quality),
+                       p.det.sigma_px}) {
         row.push_back(v);
       }
+      if (calibrated) row.push_back(p.det.sigma_px * cal.scale_m_per_px);
       tt.rows.push_back(std::move(row));
     }
     const BallisticEstimate& k = t.ballistic;
@@ -544,11 +555,14 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
         {"fps", FormatDouble(fps)},
         {"fps_source", fps_source},
         {"container_fps", FormatDouble(info.container_fps)},
-        {"reader", info.is_sequence ? "image sequence"
-                                    : std::string("FFmpeg ") + info.codec +
-                                          (info.raw_packets ? " (raw packets)" : "")},
+        {"reader", !info.reader.empty() ? info.reader
+                   : info.is_sequence   ? "image sequence"
+                                        : std::string("FFmpeg ") + info.codec +
+                                            (info.raw_packets ? " (raw packets)" : "")},
         {"t_s", "frame / fps"},
         {"calibration", cal_text}};
+    // What the file states about the recording (cine: camera_fps, exposure_s, trigger time).
+    tt.metadata.insert(tt.metadata.end(), info.camera.begin(), info.camera.end());
     if (calibrated) {
       tt.metadata.insert(tt.metadata.end(), {{"scale_m_per_px", FormatDouble(cal.scale_m_per_px)},
                                              {"origin_px", FormatDouble(cal.origin_px.x) + " " +
@@ -574,7 +588,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
          {"gate_px", FormatDouble(o.gate_px)},
          {"max_gap", std::to_string(o.max_gap)},
          {"min_length", std::to_string(o.min_length)},
-         {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}});
+         {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"},
+         {"sigma_px",
+          "standard deviation of x_px and of y_px from the noise, the blob's contrast and size "
+          "(propagated through the centroid, first order)" +
+              std::string(calibrated ? "; sigma_m = sigma_px x scale_m_per_px" : "")}});
     // What disctrack was told about the seed, for discfit (it reads these keys).
     if (want_c) {
       tt.SetMeta(keys::kMass, FormatDouble(o.mass_kg));
