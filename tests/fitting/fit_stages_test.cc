@@ -87,7 +87,8 @@ TEST(FitStages, BallisticStartsWithoutBallisticStartKeepTheGivenValues) {
 
 TEST(FitStages, MultiStartLeavesFixedOrientationTracksAlone) {
   const Track t = Synthetic(Launch(0, 270), 3, false);
-  const FitOptions o = Options();
+  FitOptions o = Options();
+  o.orientation = OrientationMode::kFixed;
   FitState s = BallisticStarts({t}, o);
   const Params before = s.p;
   OrientationMultiStart({t}, o, &s);
@@ -95,6 +96,25 @@ TEST(FitStages, MultiStartLeavesFixedOrientationTracksAlone) {
   EXPECT_TRUE(std::isnan(s.phi_override[0]));
   EXPECT_EQ(s.p.orient[0], before.orient[0]);
   EXPECT_EQ(s.p.x0[0], before.x0[0]);
+}
+
+// Issue 10: a camera-plane track in OrientationMode::kAuto keeps the in-plane orientation when
+// fitting it gains nothing, and fits it when the seed flew tilted.
+TEST(FitStages, AutoOrientationOfACameraPlaneTrackIsDecidedByTheData) {
+  FitOptions o = Options();
+  ASSERT_EQ(o.orientation, OrientationMode::kAuto);
+  const Track flat = Synthetic(Launch(0, 270), 3, false);
+  FitState s = BallisticStarts({flat}, o);
+  OrientationMultiStart({flat}, o, &s);
+  EXPECT_FALSE(s.setup[0].orientation_fitted) << s.start_notes[0];
+  EXPECT_NE(s.start_notes[0].find("held in the camera plane"), std::string::npos)
+      << s.start_notes[0];
+  const Track tilted = Synthetic(Launch(12.0, 270.0), 5, false);
+  FitState s2 = BallisticStarts({tilted}, o);
+  OrientationMultiStart({tilted}, o, &s2);
+  EXPECT_TRUE(s2.setup[0].orientation_fitted) << s2.start_notes[0];
+  EXPECT_NE(s2.start_notes[0].find("orientation fitted"), std::string::npos)
+      << s2.start_notes[0];
 }
 
 TEST(FitStages, SpinSenseStagePicksBackspinForABackspinTrack) {
@@ -126,7 +146,8 @@ TEST(FitStages, SpinSenseStagePicksTopspinForATopspinTrack) {
 
 TEST(FitStages, SpinSenseStageDoesNothingForAGivenSense) {
   const Track t = Synthetic(Launch(0, 270), 3, false);
-  const FitOptions o = Options();  // backspin
+  FitOptions o = Options();
+  o.spin_sense = SpinSense::kBackspin;
   FitState s = BallisticStarts({t}, o);
   const Params before = s.p;
   DecideSpinSense({t}, o, &s);

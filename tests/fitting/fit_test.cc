@@ -337,8 +337,11 @@ TEST(Fit, UnconvergedFitIsReported) {
   o.ballistic_start = false;
   const FitResult r = FitTracks({t}, o);
   EXPECT_FALSE(r.converged);
-  ASSERT_FALSE(r.notes.empty());
-  EXPECT_NE(r.notes.back().find("NOT CONVERGED"), std::string::npos);
+  bool said = false;
+  for (const std::string& n : r.notes) said = said || n.find("NOT CONVERGED") != std::string::npos;
+  EXPECT_TRUE(said);
+  // Not converged: no fitted coefficient is reported reliable.
+  EXPECT_FALSE(r.c_d.reliable);
 }
 
 TEST(Fit, BadOptionsAndTracksThrow) {
