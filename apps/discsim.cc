@@ -395,7 +395,7 @@ FlightSpec ReplaySpec(const FlyOptions& o, FlyReplay* rp, std::string* coef_note
 // The observed points of the replayed track, for the figures. The coefficient file records each
 // track's path as discfit was given it: tried as it stands (relative to the working folder) and
 // relative to the coefficient file's folder. Without it the figures are drawn with a note.
-FlightOverlay ObservedOverlay(const Replay& rp, const std::string& coefficients_file,
+FlightOverlay ObservedOverlay(const FlyReplay& rp, const std::string& coefficients_file,
                               std::ostream& err) {
   FlightOverlay ov;
   ov.ground_y_m = rp.ground_y_m;
