@@ -321,6 +321,7 @@ TrackingOptions ToTrackingOptions(const DisctrackOptions& o) {
   t.max_gap = o.max_gap;
   t.min_length = o.min_length;
   t.g_m_s2 = o.g_m_s2;
+  t.bursts = o.bursts;
   return t;
 }
 
@@ -510,6 +511,34 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
        << " at " << FormatDouble(fps) << " frames/s (" << fps_source << "), "
        << (calibrated ? FormatDouble(cal.scale_m_per_px) + " m/px" : std::string("uncalibrated"))
        << ", " << tracks.size() << " track(s)\n";
+  // Seeds born together (tracking/burst.h): each burst's launch point, in the summary and in the
+  // files of its tracks.
+  const auto burst_of = [&](int id) -> const Burst* {
+    for (const Burst& b : tr.bursts) {
+      if (std::find(b.tracks.begin(), b.tracks.end(), id) != b.tracks.end()) return &b;
+    }
+    return nullptr;
+  };
+  const auto origin_px_text = [](const Burst& b) {
+    return FormatFixed(b.origin_px.x, 3) + " " + FormatFixed(b.origin_px.y, 3);
+  };
+  const auto origin_m_text = [](const Burst& b) {
+    return FormatSig(b.origin_m.x, 7) + " " + FormatSig(b.origin_m.y, 7);
+  };
+  js["bursts"] = nlohmann::json::array();
+  for (const Burst& b : tr.bursts) {
+    nlohmann::json jb;
+    jb["id"] = b.id;
+    jb["tracks"] = b.tracks;
+    jb["first_frame"] = b.first_frame;
+    jb["separated_frame"] = b.separated_frame;
+    jb["launch_frame"] = b.launch_frame;
+    jb["launch_t_s"] = b.launch_frame / fps;
+    jb["origin_px"] = {b.origin_px.x, b.origin_px.y};
+    jb["origin_m"] = calibrated ? nlohmann::json({b.origin_m.x, b.origin_m.y}) : nlohmann::json();
+    jb["spread_px"] = b.spread_px;
+    js["bursts"].push_back(jb);
+  }
   for (const VideoTrack& t : tracks) {
     char name[64];
     std::snprintf(name, sizeof name, "track_%03d.csv", t.id);
@@ -585,7 +614,20 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
          {"gate_px", FormatDouble(o.gate_px)},
          {"max_gap", std::to_string(o.max_gap)},
          {"min_length", std::to_string(o.min_length)},
-         {"quality", "bit mask: 1 touches the frame/ROI edge, 2 merged, 4 no ellipse; 0 clean"}});
+         {"quality",
+          "bit mask: 1 touches the frame/ROI edge, 2 merged (several seeds in one blob; a seed of "
+          "a burst: position from a fit of disc images to the blob), 4 no ellipse; 0 clean"}});
+    if (const Burst* b = burst_of(t.id)) {
+      std::string members;
+      for (int id : b->tracks) members += (members.empty() ? "" : " ") + std::to_string(id);
+      tt.SetMeta("burst", std::to_string(b->id) + " (tracks " + members + ")");
+      tt.SetMeta("burst_origin_px", origin_px_text(*b));
+      if (calibrated) tt.SetMeta("burst_origin_m", origin_m_text(*b));
+      tt.SetMeta("burst_launch_frame", FormatFixed(b->launch_frame, 2));
+      tt.SetMeta("burst_launch_t_s", FormatSig(b->launch_frame / fps, 7));
+      tt.SetMeta("burst_merged_frames",
+                 std::to_string(b->first_frame) + ".." + std::to_string(b->separated_frame - 1));
+    }
     // What disctrack was told about the seed, for discfit (it reads these keys).
     if (want_c) {
       tt.SetMeta(keys::kMass, FormatDouble(o.mass_kg));
@@ -604,6 +646,8 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
     jt["points"] = t.points.size();
     jt["clean_points"] = t.clean_points;
     jt["first_frame"] = t.points.front().frame;
+    const Burst* burst = burst_of(t.id);
+    jt["burst"] = burst ? nlohmann::json(burst->id) : nlohmann::json();
     jt["last_frame"] = t.points.back().frame;
     text << "  track " << t.id << ": " << t.points.size() << " points, frames "
          << t.points.front().frame << ".." << t.points.back().frame;
@@ -714,6 +758,19 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
                        Num(k_m), Num(k_m_se), Num(c_d), Num(c_d_se), Num(c_m), Num(c_m_se),
                        flag_text.empty() ? "ok" : flag_text, warning_text});
     vo.warnings.insert(vo.warnings.end(), warnings.begin(), warnings.end());
+  }
+  for (const Burst& b : tr.bursts) {
+    std::string members;
+    for (int id : b.tracks) members += (members.empty() ? "" : ", ") + std::to_string(id);
+    text << "  burst " << b.id << ": tracks " << members << " born together at frame "
+         << b.first_frame << ", one blob until frame " << b.separated_frame - 1
+         << " (merged points flagged, quality 2); origin (" << FormatFixed(b.origin_px.x, 2) << ", "
+         << FormatFixed(b.origin_px.y, 2) << ") px";
+    if (calibrated) {
+      text << " = (" << FormatSig(b.origin_m.x, 5) << ", " << FormatSig(b.origin_m.y, 5) << ") m";
+    }
+    text << " at frame " << FormatFixed(b.launch_frame, 2) << " (t "
+         << FormatSig(b.launch_frame / fps, 5) << " s)\n";
   }
   // The video-level warnings close the text summary, so that they are the last thing read.
   for (const std::string& w : vo.warnings) {

@@ -43,6 +43,9 @@ struct DisctrackOptions {
   // Linking.
   double gate_px = 4, max_step_px = 40;
   int max_gap = 8, min_length = 8;
+  // Seeds born together: tracks that emerge from one blob are followed back to their launch
+  // (tracking/burst.h); the burst's origin is reported.
+  bool bursts = true;
   // Coefficients.
   double g_m_s2 = 9.81, rho_kg_m3 = 1.225;
   double mass_kg = 0, radius_m = 0, thickness_m = 0;  // all three > 0: C_D and C_M too

@@ -87,6 +87,10 @@ int main(int argc, char** argv) {
   app.add_flag(
       "--no-fast-raw", no_fast_raw,
       "Decode uncompressed grey video through FFmpeg's BGR conversion instead of reading packets");
+  bool no_bursts = false;
+  app.add_flag("--no-bursts", no_bursts,
+               "Do not follow seeds that emerge from one blob back to their launch (each track "
+               "then starts where its blob separates)");
   app.add_option("--gate", o.gate_px, "Gate radius around the predicted position (px)")
       ->capture_default_str();
   app.add_option("--max-step", o.max_step_px, "Largest move per frame of a new track (px)")
@@ -128,6 +132,7 @@ int main(int argc, char** argv) {
     o.progress = quiet ? 0 : (isatty(STDERR_FILENO) ? 2 : 1);
     o.qa = !no_qa;
     o.raw_fast_path = !no_fast_raw;
+    o.bursts = !no_bursts;
     o.command_line = disc::cli::JoinArgs(argc, argv);
     if (fit_window != 0) {
       std::cerr << "disctrack: warning: --fit-window is ignored: k_D and k_M come from a "

@@ -24,6 +24,7 @@
 #include "apps/disctrack.h"
 #include "apps/render.h"
 #include "tracking/frame_source.h"
+#include "tracking/track_video.h"
 
 namespace {
 
@@ -52,6 +53,59 @@ double DecodeOnly(const std::string& path, long* frames) {
   while (cap.read(f)) ++n;
   *frames = n;
   return Seconds(t0);
+}
+
+// Issue 14: three seeds leaving one point together (10-12 m/s, 36-58 deg, 11 deg apart, as the
+// issue's video), 1024x512 raw 8-bit with blur and noise; disctrack with and without the burst
+// handling (tracking/burst.h): frames/s of the tracking pass and the tracks' first frames.
+void BenchBursts(const fs::path& dir, long frames) {
+  const double fps = 2000, t_end = frames / fps;
+  const double speeds[3] = {10, 12, 11}, angles[3] = {36, 47, 58};
+  disc::RenderOptions ro;
+  for (int i = 0; i < 3; ++i) {
+    const std::string p = (dir / ("burst" + std::to_string(i + 1) + ".csv")).string();
+    const double a = angles[i] * 3.14159265358979 / 180;
+    // Launched at t = 2 ms (frame 4) from (0.02, 0.02) m.
+    disc::TrackTable t;
+    t.columns = {"t_s", "x_m", "y_m", "vx_m_s", "vy_m_s"};
+    for (int k = 0; k <= 2000; ++k) {
+      const double ts = 0.002 + (t_end - 0.002) * k / 2000.0, u = ts - 0.002;
+      const double vx = speeds[i] * std::cos(a), vy = speeds[i] * std::sin(a);
+      t.rows.push_back({ts, 0.02 + vx * u, 0.02 + vy * u - 4.9 * u * u, vx, vy - 9.8 * u});
+    }
+    disc::WriteTrackCsv(p, t);
+    ro.trajectories.push_back(p);
+  }
+  ro.width = 1024, ro.height = 512;
+  ro.scale_m_per_px = 6e-4;
+  ro.origin_px = {20, 490};
+  ro.fps = fps;
+  ro.frames = frames;
+  ro.exposure_s = 1e-4;
+  ro.noise_sigma = 0.01;
+  ro.supersample = 4;
+  ro.codec = "raw";
+  ro.output = (dir / "burst_raw.mkv").string();
+  if (!fs::exists(ro.output)) disc::RunRender(ro);
+  std::cout << "  burst video (3 seeds from one point at frame 4, " << frames << " frames raw):\n";
+  for (bool on : {false, true}) {
+    disc::TrackingOptions o;
+    o.fps = fps;
+    o.scale_m_per_px = 6e-4;
+    o.bursts = on;
+    auto src = disc::FrameSource::Open(ro.output, true);
+    const auto t0 = Clock::now();
+    const disc::TrackingResult r = disc::TrackVideo(*src, o);
+    const double total = Seconds(t0);
+    std::string starts;
+    for (const disc::VideoTrack& t : r.tracks)
+      starts += (starts.empty() ? "" : ", ") + std::to_string(t.points.front().frame);
+    std::cout << "    bursts " << (on ? "on " : "off") << ": decode+detect+link+bursts "
+              << r.frames / (r.tracking_s + r.bursts_s) << " frames/s (burst handling "
+              << 1e3 * r.bursts_s << " ms, " << r.bursts.size() << " burst(s)); end to end "
+              << r.frames / total << " frames/s; " << r.tracks.size()
+              << " tracks starting at frames " << starts << "\n";
+  }
 }
 
 }  // namespace
@@ -138,5 +192,6 @@ int main(int argc, char** argv) {
                 << " tracks\n";
     }
   }
+  BenchBursts(dir, frames);
   return 0;
 }

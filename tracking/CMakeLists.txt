@@ -1,6 +1,7 @@
 # tracking: video -> detections -> tracks. Depends on core, ballistic and OpenCV (STYLE.md: knows nothing of the model).
 add_library(disc_tracking
   background.cc
+  burst.cc
   calibration.cc
   cine_source.cc
   detector.cc

@@ -24,6 +24,9 @@ struct LinkerOptions {
 struct PixelTrackPoint {
   long frame = 0;
   Detection det;
+  // Standard error of the position (px); 0: not estimated. Set for the points ResolveBursts
+  // (tracking/burst.h) resolves inside a joint blob (quality kQualityMerged).
+  double sigma_px = 0;
 };
 
 struct PixelTrack {

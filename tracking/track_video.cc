@@ -272,6 +272,12 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
                               std::to_string(decoded_end - 1));
   }
   std::vector<PixelTrack> tracks = linker.Finish();
+  if (o.bursts) {
+    const auto tb = Clock::now();
+    result.bursts = ResolveBursts(source, detector, bg.image, bg.noise_sigma, o.first_frame,
+                                  BurstOptions(), &tracks);
+    result.bursts_s = Seconds(tb, Clock::now());
+  }
 
   if (!o.origin_px.empty()) {
     cal.origin_px = {o.origin_px[0], o.origin_px[1]};
@@ -280,6 +286,9 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     result.origin_from_detection = true;
   }
   if (result.calibrated) cal.Validate();
+  for (Burst& b : result.bursts) {
+    if (result.calibrated) b.origin_m = cal.ToMetres(b.origin_px);
+  }
 
   for (PixelTrack& t : tracks) {
     VideoTrack vt;

@@ -11,6 +11,7 @@
 
 #include "ballistic/ballistic.h"
 #include "tracking/background.h"
+#include "tracking/burst.h"
 #include "tracking/calibration.h"
 #include "tracking/detector.h"
 #include "tracking/frame_source.h"
@@ -42,6 +43,9 @@ struct TrackingOptions {
   int max_gap = 8, min_length = 8;
   // Ballistic estimate (ballistic/ballistic.h).
   double g_m_s2 = 9.81;
+  // Seeds born together (tracking/burst.h): follow tracks that emerge from one blob back to
+  // their first frame.
+  bool bursts = true;
 
   bool Calibrated() const { return scale_m_per_px != 0 || !calib_points_px.empty(); }
   // Throws TrackingOptionError naming the field, value and rule
@@ -65,6 +69,7 @@ struct VideoTrack {
 
 struct TrackingResult {
   std::vector<VideoTrack> tracks;  // empty when the range shows no seed (not an error here)
+  std::vector<Burst> bursts;       // seeds born together (options.bursts); origin_m when calibrated
   long frames = 0;                 // frames analysed; 0 when the range holds none
   long expected_frames = 0;        // frames the container says it holds (0: unknown)
   double fps = 0;
@@ -83,6 +88,7 @@ struct TrackingResult {
   double background_s = 0;                // wall time of the background scan and polarity
   double tracking_s = 0;                  // wall time of decode + detection + linking
   double detect_link_s = 0;               // part of tracking_s spent in detection and linking
+  double bursts_s = 0;  // wall time of the burst handling (re-reading frames included)
   // Each warning starts with the field it concerns ("TrackingOptions.fps = 0: ...").
   std::vector<std::string> warnings;
 };

@@ -1,5 +1,6 @@
 add_executable(tracking_tests
   background_test.cc
+  burst_test.cc
   calibration_test.cc
   camera_formats_test.cc
   render_test.cc
