@@ -247,7 +247,11 @@ DiscFit FitDiscs(const cv::Mat& frame, const cv::Mat& background, bool bright, d
   const double scale = std::max(1.0, chi2);
   for (std::size_t s = 0; s < k; ++s) {
     out.p[s] = {q[2 * s], q[2 * s + 1]};
-    out.sigma_px[s] = std::sqrt(scale * 0.5 * (cov(2 * s, 2 * s) + cov(2 * s + 1, 2 * s + 1)));
+    // The curvature knows nothing of the template's own error; the disagreement between the
+    // image fit and the motion model, and half the prior width, stand for it.
+    const double post = scale * 0.5 * (cov(2 * s, 2 * s) + cov(2 * s + 1, 2 * s + 1));
+    const cv::Point2d moved = out.p[s] - prior[s];
+    out.sigma_px[s] = std::sqrt(post + moved.dot(moved) + 0.25 * prior_sigma[s] * prior_sigma[s]);
   }
   return out;
 }
@@ -296,8 +300,9 @@ std::vector<Burst> ResolveBursts(FrameSource& source, const Detector& detector,
   }
   auto start_of = [&](std::size_t i) { return tracks[i].points[walks[i].head].frame; };
 
-  // Candidates: tracks that begin with merged points, or that appear next to another track
-  // (its points, or its extrapolation before it starts) in the frames just before their start.
+  // Candidates: tracks that begin with merged points, or whose extrapolation comes next to
+  // another track (its points, or its extrapolation before it starts) in the max_back_frames
+  // before their start: the frames are read only for these.
   std::vector<bool> follow(nt, false);
   for (std::size_t i = 0; i < nt; ++i) {
     if (!walks[i].valid) continue;
@@ -309,7 +314,7 @@ std::vector<Burst> ResolveBursts(FrameSource& source, const Detector& detector,
     if (s <= first_frame) continue;
     for (std::size_t j = 0; j < nt && !follow[i]; ++j) {
       if (j == i) continue;
-      for (long f = std::max(first_frame, s - 4); f < s && !follow[i]; ++f) {
+      for (long f = std::max(first_frame, s - o.max_back_frames); f < s && !follow[i]; ++f) {
         cv::Point2d q;
         auto it = index[j].find(f);
         if (it != index[j].end()) {
