@@ -426,8 +426,9 @@ TEST(Disctrack, FrameRangeRotationAndFirstDetectionOrigin) {
 namespace disc {
 namespace {
 
-// Two seeds leaving one point together: the joint blob is one track flagged merged, and each seed
-// gets its own clean track once they separate.
+// Two seeds leaving one point together (issue 14): both tracks start at frame 0; their points in
+// the joint blob are flagged merged and resolved (tracking/burst.h) to within 1 px of each seed,
+// and each seed has its own clean track once they separate. The burst's origin is reported.
 TEST(Disctrack, SeedsLaunchedTogetherSplit) {
   TempDir dir;
   WriteTrajectory(dir / "a.csv", -0.001, 0.05, 0.0005, [](double t, double* x, double* y) {
@@ -455,17 +456,34 @@ TEST(Disctrack, SeedsLaunchedTogetherSplit) {
   std::ostringstream out, err;
   ASSERT_EQ(RunDisctrack(t, out, err).tracks, 2) << out.str();
   const auto tracks = ReadTracks(dir / "tracks");
-  // Track 1 follows the joint blob from frame 0 and goes on with one seed; track 2 starts at the
-  // split. The joint frames with the doubled area just before the split are flagged merged.
-  EXPECT_EQ(tracks[0].rows.front()[0], 0);
-  const long split = std::lround(tracks[1].rows.front()[0]);
-
+  // Both tracks start at the launch; the joint frames are flagged merged, the separated ones not.
+  long split = 0;
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(tracks[k].rows.front()[0], 0) << k;
+    EXPECT_EQ(static_cast<int>(tracks[k].rows.front()[11]) & 2, 2) << k;
+    long last_merged = -1;
+    for (const auto& row : tracks[k].rows) {
+      if (static_cast<int>(row[11]) & 2) {
+        last_merged = std::lround(row[0]);
+        const auto tr1 = ReadTruth(dir / "split.truth.csv", 1).at(last_merged);
+        const auto tr2 = ReadTruth(dir / "split.truth.csv", 2).at(last_merged);
+        EXPECT_LT(std::min(std::hypot(row[4] - tr1.cx, row[5] - tr1.cy),
+                           std::hypot(row[4] - tr2.cx, row[5] - tr2.cy)),
+                  1.0)
+            << "track " << k + 1 << " frame " << last_merged;
+      }
+    }
+    split = std::max(split, last_merged + 1);
+    EXPECT_EQ(tracks[k].Meta("burst_origin_px").empty(), false) << k;
+  }
   EXPECT_GT(split, 3);
   EXPECT_LT(split, 20);
-  EXPECT_EQ(static_cast<int>(tracks[0].rows[split - 2][11]) & 2, 2);
-  int flagged = 0;
-  for (const auto& row : tracks[0].rows) flagged += (static_cast<int>(row[11]) & 2) != 0;
-  EXPECT_LE(flagged, split);
+  const nlohmann::json js = nlohmann::json::parse(out.str());
+  ASSERT_EQ(js.at("bursts").size(), 1u);
+  EXPECT_EQ(js["bursts"][0]["tracks"].size(), 2u);
+  // Launched from (0.004, 0.01) m at t = 0 (the lab origin is the renderer's).
+  EXPECT_NEAR(js["bursts"][0]["origin_m"][0].get<double>(), 0.004, 2e-4);
+  EXPECT_NEAR(js["bursts"][0]["origin_m"][1].get<double>(), 0.01, 2e-4);
   for (int k = 0; k < 2; ++k) {
     EXPECT_EQ(tracks[k].rows.back()[0], 99);
     // After the split each track stays on one seed.
