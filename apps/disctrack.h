@@ -37,7 +37,7 @@ struct DisctrackOptions {
   int min_area_px = 4, max_area_px = 100000;
   int background_frames = 25;
   long background_span = 0;   // > 0: take the background from the first N frames of the range only
-  int acquire_every = 1;      // full-frame acquisition search every N frames
+  int acquire_every = 8;      // full-frame acquisition search every N frames (plus look-back)
   int acquire_stride = 2;     // grid step of that search (px); seeds must span this many pixels
   bool raw_fast_path = true;  // uncompressed grey video: read packets, skip FFmpeg's BGR conversion
   // Linking.

@@ -62,6 +62,43 @@ Detector::Detector(const cv::Mat& background, const DetectorOptions& options,
       grid_hi_.at<int>(j, i) = static_cast<int>(std::floor(b + options_.threshold));
     }
   }
+  row_thr8_.create(gh, region_.width, CV_8U);
+  row_thr16_.create(gh, region_.width, CV_16U);
+  const bool bright = options_.polarity == Polarity::kBright;
+  for (int j = 0; j < gh; ++j) {
+    const float* b = background_.ptr<float>(region_.y + j * s) + region_.x;
+    unsigned char* t8 = row_thr8_.ptr<unsigned char>(j);
+    unsigned short* t16 = row_thr16_.ptr<unsigned short>(j);
+    for (int i = 0; i < region_.width; ++i) {
+      // Same integer thresholds as the grid; clamping keeps their meaning (v > 255 and v < 0
+      // never hold).
+      const double t =
+          bright ? std::floor(b[i] + options_.threshold) : std::ceil(b[i] - options_.threshold);
+      t8[i] = static_cast<unsigned char>(std::clamp(t, 0.0, 255.0));
+      t16[i] = static_cast<unsigned short>(std::clamp(t, 0.0, 65535.0));
+    }
+  }
+}
+
+bool Detector::AcquireRows(const cv::Mat& frame, cv::Mat* hits) const {
+  const int depth = frame.depth(), ch = frame.channels();
+  if (options_.scalar_acquisition || (depth != CV_8U && depth != CV_16U)) return false;
+  if (ch != 1 && !(ch == 3 && options_.grey_bgr)) return false;
+  const int s = options_.acquire_stride;
+  const int gh = row_thr8_.rows;
+  // A header over every s-th row of the region: no copy.
+  cv::Mat rows(gh, region_.width, frame.type(),
+               const_cast<unsigned char*>(frame.ptr(region_.y) + region_.x * frame.elemSize()),
+               frame.step * static_cast<std::size_t>(s));
+  cv::Mat grey;
+  if (ch == 3) {
+    cv::extractChannel(rows, grey, 1);  // grey video: the channels are equal
+  } else {
+    grey = rows;
+  }
+  const cv::Mat& thr = depth == CV_8U ? row_thr8_ : row_thr16_;
+  cv::compare(grey, thr, *hits, options_.polarity == Polarity::kBright ? cv::CMP_GT : cv::CMP_LT);
+  return true;
 }
 
 template <typename T, int C>
@@ -105,24 +142,37 @@ void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
 
 std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
                                         const std::vector<cv::Rect>& exclude) const {
-  cv::Mat hits(grid_lo_.size(), CV_8U);  // every grid point is written
-  const int depth = frame.depth(), ch = frame.channels();
-  if (depth == CV_8U && ch == 1)
-    AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
-  else if (depth == CV_8U && ch == 3)
-    AcquireGrid<unsigned char, 3>(frame, &hits, exclude);
-  else if (depth == CV_16U && ch == 1)
-    AcquireGrid<unsigned short, 1>(frame, &hits, exclude);
-  else if (depth == CV_16U && ch == 3)
-    AcquireGrid<unsigned short, 3>(frame, &hits, exclude);
-  else
-    throw TrackingOptionError("Detector: unsupported frame type");
+  const int s = options_.acquire_stride;
+  cv::Mat hits;
+  int sx = s;  // grid step in x of `hits` (the row kernel tests every pixel of a row)
+  if (AcquireRows(frame, &hits)) {
+    sx = 1;
+    for (const cv::Rect& r : exclude) {
+      const int i0 = std::max(0, r.x - region_.x);
+      const int j0 = std::max(0, (r.y - region_.y + s - 1) / s);
+      const int i1 = std::min(hits.cols, r.x + r.width - region_.x);
+      const int j1 = std::min(hits.rows, (r.y + r.height - region_.y + s - 1) / s);
+      if (i1 > i0 && j1 > j0) hits(cv::Rect(i0, j0, i1 - i0, j1 - j0)).setTo(0);
+    }
+  } else {
+    hits.create(grid_lo_.size(), CV_8U);  // every grid point is written
+    const int depth = frame.depth(), ch = frame.channels();
+    if (depth == CV_8U && ch == 1)
+      AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
+    else if (depth == CV_8U && ch == 3)
+      AcquireGrid<unsigned char, 3>(frame, &hits, exclude);
+    else if (depth == CV_16U && ch == 1)
+      AcquireGrid<unsigned short, 1>(frame, &hits, exclude);
+    else if (depth == CV_16U && ch == 3)
+      AcquireGrid<unsigned short, 3>(frame, &hits, exclude);
+    else
+      throw TrackingOptionError("Detector: unsupported frame type");
+  }
   std::vector<cv::Rect> windows;
   if (cv::countNonZero(hits) == 0) return windows;
   // Few points in general (new seeds, noise): cluster them directly instead of labelling the grid.
   std::vector<cv::Point> pts;
   cv::findNonZero(hits, pts);
-  const int s = options_.acquire_stride;
   const int pad = s + options_.margin_px + 3;
   std::vector<cv::Rect> boxes;  // in grid units, grown by one grid step for the clustering
   for (const cv::Point& p : pts) {
@@ -139,7 +189,7 @@ std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
     if (boxes.size() > 4096) break;  // a flood of hits (wrong threshold): enough to go on
   }
   for (const cv::Rect& b : boxes) {
-    cv::Rect r(region_.x + (b.x + 1) * s, region_.y + (b.y + 1) * s, (b.width - 3) * s + 1,
+    cv::Rect r(region_.x + (b.x + 1) * sx, region_.y + (b.y + 1) * s, (b.width - 3) * sx + 1,
                (b.height - 3) * s + 1);
     windows.push_back(Grow(r, pad) & region_);
   }
@@ -251,6 +301,30 @@ void AddUnique(const std::vector<Detection>& in, std::vector<Detection>* out) {
   }
 }
 }  // namespace
+
+std::vector<Detection> Unknown(const std::vector<Detection>& dets,
+                               const std::vector<Detection>& known) {
+  std::vector<Detection> out;
+  for (const Detection& d : dets) {
+    bool dup = false;
+    for (const Detection& e : known)
+      dup = dup || std::hypot(d.x_px - e.x_px, d.y_px - e.y_px) < 1.0;
+    if (!dup) out.push_back(d);
+  }
+  return out;
+}
+
+std::vector<Detection> Detector::AcquireNew(const cv::Mat& frame,
+                                            const std::vector<cv::Rect>& exclude,
+                                            const std::vector<Detection>& known) const {
+  std::vector<Detection> all = known, out;
+  for (const cv::Rect& w : Acquire(frame, exclude)) {
+    const std::vector<Detection> fresh = Unknown(DetectGrowing(frame, w), all);
+    all.insert(all.end(), fresh.begin(), fresh.end());
+    out.insert(out.end(), fresh.begin(), fresh.end());
+  }
+  return out;
+}
 
 std::vector<Detection> Detector::DetectFrame(const cv::Mat& frame,
                                              const std::vector<cv::Rect>& windows,

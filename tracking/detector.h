@@ -20,7 +20,10 @@ struct DetectorOptions {
   int acquire_stride = 2;  // grid step of the full-frame acquisition search (seeds must span
                            // at least this many pixels)
   bool grey_bgr = false;   // BGR frames of a grey video: acquisition reads one channel
-  void Validate() const;   // throws TrackingOptionError
+  // The pre-issue-12 acquisition kernel (a scalar test of each grid point); the benchmark's
+  // reference. false: grey frames are compared a whole row at a time (SIMD), x stride 1.
+  bool scalar_acquisition = false;
+  void Validate() const;  // throws TrackingOptionError
 };
 
 // Quality flags of a detection (bit mask; 0 is a clean detection).
@@ -40,6 +43,10 @@ struct Detection {
   bool touches_window = false;  // blob reaches the search window's edge (window too small)
 };
 
+// The detections of `dets` that are not within 1 px of one in `known` (the same blob found twice).
+std::vector<Detection> Unknown(const std::vector<Detection>& dets,
+                               const std::vector<Detection>& known);
+
 class Detector {
  public:
   // `background` is CV_32FC1 of the frame size; `region` restricts all searches (the ROI).
@@ -56,6 +63,11 @@ class Detector {
   // DetectIn, growing the window (up to three times) while a blob touches its edge.
   std::vector<Detection> DetectGrowing(const cv::Mat& frame, cv::Rect window) const;
 
+  // Seeds outside the `exclude` windows: DetectGrowing in each acquisition window, without the
+  // detections of `known` (found already through the windows of known tracks).
+  std::vector<Detection> AcquireNew(const cv::Mat& frame, const std::vector<cv::Rect>& exclude,
+                                    const std::vector<Detection>& known) const;
+
   // One frame: DetectGrowing in each window, then (when `acquire`) the full-frame acquisition
   // outside them; detections found twice through overlapping windows are kept once.
   std::vector<Detection> DetectFrame(const cv::Mat& frame, const std::vector<cv::Rect>& windows,
@@ -67,10 +79,15 @@ class Detector {
  private:
   template <typename T, int C>
   void AcquireGrid(const cv::Mat& frame, cv::Mat* hits, const std::vector<cv::Rect>& exclude) const;
+  // Grey frames: every acquire_stride-th row compared whole against row_thr_ (hits gh x width).
+  bool AcquireRows(const cv::Mat& frame, cv::Mat* hits) const;
 
   cv::Mat background_;
   // Per grid point: integer thresholds (bright: v > hi, dark: v < lo) in grey levels.
   cv::Mat grid_lo_, grid_hi_;  // CV_32S
+  // Per pixel of every acquire_stride-th region row: the threshold of the polarity, clamped to
+  // the pixel range (bright: hit when v > thr; dark: v < thr), 8 and 16 bit.
+  cv::Mat row_thr8_, row_thr16_;
   DetectorOptions options_;
   cv::Rect region_;
 };

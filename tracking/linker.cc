@@ -221,6 +221,19 @@ void Linker::Update(long frame, const std::vector<Detection>& dets) {
   live_.swap(keep);
 }
 
+void Linker::AddTrack(std::vector<PixelTrackPoint> points) {
+  if (points.empty()) throw InvalidArgument("Linker::AddTrack: no point");
+  for (std::size_t i = 1; i < points.size(); ++i) {
+    if (points[i].frame <= points[i - 1].frame)
+      throw InvalidArgument("Linker::AddTrack: frames must increase");
+  }
+  Live t;
+  t.track.id = next_id_++;
+  t.last_frame = points.back().frame;
+  t.track.points = std::move(points);
+  live_.push_back(std::move(t));
+}
+
 std::vector<PixelTrack> Linker::Finish() {
   for (Live& t : live_) done_.push_back(std::move(t.track));
   live_.clear();

@@ -39,6 +39,10 @@ class Linker {
   std::vector<cv::Rect> SearchWindows(long frame) const;
   // Links the detections of `frame` (frames must increase).
   void Update(long frame, const std::vector<Detection>& detections);
+  // Adds a live track with `points` (frames increasing, the last one before the frame of the next
+  // Update or equal to the frame of the last one): a seed found late, with the history a
+  // look-back recovered. Throws InvalidArgument for an empty or unordered list.
+  void AddTrack(std::vector<PixelTrackPoint> points);
   // Ends every track and returns those with at least min_length points, numbered from 1.
   std::vector<PixelTrack> Finish();
 

@@ -222,6 +222,7 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   dop.max_area_px = o.max_area_px;
   dop.acquire_stride = o.acquire_stride;
   dop.grey_bgr = info.grey_bgr;
+  dop.scalar_acquisition = o.scalar_acquisition;
   const Detector detector(bg.image, dop, roi);
   LinkerOptions lop;
   lop.gate_px = o.gate_px;
@@ -229,32 +230,90 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   lop.max_gap = o.max_gap;
   lop.min_length = o.min_length;
   Linker linker(lop, roi);
+  LinkerOptions back_lop = lop;  // the look-back keeps every fragment of two or more points
+  back_lop.min_length = 2;
 
-  // One pass: search windows around predictions, full-frame acquisition for new seeds.
+  // One pass: search windows around the predictions on every frame; the full-frame acquisition
+  // for new seeds every acquire_every frames, each seed it finds followed back through the frames
+  // kept since the previous acquisition (a ring of them: the decoded frames themselves, no copy).
   const auto t0 = Clock::now();
   double t_detect = 0;
   source.Rewind();
   for (long i = 0; i < o.first_frame; ++i) {
     if (!source.Skip()) break;
   }
-  cv::Mat frame;
-  long frames = 0;
+  const long every = o.acquire_every;
+  std::vector<cv::Mat> ring(static_cast<std::size_t>(every));
+  std::vector<std::vector<Detection>> ring_dets(ring.size());  // what the linker was given
+  auto slot = [&](long f) { return static_cast<std::size_t>((f - o.first_frame) % every); };
+  auto record = [&](const std::vector<Detection>& dets) {
+    for (const Detection& d : dets) {
+      if (result.detections.size() < 200000) result.detections.emplace_back(d.x_px, d.y_px);
+    }
+  };
+  std::vector<cv::Rect> windows;  // of the last frame read
+  long last_acquired = o.first_frame - 1;
+  // Acquisition on frame f (its windows' detections already linked), and the look-back.
+  auto acquire = [&](long f) {
+    const std::vector<Detection> found =
+        detector.AcquireNew(ring[slot(f)], windows, ring_dets[slot(f)]);
+    record(found);
+    const long back_to = last_acquired + 1;
+    last_acquired = f;
+    if (found.empty()) return;
+    // Backwards in time the same linker follows each new seed (time index f - g for frame g);
+    // blobs the forward pass had already been given belong to its tracks and are left out.
+    Linker back(back_lop, roi);
+    back.Update(0, found);
+    for (long g = f - 1; g >= back_to && back.live_tracks() > 0; --g) {
+      const std::vector<Detection> d =
+          Unknown(detector.DetectFrame(ring[slot(g)], back.SearchWindows(f - g), false),
+                  ring_dets[slot(g)]);
+      record(d);
+      back.Update(f - g, d);
+    }
+    std::vector<bool> extended(found.size(), false);
+    for (const PixelTrack& t : back.Finish()) {
+      if (t.points.front().frame != 0) continue;  // a fragment of another blob
+      std::size_t j = 0;
+      while (j < found.size() && !(found[j].x_px == t.points.front().det.x_px &&
+                                   found[j].y_px == t.points.front().det.y_px))
+        ++j;
+      if (j == found.size() || extended[j]) continue;
+      extended[j] = true;
+      std::vector<PixelTrackPoint> pts;
+      for (auto it = t.points.rbegin(); it != t.points.rend(); ++it)
+        pts.push_back({f - it->frame, it->det});
+      linker.AddTrack(std::move(pts));
+    }
+    for (std::size_t j = 0; j < found.size(); ++j) {
+      if (!extended[j]) linker.AddTrack({{f, found[j]}});
+    }
+  };
+  long frames = 0, last_read = -1;
   bool ran_out = false;  // the source ended before the range did
   for (long f = o.first_frame; o.last_frame < 0 || f <= o.last_frame; ++f) {
+    cv::Mat& frame = ring[slot(f)];
     if (!source.Read(&frame)) {
       ran_out = true;
       break;
     }
     const auto td = Clock::now();
     ++frames;
-    const std::vector<Detection> dets = detector.DetectFrame(
-        frame, linker.SearchWindows(f), (f - o.first_frame) % o.acquire_every == 0);
+    last_read = f;
+    windows = linker.SearchWindows(f);
+    std::vector<Detection>& dets = ring_dets[slot(f)];
+    dets = detector.DetectFrame(frame, windows, false);
     linker.Update(f, dets);
-    if (result.detections.size() < 200000) {
-      for (const Detection& d : dets) result.detections.emplace_back(d.x_px, d.y_px);
-    }
+    record(dets);
+    if ((f - o.first_frame) % every == 0) acquire(f);
     t_detect += Seconds(td, Clock::now());
     if (progress) progress(f, frames);
+  }
+  if (frames > 0 && last_acquired != last_read) {  // a seed of the last frames
+    const auto td = Clock::now();
+    acquire(last_read);
+    t_detect += Seconds(td, Clock::now());
   }
   result.tracking_s = Seconds(t0, Clock::now());
   result.detect_link_s = t_detect;

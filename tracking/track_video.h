@@ -35,8 +35,13 @@ struct TrackingOptions {
   int min_area_px = 4, max_area_px = 100000;
   int background_frames = 25;
   long background_span = 0;  // > 0: take the background from the first N frames of the range only
-  int acquire_every = 1;     // full-frame acquisition search every N frames
-  int acquire_stride = 2;    // grid step of that search (px); seeds must span this many pixels
+  // Full-frame acquisition search for new seeds every N frames; a seed it finds is followed back
+  // through the frames since the previous search (kept in memory), so its track still starts at
+  // its first frame. The last frame of the range is always searched. A seed visible for fewer
+  // than N frames in a row may be missed: keep N <= min_length.
+  int acquire_every = 8;
+  int acquire_stride = 2;           // grid step of that search (px); seeds must span this many rows
+  bool scalar_acquisition = false;  // the pre-issue-12 scan kernel (benchmark reference only)
   // Linking.
   double gate_px = 4, max_step_px = 40;
   int max_gap = 8, min_length = 8;

@@ -130,6 +130,73 @@ TEST(TrackVideo, InMemoryFlightMatchesTheTruthInPixelsAndMetres) {
   EXPECT_NEAR(t.ballistic.launch_angle_deg, std::atan2(0.3, 0.8) * 180 / std::acos(-1.0), 1.5);
 }
 
+// Issue 12: the acquisition search runs every acquire_every frames only; a seed launched between
+// two searches is followed back through the kept frames, so its track starts at its launch frame
+// as it does with a search on every frame (the old path) and with the old scalar scan kernel.
+TEST(TrackVideo, SeedLaunchedBetweenAcquisitionsIsTrackedFromItsFirstFrame) {
+  auto seed = [](double t0, double x0, double y0, double vx, double vy) {
+    SyntheticSeed s;
+    for (int i = 0; i <= 90; ++i) {
+      const double t = t0 + i * 0.0005;
+      s.t_s.push_back(t);
+      s.x_m.push_back(x0 + vx * (t - t0));
+      s.y_m.push_back(y0 + vy * (t - t0) - 4.9 * (t - t0) * (t - t0));
+      s.vx_m_s.push_back(vx);
+      s.vy_m_s.push_back(vy - 9.8 * (t - t0));
+    }
+    s.radius_m = 6e-4;
+    s.thickness_m = 0;
+    return s;
+  };
+  SyntheticCameraOptions co;
+  co.width = 240, co.height = 128;
+  co.scale_m_per_px = kScale;
+  co.origin_px = kOrigin;
+  co.fps = kFps;
+  co.noise_sigma = 0.01;
+  co.noise_seed = 5;
+  // Seed 1 from frame 0; seed 2 launched at frame 13 (searches at 0, 8, 16, ...), seed 3 at
+  // frame 66, so that the last search is the one on the last frame (79).
+  SyntheticCamera cam(co,
+                      {seed(-0.002, 0.004, 0.006, 0.8, 0.3), seed(0.0065, 0.030, 0.012, -0.6, 0.5),
+                       seed(0.033, 0.010, 0.016, 0.7, -0.2)});
+  std::vector<cv::Mat> frames;
+  std::vector<SeedTruth> rows;
+  for (long f = 0; f < 80; ++f) frames.push_back(cam.Render(f, &rows));
+  std::map<int, long> first_visible;
+  for (const SeedTruth& r : rows) {
+    if (r.visible && !first_visible.count(r.seed)) first_visible[r.seed] = r.frame;
+  }
+  ASSERT_EQ(first_visible.size(), 3u);
+  ASSERT_EQ(first_visible.at(2), 13);
+  ASSERT_EQ(first_visible.at(3), 66);
+
+  auto run = [&](int every, bool scalar) {
+    MemorySource src(frames, 0);
+    TrackingOptions o = Options();
+    o.acquire_every = every;
+    o.scalar_acquisition = scalar;
+    return TrackVideo(src, o);
+  };
+  const TrackingResult fast = run(8, false), old_path = run(1, true), every_frame = run(1, false);
+  ASSERT_EQ(fast.tracks.size(), 3u);
+  std::vector<long> starts;
+  for (const VideoTrack& t : fast.tracks) starts.push_back(t.points.front().frame);
+  EXPECT_EQ(starts, (std::vector<long>{first_visible.at(1), 13, 66}));
+  for (const TrackingResult* ref : {&old_path, &every_frame}) {
+    ASSERT_EQ(ref->tracks.size(), fast.tracks.size());
+    for (std::size_t k = 0; k < fast.tracks.size(); ++k) {
+      const VideoTrack &a = fast.tracks[k], &b = ref->tracks[k];
+      ASSERT_EQ(a.points.size(), b.points.size()) << "track " << k + 1;
+      for (std::size_t i = 0; i < a.points.size(); ++i) {
+        EXPECT_EQ(a.points[i].frame, b.points[i].frame);
+        EXPECT_DOUBLE_EQ(a.points[i].det.x_px, b.points[i].det.x_px);
+        EXPECT_DOUBLE_EQ(a.points[i].det.y_px, b.points[i].det.y_px);
+      }
+    }
+  }
+}
+
 TEST(TrackVideo, ContainerRateIsUsedWithAWarningAndOriginFromTheFirstDetection) {
   std::vector<cv::Mat> frames;
   std::map<long, SeedTruth> truth;
