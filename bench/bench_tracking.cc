@@ -1,29 +1,30 @@
-// Frames per second of disctrack on a 1024x512 8-bit noisy video with three seeds, stored raw
-// (uncompressed, as high-speed cameras store it) and as FFV1: decoding alone, and decoding plus
-// detection plus linking (RunDisctrack's tracking pass; the background scan is reported apart).
-// Run pinned to one core for the issue's figures:  taskset -c 0 bench_tracking [frames] [dir]
-//
-// Measured 2026-12-13 on the shared 2-core build machine (load 3-4 from other builds, so +-40 %),
-// 1000 frames, one core:
-//   raw  decode only: OpenCV FFmpeg->BGR 0.60-1.15 ms/frame; raw packets 0.08-0.13 ms/frame
-//   raw  disctrack pass 0.23-0.33 ms/frame (detection+linking 0.12-0.19 ms/frame); end to end
-//        incl. background scan 1275-1910 frames/s; with --no-fast-raw 570-970 frames/s, detection+
-//        linking 18-21 % of the BGR decode time
-//   ffv1 decode only 10-18 ms/frame; detection+linking 1-2 % of it; end to end 36-50 frames/s (the
-//        background scan decodes the video once more), 63-89 frames/s with --background-span 100
+// Issue 12: frames per second of the tracking pipeline on a 1024x512 8-bit noisy video with three
+// seeds, stored raw (uncompressed, as high-speed cameras store it), as FFV1 and as a PNG sequence.
+// For each input: decoding alone, then TrackVideo (background scan + decode + detection + linking)
+// end to end, the old path and the new one side by side in the same run:
+//   old: full-frame acquisition scan on every frame with the scalar grid kernel, frames read on
+//        the calling thread (acquire_every 1, scalar_acquisition, read_ahead 0);
+//   new: acquisition every 8 frames with a look-back, row-wise SIMD kernel, frames decoded ahead
+//        on a second thread (the defaults).
+// Detection+linking is given per frame and as a share of the fast raw reader's decode time (the
+// issue's measure; target <= 25 %).
+//   bench_tracking [frames] [dir] [repeats]   (repeats: best of N for the raw and PNG figures)
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-#include <sstream>
+#include <string>
 #include <vector>
 
 #include "apps/common/track_csv.h"
-#include "apps/disctrack.h"
 #include "apps/render.h"
 #include "tracking/frame_source.h"
+#include "tracking/track_video.h"
 
 namespace {
 
@@ -44,22 +45,81 @@ void WriteSeed(const std::string& path, double x0, double y0, double vx, double 
   disc::WriteTrackCsv(path, t);
 }
 
-double DecodeOnly(const std::string& path, long* frames) {
+// Seconds per frame of decoding alone: OpenCV's FFmpeg reader (BGR) or disctrack's FrameSource.
+double DecodeCv(const std::string& path) {
   cv::VideoCapture cap(path, cv::CAP_FFMPEG);
   cv::Mat f;
   long n = 0;
   const auto t0 = Clock::now();
   while (cap.read(f)) ++n;
-  *frames = n;
-  return Seconds(t0);
+  return Seconds(t0) / std::max(1L, n);
+}
+
+double DecodeSource(const std::string& path) {
+  auto src = disc::FrameSource::Open(path, true);
+  cv::Mat f;
+  long n = 0;
+  const auto t0 = Clock::now();
+  while (src->Read(&f)) ++n;
+  return Seconds(t0) / std::max(1L, n);
+}
+
+struct Run {
+  double end_to_end_fps = 0, pass_fps = 0, detect_link_ms = 0, background_s = 0;
+  std::size_t tracks = 0;
+  std::vector<long> starts;
+};
+
+Run Track(const std::string& path, bool old_path, long background_span) {
+  disc::TrackingOptions o;
+  o.fps = 2000;
+  o.scale_m_per_px = 2e-4;
+  o.background_span = background_span;
+  if (old_path) {
+    o.acquire_every = 1;
+    o.scalar_acquisition = true;
+    o.read_ahead = 0;
+  }
+  const auto t0 = Clock::now();
+  auto src = disc::FrameSource::Open(path, true);
+  const disc::TrackingResult r = disc::TrackVideo(*src, o);
+  const double total = Seconds(t0);
+  Run run;
+  run.end_to_end_fps = r.frames / total;
+  run.pass_fps = r.frames / r.tracking_s;
+  run.detect_link_ms = 1e3 * r.detect_link_s / r.frames;
+  run.background_s = r.background_s;
+  run.tracks = r.tracks.size();
+  for (const auto& t : r.tracks) run.starts.push_back(t.points.front().frame);
+  return run;
+}
+
+// Best end to end of `repeats` runs; detection+linking the least per frame seen (the load of the
+// shared machine only ever adds to either).
+Run Best(const std::string& path, bool old_path, long span, int repeats) {
+  Run best = Track(path, old_path, span);
+  for (int k = 1; k < repeats; ++k) {
+    const Run r = Track(path, old_path, span);
+    const double dl = std::min(best.detect_link_ms, r.detect_link_ms);
+    if (r.end_to_end_fps > best.end_to_end_fps) best = r;
+    best.detect_link_ms = dl;
+  }
+  return best;
+}
+
+std::string Starts(const std::vector<long>& s) {
+  std::string out;
+  for (long v : s) out += (out.empty() ? "" : ",") + std::to_string(v);
+  return out;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  cv::setNumThreads(1);
+  cv::setNumThreads(1);  // OpenCV's own loops on one thread: the second core is the read-ahead's
   const long frames = argc > 1 ? std::stol(argv[1]) : 1000;
   const fs::path dir = argc > 2 ? fs::path(argv[2]) : fs::temp_directory_path() / "bench_tracking";
+  const int repeats = argc > 3 ? std::max(1, std::stoi(argv[3])) : 3;
   fs::create_directories(dir);
   const double fps = 2000, t_end = frames / fps;
   // Three seeds crossing the frame at different times and speeds.
@@ -78,10 +138,11 @@ int main(int argc, char** argv) {
   ro.exposure_s = 1e-4;
   ro.noise_sigma = 0.01;
   ro.supersample = 4;
-  const char* names[] = {"raw", "ffv1"};
   std::cout << "bench_tracking: " << frames
-            << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds\n";
-  for (const char* codec : names) {
+            << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds; best of " << repeats
+            << " (raw, png)\n";
+  std::vector<std::string> videos;
+  for (const char* codec : {"raw", "ffv1"}) {
     ro.codec = codec;
     ro.output = (dir / (std::string(codec) + ".mkv")).string();
     if (!fs::exists(ro.output)) {
@@ -89,53 +150,54 @@ int main(int argc, char** argv) {
       disc::RunRender(ro);
       std::cout << "  rendered " << ro.output << " in " << Seconds(tr) << " s\n";
     }
-    long n = 0;
-    DecodeOnly(ro.output, &n);  // warm the page cache
-    const double dec = DecodeOnly(ro.output, &n);
-    std::cout << "  " << codec << ": decode only (OpenCV FFmpeg to BGR) " << n / dec
-              << " frames/s (" << 1e3 * dec / n << " ms/frame)\n";
-    double dec_packets = 0;
-    {
-      auto src = disc::FrameSource::Open(ro.output, true);
-      if (src->info().raw_packets) {
-        cv::Mat f;
-        long m = 0;
-        const auto t0 = Clock::now();
-        while (src->Read(&f)) ++m;
-        dec_packets = Seconds(t0);
-        std::cout << "  " << codec << ": decode only (raw packets, disctrack's reader) "
-                  << m / dec_packets << " frames/s (" << 1e3 * dec_packets / m << " ms/frame)\n";
-      }
+    videos.push_back(ro.output);
+  }
+  // The PNG sequence: the raw video's frames, one file each.
+  const fs::path png_dir = dir / "png";
+  if (!fs::exists(png_dir / "done")) {
+    fs::create_directories(png_dir);
+    auto src = disc::FrameSource::Open(videos[0], true);
+    cv::Mat f;
+    char name[64];
+    for (long i = 0; src->Read(&f); ++i) {
+      std::snprintf(name, sizeof name, "frame_%05ld.png", i);
+      cv::imwrite((png_dir / name).string(), f);
     }
-    struct Variant {
-      const char* name;
-      bool fast;
-      long span;
-    };
-    std::vector<Variant> variants = {{"default", true, 0}};
-    if (dec_packets > 0) variants.push_back({"--no-fast-raw", false, 0});
-    if (dec_packets == 0) variants.push_back({"--background-span 100", true, 100});
-    for (const Variant& v : variants) {
-      disc::DisctrackOptions o;
-      o.input = ro.output;
-      o.out_dir = (dir / (std::string(codec) + "_tracks")).string();
-      o.fps = fps;
-      o.scale_m_per_px = 2e-4;
-      o.qa = false;
-      o.raw_fast_path = v.fast;
-      o.background_span = v.span;
-      std::ostringstream out, err;
-      const auto t0 = Clock::now();
-      const disc::DisctrackResult r = disc::RunDisctrack(o, out, err);
-      const double total = Seconds(t0);
-      const double read = v.fast && dec_packets > 0 ? dec_packets : dec;
-      std::cout << "  " << codec << " disctrack " << v.name << ": decode+detect+link "
-                << r.frames / r.tracking_s << " frames/s (" << 1e3 * r.tracking_s / r.frames
-                << " ms/frame; detection+linking " << 1e3 * r.detect_link_s / r.frames
-                << " ms/frame = " << 100 * r.detect_link_s / read
-                << " % of that reader's decode time); background scan " << r.background_s
-                << " s; end to end " << r.frames / total << " frames/s; " << r.tracks
-                << " tracks\n";
+    std::FILE* done = std::fopen((png_dir / "done").string().c_str(), "w");
+    if (done) std::fclose(done);
+  }
+  const std::string png = (png_dir / "frame_%05d.png").string();
+
+  DecodeSource(videos[0]);  // warm the page cache
+  double raw_packets = 1e9;
+  for (int k = 0; k < repeats; ++k) raw_packets = std::min(raw_packets, DecodeSource(videos[0]));
+  const double raw_bgr = DecodeCv(videos[0]);
+  std::cout << "  decode only: raw packets (the fast raw reader) " << 1e3 * raw_packets
+            << " ms/frame (" << 1 / raw_packets << " frames/s); raw through FFmpeg to BGR "
+            << 1e3 * raw_bgr << " ms/frame\n";
+  const double ffv1 = DecodeCv(videos[1]);
+  std::cout << "  decode only: ffv1 " << 1e3 * ffv1 << " ms/frame (" << 1 / ffv1 << " frames/s)\n";
+  double png_dec = 1e9;
+  for (int k = 0; k < repeats; ++k) png_dec = std::min(png_dec, DecodeSource(png));
+  std::cout << "  decode only: png sequence " << 1e3 * png_dec << " ms/frame (" << 1 / png_dec
+            << " frames/s)\n";
+
+  struct Input {
+    const char* name;
+    std::string path;
+    int repeats;
+  };
+  for (const Input& in : {Input{"raw", videos[0], repeats}, Input{"ffv1", videos[1], 1},
+                          Input{"png", png, repeats}}) {
+    for (bool old_path : {true, false}) {
+      const Run r = Best(in.path, old_path, 0, in.repeats);
+      std::cout << "  " << in.name << (old_path ? " old path: " : " new path: ") << "end to end "
+                << r.end_to_end_fps << " frames/s (background scan " << r.background_s
+                << " s; decode+detect+link pass " << r.pass_fps << " frames/s); detection+linking "
+                << r.detect_link_ms
+                << " ms/frame = " << 100 * r.detect_link_ms / (1e3 * raw_packets)
+                << " % of the fast raw reader's decode; " << r.tracks
+                << " tracks starting at frames " << Starts(r.starts) << "\n";
     }
   }
   return 0;

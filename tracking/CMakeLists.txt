@@ -9,4 +9,5 @@ add_library(disc_tracking
   track_video.cc
 )
 target_include_directories(disc_tracking PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(disc_tracking PUBLIC disc_core disc_ballistic opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+target_link_libraries(disc_tracking PUBLIC disc_core disc_ballistic opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
+                      Threads::Threads)

@@ -240,4 +240,57 @@ std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path, bool raw
   return std::make_unique<VideoFileSource>(path, raw_fast_path);
 }
 
+// --- FrameReadAhead -------------------------------------------------------------------------
+
+FrameReadAhead::FrameReadAhead(FrameSource& source, long count, std::size_t depth)
+    : source_(source), depth_(std::max<std::size_t>(1, depth)) {
+  thread_ = std::thread([this, count] { Run(count); });
+}
+
+FrameReadAhead::~FrameReadAhead() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  thread_.join();
+}
+
+void FrameReadAhead::Run(long count) {
+  try {
+    for (long n = 0; count < 0 || n < count; ++n) {
+      cv::Mat frame;  // a buffer of its own: the consumer keeps frames while this one decodes
+      if (!source_.Read(&frame)) break;
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [this] { return stop_ || queue_.size() < depth_; });
+      if (stop_) return;
+      queue_.push_back(std::move(frame));
+      lock.unlock();
+      changed_.notify_all();
+    }
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error_ = std::current_exception();
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    done_ = true;
+  }
+  changed_.notify_all();
+}
+
+bool FrameReadAhead::Read(cv::Mat* frame) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [this] { return !queue_.empty() || done_; });
+  if (queue_.empty()) {
+    if (error_) std::rethrow_exception(error_);
+    return false;
+  }
+  *frame = std::move(queue_.front());
+  queue_.pop_front();
+  lock.unlock();
+  changed_.notify_all();
+  return true;
+}
+
 }  // namespace disc

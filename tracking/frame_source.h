@@ -3,9 +3,14 @@
 // such as "frames/img_%05d.png").
 #pragma once
 
+#include <condition_variable>
+#include <deque>
+#include <exception>
 #include <memory>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace disc {
@@ -53,6 +58,34 @@ class FrameSource {
   void CheckFrame(const cv::Mat& frame) const;  // size/type against info_
   FrameSourceInfo info_;
   long position_ = 0;
+};
+
+// Frames of a source read ahead on a second thread into a bounded queue, so that decoding
+// (FFmpeg, PNG) runs on one core while the caller works on earlier frames on the other. Starts at
+// the source's position and reads at most `count` frames (-1: to the end); the source must not be
+// used otherwise until this object is destroyed (which stops and joins the thread).
+class FrameReadAhead {
+ public:
+  FrameReadAhead(FrameSource& source, long count, std::size_t depth = 4);
+  ~FrameReadAhead();
+  FrameReadAhead(const FrameReadAhead&) = delete;
+  FrameReadAhead& operator=(const FrameReadAhead&) = delete;
+
+  // The next frame; false at the end. Rethrows what the source threw (VideoError ...) once the
+  // frames before it have been handed out.
+  bool Read(cv::Mat* frame);
+
+ private:
+  void Run(long count);
+
+  FrameSource& source_;
+  const std::size_t depth_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<cv::Mat> queue_;
+  bool done_ = false, stop_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
 };
 
 }  // namespace disc

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -121,6 +122,8 @@ void TrackingOptions::Validate() const {
     Bad("background_frames", std::to_string(background_frames), "must be >= 3");
   if (background_span < 0) Bad("background_span", std::to_string(background_span), "must be >= 0");
   if (acquire_every < 1) Bad("acquire_every", std::to_string(acquire_every), "must be >= 1");
+  if (read_ahead < 0 || read_ahead > 64)
+    Bad("read_ahead", std::to_string(read_ahead), "must be in [0, 64] frames");
   if (acquire_stride < 1 || acquire_stride > 16)
     Bad("acquire_stride", std::to_string(acquire_stride), "must be in [1, 16]");
   if (!(gate_px > 0)) Bad("gate_px", FormatDouble(gate_px), "must be > 0 pixels");
@@ -292,9 +295,14 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   };
   long frames = 0, last_read = -1;
   bool ran_out = false;  // the source ended before the range did
+  std::unique_ptr<FrameReadAhead> ahead;
+  if (o.read_ahead > 0) {
+    const long count = o.last_frame < 0 ? -1 : o.last_frame - o.first_frame + 1;
+    ahead = std::make_unique<FrameReadAhead>(source, count, o.read_ahead);
+  }
   for (long f = o.first_frame; o.last_frame < 0 || f <= o.last_frame; ++f) {
     cv::Mat& frame = ring[slot(f)];
-    if (!source.Read(&frame)) {
+    if (!(ahead ? ahead->Read(&frame) : source.Read(&frame))) {
       ran_out = true;
       break;
     }
@@ -315,6 +323,7 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     acquire(last_read);
     t_detect += Seconds(td, Clock::now());
   }
+  ahead.reset();  // joins the reader before the source is touched again
   result.tracking_s = Seconds(t0, Clock::now());
   result.detect_link_s = t_detect;
   result.frames = frames;

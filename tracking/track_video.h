@@ -42,6 +42,9 @@ struct TrackingOptions {
   int acquire_every = 8;
   int acquire_stride = 2;           // grid step of that search (px); seeds must span this many rows
   bool scalar_acquisition = false;  // the pre-issue-12 scan kernel (benchmark reference only)
+  // Frames decoded ahead on a second thread (frame_source.h FrameReadAhead), queue depth; 0: the
+  // source is read on the calling thread.
+  int read_ahead = 4;
   // Linking.
   double gate_px = 4, max_step_px = 40;
   int max_gap = 8, min_length = 8;
