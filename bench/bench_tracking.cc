@@ -5,10 +5,20 @@
 //   old: full-frame acquisition scan on every frame with the scalar grid kernel, frames read on
 //        the calling thread (acquire_every 1, scalar_acquisition, read_ahead 0);
 //   new: acquisition every 8 frames with a look-back, row-wise SIMD kernel, frames decoded ahead
-//        on a second thread (the defaults).
+//        on a second thread (the defaults); for raw and PNG also without the read-ahead thread.
 // Detection+linking is given per frame and as a share of the fast raw reader's decode time (the
 // issue's measure; target <= 25 %).
 //   bench_tracking [frames] [dir] [repeats]   (repeats: best of N for the raw and PNG figures)
+//
+// Measured 2026-12-16, `bench_tracking 1000 /tmp/ts_bench 3` on the shared 2-core machine at load
+// 9-24 (other builds; every figure +-40 %), detection+linking per frame, % of the fast raw reader
+// (0.27-0.40 ms/frame) and end to end:
+//   raw  old 0.36-0.52 ms (128-130 %), 444-556 frames/s; new 0.04-0.06 ms (14-15 %) with the
+//        read-ahead thread, 486-570 frames/s; without it (now the default for raw packets)
+//        0.16 ms (40 %), 575 frames/s
+//   ffv1 (decode 38-49 ms/frame) old 12.0-12.5 frames/s; new 10.3-12.1 frames/s
+//   png  (decode 12-14 ms/frame) old 49-63 frames/s; new 54-68 frames/s
+// Every run found the same 4 tracks, starting at frames 0, 0, 0 and 516.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -70,7 +80,8 @@ struct Run {
   std::vector<long> starts;
 };
 
-Run Track(const std::string& path, bool old_path, long background_span) {
+Run Track(const std::string& path, int variant, long background_span) {
+  const bool old_path = variant == 0;
   disc::TrackingOptions o;
   o.fps = 2000;
   o.scale_m_per_px = 2e-4;
@@ -80,6 +91,7 @@ Run Track(const std::string& path, bool old_path, long background_span) {
     o.scalar_acquisition = true;
     o.read_ahead = 0;
   }
+  if (variant == 2) o.read_ahead = 0;
   const auto t0 = Clock::now();
   auto src = disc::FrameSource::Open(path, true);
   const disc::TrackingResult r = disc::TrackVideo(*src, o);
@@ -96,10 +108,10 @@ Run Track(const std::string& path, bool old_path, long background_span) {
 
 // Best end to end of `repeats` runs; detection+linking the least per frame seen (the load of the
 // shared machine only ever adds to either).
-Run Best(const std::string& path, bool old_path, long span, int repeats) {
-  Run best = Track(path, old_path, span);
+Run Best(const std::string& path, int variant, long span, int repeats) {
+  Run best = Track(path, variant, span);
   for (int k = 1; k < repeats; ++k) {
-    const Run r = Track(path, old_path, span);
+    const Run r = Track(path, variant, span);
     const double dl = std::min(best.detect_link_ms, r.detect_link_ms);
     if (r.end_to_end_fps > best.end_to_end_fps) best = r;
     best.detect_link_ms = dl;
@@ -189,12 +201,13 @@ int main(int argc, char** argv) {
   };
   for (const Input& in : {Input{"raw", videos[0], repeats}, Input{"ffv1", videos[1], 1},
                           Input{"png", png, repeats}}) {
-    for (bool old_path : {true, false}) {
-      const Run r = Best(in.path, old_path, 0, in.repeats);
-      std::cout << "  " << in.name << (old_path ? " old path: " : " new path: ") << "end to end "
-                << r.end_to_end_fps << " frames/s (background scan " << r.background_s
-                << " s; decode+detect+link pass " << r.pass_fps << " frames/s); detection+linking "
-                << r.detect_link_ms
+    const char* names[] = {" old path: ", " new path: ", " new path without read-ahead: "};
+    for (int variant : {0, 1, 2}) {
+      if (variant == 2 && in.repeats == 1) continue;  // ffv1: one slow run each is enough
+      const Run r = Best(in.path, variant, 0, in.repeats);
+      std::cout << "  " << in.name << names[variant] << "end to end " << r.end_to_end_fps
+                << " frames/s (background scan " << r.background_s << " s; decode+detect+link pass "
+                << r.pass_fps << " frames/s); detection+linking " << r.detect_link_ms
                 << " ms/frame = " << 100 * r.detect_link_ms / (1e3 * raw_packets)
                 << " % of the fast raw reader's decode; " << r.tracks
                 << " tracks starting at frames " << Starts(r.starts) << "\n";

@@ -296,7 +296,9 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
   long frames = 0, last_read = -1;
   bool ran_out = false;  // the source ended before the range did
   std::unique_ptr<FrameReadAhead> ahead;
-  if (o.read_ahead > 0) {
+  // Raw packets cost less to read than the hand-over between threads (bench_tracking): read
+  // on this thread.
+  if (o.read_ahead > 0 && !info.raw_packets) {
     const long count = o.last_frame < 0 ? -1 : o.last_frame - o.first_frame + 1;
     ahead = std::make_unique<FrameReadAhead>(source, count, o.read_ahead);
   }
