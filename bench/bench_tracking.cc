@@ -18,6 +18,9 @@
 //        0.16 ms (40 %), 575 frames/s
 //   ffv1 (decode 38-49 ms/frame) old 12.0-12.5 frames/s; new 10.3-12.1 frames/s
 //   png  (decode 12-14 ms/frame) old 49-63 frames/s; new 54-68 frames/s
+// Again at load 4-9 (raw packets 0.21 ms/frame, ffv1 19.6, png 4.6): raw old 0.24 ms (114 %),
+// 831 frames/s; new 0.09 ms (44 %), 811 frames/s; ffv1 old 20.1, new 21.0 frames/s; png old 104,
+// new 123-130 frames/s. The rest of detection+linking is the per-track window detection.
 // Every run found the same 4 tracks, starting at frames 0, 0, 0 and 516.
 #include <algorithm>
 #include <chrono>
