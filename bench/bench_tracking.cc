@@ -1,29 +1,43 @@
-// Frames per second of disctrack on a 1024x512 8-bit noisy video with three seeds, stored raw
-// (uncompressed, as high-speed cameras store it) and as FFV1: decoding alone, and decoding plus
-// detection plus linking (RunDisctrack's tracking pass; the background scan is reported apart).
-// Run pinned to one core for the issue's figures:  taskset -c 0 bench_tracking [frames] [dir]
-// The centroid section (issue 14) runs last; `bench_tracking --centroids` runs it alone.
+// Issue 12: frames per second of the tracking pipeline on a 1024x512 8-bit noisy video with three
+// seeds, stored raw (uncompressed, as high-speed cameras store it), as FFV1 and as a PNG sequence.
+// For each input: decoding alone, then TrackVideo (background scan + decode + detection + linking)
+// end to end, the old path and the new one side by side in the same run:
+//   old: full-frame acquisition scan on every frame with the scalar grid kernel, frames read on
+//        the calling thread (acquire_every 1, scalar_acquisition, read_ahead 0);
+//   new: acquisition every 8 frames with a look-back, row-wise SIMD kernel, frames decoded ahead
+//        on a second thread (the defaults); for raw and PNG also without the read-ahead thread.
+// Detection+linking is given per frame and as a share of the fast raw reader's decode time (the
+// issue's measure; target <= 25 %).
+//   bench_tracking [frames] [dir] [repeats]   (repeats: best of N for the raw and PNG figures)
+// The burst and centroid (issue 14) sections run last; `bench_tracking --centroids` runs the
+// centroid one alone.
 //
-// Measured 2026-12-13 on the shared 2-core build machine (load 3-4 from other builds, so +-40 %),
-// 1000 frames, one core:
-//   raw  decode only: OpenCV FFmpeg->BGR 0.60-1.15 ms/frame; raw packets 0.08-0.13 ms/frame
-//   raw  disctrack pass 0.23-0.33 ms/frame (detection+linking 0.12-0.19 ms/frame); end to end
-//        incl. background scan 1275-1910 frames/s; with --no-fast-raw 570-970 frames/s, detection+
-//        linking 18-21 % of the BGR decode time
-//   ffv1 decode only 10-18 ms/frame; detection+linking 1-2 % of it; end to end 36-50 frames/s (the
-//        background scan decodes the video once more), 63-89 frames/s with --background-span 100
+// Measured 2026-12-16, `bench_tracking 1000 /tmp/ts_bench 3` on the shared 2-core machine at load
+// 9-24 (other builds; every figure +-40 %), detection+linking per frame, % of the fast raw reader
+// (0.27-0.40 ms/frame) and end to end:
+//   raw  old 0.36-0.52 ms (128-130 %), 444-556 frames/s; new 0.04-0.06 ms (14-15 %) with the
+//        read-ahead thread, 486-570 frames/s; without it (now the default for raw packets)
+//        0.16 ms (40 %), 575 frames/s
+//   ffv1 (decode 38-49 ms/frame) old 12.0-12.5 frames/s; new 10.3-12.1 frames/s
+//   png  (decode 12-14 ms/frame) old 49-63 frames/s; new 54-68 frames/s
+// Again at load 4-9 (raw packets 0.21 ms/frame, ffv1 19.6, png 4.6): raw old 0.24 ms (114 %),
+// 831 frames/s; new 0.09 ms (44 %), 811 frames/s; ffv1 old 20.1, new 21.0 frames/s; png old 104,
+// new 123-130 frames/s. The rest of detection+linking is the per-track window detection.
+// Every run found the same 4 tracks, starting at frames 0, 0, 0 and 516.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-#include <sstream>
+#include <string>
 #include <vector>
 
 #include "apps/common/track_csv.h"
-#include "apps/disctrack.h"
 #include "apps/render.h"
 #include "tracking/frame_source.h"
 #include "tracking/synthetic_camera.h"
@@ -48,14 +62,74 @@ void WriteSeed(const std::string& path, double x0, double y0, double vx, double 
   disc::WriteTrackCsv(path, t);
 }
 
-double DecodeOnly(const std::string& path, long* frames) {
+// Seconds per frame of decoding alone: OpenCV's FFmpeg reader (BGR) or disctrack's FrameSource.
+double DecodeCv(const std::string& path) {
   cv::VideoCapture cap(path, cv::CAP_FFMPEG);
   cv::Mat f;
   long n = 0;
   const auto t0 = Clock::now();
   while (cap.read(f)) ++n;
-  *frames = n;
-  return Seconds(t0);
+  return Seconds(t0) / std::max(1L, n);
+}
+
+double DecodeSource(const std::string& path) {
+  auto src = disc::FrameSource::Open(path, true);
+  cv::Mat f;
+  long n = 0;
+  const auto t0 = Clock::now();
+  while (src->Read(&f)) ++n;
+  return Seconds(t0) / std::max(1L, n);
+}
+
+struct Run {
+  double end_to_end_fps = 0, pass_fps = 0, detect_link_ms = 0, background_s = 0;
+  std::size_t tracks = 0;
+  std::vector<long> starts;
+};
+
+Run Track(const std::string& path, int variant, long background_span) {
+  const bool old_path = variant == 0;
+  disc::TrackingOptions o;
+  o.fps = 2000;
+  o.scale_m_per_px = 2e-4;
+  o.background_span = background_span;
+  if (old_path) {
+    o.acquire_every = 1;
+    o.scalar_acquisition = true;
+    o.read_ahead = 0;
+  }
+  if (variant == 2) o.read_ahead = 0;
+  const auto t0 = Clock::now();
+  auto src = disc::FrameSource::Open(path, true);
+  const disc::TrackingResult r = disc::TrackVideo(*src, o);
+  const double total = Seconds(t0);
+  Run run;
+  run.end_to_end_fps = r.frames / total;
+  run.pass_fps = r.frames / r.tracking_s;
+  run.detect_link_ms = 1e3 * r.detect_link_s / r.frames;
+  run.background_s = r.background_s;
+  run.tracks = r.tracks.size();
+  for (const auto& t : r.tracks) run.starts.push_back(t.points.front().frame);
+  return run;
+}
+
+// Best end to end of `repeats` runs; detection+linking the least per frame seen (the load of the
+// shared machine only ever adds to either).
+Run Best(const std::string& path, int variant, long span, int repeats) {
+  Run best = Track(path, variant, span);
+  for (int k = 1; k < repeats; ++k) {
+    const Run r = Track(path, variant, span);
+    const double dl = std::min(best.detect_link_ms, r.detect_link_ms);
+    if (r.end_to_end_fps > best.end_to_end_fps) best = r;
+    best.detect_link_ms = dl;
+  }
+  return best;
+}
+
+std::string Starts(const std::vector<long>& s) {
+  std::string out;
+  for (long v : s) out += (out.empty() ? "" : ",") + std::to_string(v);
+  return out;
 }
 
 // ---------------------------------------------------------------- centroids at the noise limit
@@ -220,13 +294,14 @@ void BenchBursts(const fs::path& dir, long frames) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  cv::setNumThreads(1);
+  cv::setNumThreads(1);  // OpenCV's own loops on one thread: the second core is the read-ahead's
   if (argc > 1 && std::string(argv[1]) == "--centroids") {  // that section only
     CentroidSection();
     return 0;
   }
   const long frames = argc > 1 ? std::stol(argv[1]) : 1000;
   const fs::path dir = argc > 2 ? fs::path(argv[2]) : fs::temp_directory_path() / "bench_tracking";
+  const int repeats = argc > 3 ? std::max(1, std::stoi(argv[3])) : 3;
   fs::create_directories(dir);
   const double fps = 2000, t_end = frames / fps;
   // Three seeds crossing the frame at different times and speeds.
@@ -245,10 +320,11 @@ int main(int argc, char** argv) {
   ro.exposure_s = 1e-4;
   ro.noise_sigma = 0.01;
   ro.supersample = 4;
-  const char* names[] = {"raw", "ffv1"};
   std::cout << "bench_tracking: " << frames
-            << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds\n";
-  for (const char* codec : names) {
+            << " frames 1024x512 8-bit, noise 2.55 grey levels, 3 seeds; best of " << repeats
+            << " (raw, png)\n";
+  std::vector<std::string> videos;
+  for (const char* codec : {"raw", "ffv1"}) {
     ro.codec = codec;
     ro.output = (dir / (std::string(codec) + ".mkv")).string();
     if (!fs::exists(ro.output)) {
@@ -256,53 +332,55 @@ int main(int argc, char** argv) {
       disc::RunRender(ro);
       std::cout << "  rendered " << ro.output << " in " << Seconds(tr) << " s\n";
     }
-    long n = 0;
-    DecodeOnly(ro.output, &n);  // warm the page cache
-    const double dec = DecodeOnly(ro.output, &n);
-    std::cout << "  " << codec << ": decode only (OpenCV FFmpeg to BGR) " << n / dec
-              << " frames/s (" << 1e3 * dec / n << " ms/frame)\n";
-    double dec_packets = 0;
-    {
-      auto src = disc::FrameSource::Open(ro.output, true);
-      if (src->info().raw_packets) {
-        cv::Mat f;
-        long m = 0;
-        const auto t0 = Clock::now();
-        while (src->Read(&f)) ++m;
-        dec_packets = Seconds(t0);
-        std::cout << "  " << codec << ": decode only (raw packets, disctrack's reader) "
-                  << m / dec_packets << " frames/s (" << 1e3 * dec_packets / m << " ms/frame)\n";
-      }
+    videos.push_back(ro.output);
+  }
+  // The PNG sequence: the raw video's frames, one file each.
+  const fs::path png_dir = dir / "png";
+  if (!fs::exists(png_dir / "done")) {
+    fs::create_directories(png_dir);
+    auto src = disc::FrameSource::Open(videos[0], true);
+    cv::Mat f;
+    char name[64];
+    for (long i = 0; src->Read(&f); ++i) {
+      std::snprintf(name, sizeof name, "frame_%05ld.png", i);
+      cv::imwrite((png_dir / name).string(), f);
     }
-    struct Variant {
-      const char* name;
-      bool fast;
-      long span;
-    };
-    std::vector<Variant> variants = {{"default", true, 0}};
-    if (dec_packets > 0) variants.push_back({"--no-fast-raw", false, 0});
-    if (dec_packets == 0) variants.push_back({"--background-span 100", true, 100});
-    for (const Variant& v : variants) {
-      disc::DisctrackOptions o;
-      o.input = ro.output;
-      o.out_dir = (dir / (std::string(codec) + "_tracks")).string();
-      o.fps = fps;
-      o.scale_m_per_px = 2e-4;
-      o.qa = false;
-      o.raw_fast_path = v.fast;
-      o.background_span = v.span;
-      std::ostringstream out, err;
-      const auto t0 = Clock::now();
-      const disc::DisctrackResult r = disc::RunDisctrack(o, out, err);
-      const double total = Seconds(t0);
-      const double read = v.fast && dec_packets > 0 ? dec_packets : dec;
-      std::cout << "  " << codec << " disctrack " << v.name << ": decode+detect+link "
-                << r.frames / r.tracking_s << " frames/s (" << 1e3 * r.tracking_s / r.frames
-                << " ms/frame; detection+linking " << 1e3 * r.detect_link_s / r.frames
-                << " ms/frame = " << 100 * r.detect_link_s / read
-                << " % of that reader's decode time); background scan " << r.background_s
-                << " s; end to end " << r.frames / total << " frames/s; " << r.tracks
-                << " tracks\n";
+    std::FILE* done = std::fopen((png_dir / "done").string().c_str(), "w");
+    if (done) std::fclose(done);
+  }
+  const std::string png = (png_dir / "frame_%05d.png").string();
+
+  DecodeSource(videos[0]);  // warm the page cache
+  double raw_packets = 1e9;
+  for (int k = 0; k < repeats; ++k) raw_packets = std::min(raw_packets, DecodeSource(videos[0]));
+  const double raw_bgr = DecodeCv(videos[0]);
+  std::cout << "  decode only: raw packets (the fast raw reader) " << 1e3 * raw_packets
+            << " ms/frame (" << 1 / raw_packets << " frames/s); raw through FFmpeg to BGR "
+            << 1e3 * raw_bgr << " ms/frame\n";
+  const double ffv1 = DecodeCv(videos[1]);
+  std::cout << "  decode only: ffv1 " << 1e3 * ffv1 << " ms/frame (" << 1 / ffv1 << " frames/s)\n";
+  double png_dec = 1e9;
+  for (int k = 0; k < repeats; ++k) png_dec = std::min(png_dec, DecodeSource(png));
+  std::cout << "  decode only: png sequence " << 1e3 * png_dec << " ms/frame (" << 1 / png_dec
+            << " frames/s)\n";
+
+  struct Input {
+    const char* name;
+    std::string path;
+    int repeats;
+  };
+  for (const Input& in : {Input{"raw", videos[0], repeats}, Input{"ffv1", videos[1], 1},
+                          Input{"png", png, repeats}}) {
+    const char* names[] = {" old path: ", " new path: ", " new path without read-ahead: "};
+    for (int variant : {0, 1, 2}) {
+      if (variant == 2 && in.repeats == 1) continue;  // ffv1: one slow run each is enough
+      const Run r = Best(in.path, variant, 0, in.repeats);
+      std::cout << "  " << in.name << names[variant] << "end to end " << r.end_to_end_fps
+                << " frames/s (background scan " << r.background_s << " s; decode+detect+link pass "
+                << r.pass_fps << " frames/s); detection+linking " << r.detect_link_ms
+                << " ms/frame = " << 100 * r.detect_link_ms / (1e3 * raw_packets)
+                << " % of the fast raw reader's decode; " << r.tracks
+                << " tracks starting at frames " << Starts(r.starts) << "\n";
     }
   }
   BenchBursts(dir, frames);
