@@ -12,7 +12,8 @@ add_library(disc_tracking
   track_video.cc
 )
 target_include_directories(disc_tracking PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(disc_tracking PUBLIC disc_core disc_ballistic opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+target_link_libraries(disc_tracking PUBLIC disc_core disc_ballistic opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
+                      Threads::Threads)
 # libavformat/libavcodec for grey video of more than 8 bits (ffmpeg_source.cc); private: no
 # FFmpeg type in a public header, and only tracking links it.
 find_package(PkgConfig REQUIRED)
