@@ -6,6 +6,7 @@ add_executable(fitting_tests
   sample_tracks_test.cc
   landing_test.cc
   per_track_test.cc
+  testbed_test.cc
 )
 target_link_libraries(fitting_tests PRIVATE disc_fitting disc_fit_app disc_sim_app disc_app_common
                       GTest::gtest_main)
@@ -16,8 +17,8 @@ target_compile_definitions(fitting_tests PRIVATE
   DISCFIT_EXE="$<TARGET_FILE:discfit>"
   MAKE_SAMPLE_TRACKS_EXE="$<TARGET_FILE:make_sample_tracks>")
 # Label fast (ctest -L fast): the unit-sized suites; the fits over many tracks and the CLI runs
-# are slow.
-set(_fast "Ballistic.*:FitStages.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*")
+# are slow, and so is the test bed of issue 10 (testbed_test.cc: some 100 fits).
+set(_fast "Ballistic.*:FitStages.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*:TestbedGenerator.*:TestbedCoverage.Binomial*")
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
                      PROPERTIES TIMEOUT 300 LABELS fast)
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "-${_fast}"
