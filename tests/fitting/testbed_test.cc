@@ -239,7 +239,7 @@ TEST_P(TestbedCaseTest, FlagSetsGiveTheSameAnswer) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Bed, TestbedCaseTest, ::testing::Range(0, kBedSize),
+INSTANTIATE_TEST_SUITE_P(Testbed, TestbedCaseTest, ::testing::Range(0, kBedSize),
                          [](const ::testing::TestParamInfo<int>& p) {
                            std::string n = Bed()[p.param].name;
                            for (char& ch : n) {
