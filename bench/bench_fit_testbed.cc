@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <map>
 #include <string>
@@ -69,8 +70,9 @@ void Count(const CoefficientEstimate& c, double truth, Tally* t) {
 
 double FitAndPrint(const std::string& name, const disc::Track& track,
                    const disc::FitOptions& options, const std::string& flags,
-                   const disc::Coefficients* truth, bool print, FitResult* out) {
+                   const disc::Coefficients* truth, bool print, FitResult* out, double* cpu_s) {
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   std::string error;
   FitResult r;
   try {
@@ -79,17 +81,22 @@ double FitAndPrint(const std::string& name, const disc::Track& track,
     error = e.what();
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // CPU time beside the wall time: the machine is shared, and a loaded one stretches the wall
+  // time of a single-threaded fit without changing its CPU time.
+  const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  if (cpu_s != nullptr) *cpu_s = cpu;
   if (print) {
     if (!error.empty()) {
-      std::printf("%-11s %-20s %6.3f s  FAILED: %s\n", name.c_str(), flags.c_str(), s,
-                  error.c_str());
+      std::printf("%-11s %-20s %6.3f s (cpu %6.3f s)  FAILED: %s\n", name.c_str(), flags.c_str(), s,
+                  cpu, error.c_str());
     } else {
       const disc::TrackFit& tf = r.tracks.at(0);
       const bool ht = truth != nullptr;
       std::printf(
-          "%-11s %-20s %6.3f s %3d it %-4s  %s  %s  %s  rms %.3g mm inl %.3g mm dw %zu %s  a0 "
+          "%-11s %-20s %6.3f s (cpu %6.3f s) %3d it %-4s  %s  %s  %s  rms %.3g mm inl %.3g mm dw "
+          "%zu %s  a0 "
           "%.1f p0 %.1f\n",
-          name.c_str(), flags.c_str(), s, r.iterations, r.converged ? "conv" : "NOTC",
+          name.c_str(), flags.c_str(), s, cpu, r.iterations, r.converged ? "conv" : "NOTC",
           Coef(r.c_d, ht ? truth->c_d : 0, ht).c_str(),
           Coef(r.c_m, ht ? truth->c_m : 0, ht).c_str(), Coef(r.e, ht ? truth->e : 0, ht).c_str(),
           tf.rms_residual_m * 1e3, tf.rms_inlier_residual_m * 1e3, tf.n_downweighted,
@@ -123,7 +130,7 @@ int main(int argc, char** argv) {
     c.name = "rep-" + c.name;
     bed.push_back(std::move(c));
   }
-  Worst worst;
+  Worst worst, worst_cpu;
   std::map<std::string, std::map<std::string, Tally>> tally;        // flag set -> coefficient
   std::map<std::string, std::map<std::string, Tally>> tally_group;  // group -> coefficient
   std::map<std::string, double> time_sum, time_max;
@@ -140,6 +147,7 @@ int main(int argc, char** argv) {
       time_sum[fs.name] += s;
       time_max[fs.name] = std::max(time_max[fs.name], s);
       if (s > worst.seconds) worst = {s, c.name + " [" + fs.name + "]"};
+      if (cpu > worst_cpu.seconds) worst_cpu = {cpu, c.name + " [" + fs.name + "]"};
       const disc::Coefficients& t = c.spec.model.coef;
       Count(r.c_d, t.c_d, &tally[fs.name]["C_D"]);
       Count(r.c_m, t.c_m, &tally[fs.name]["C_M"]);
@@ -174,8 +182,10 @@ int main(int argc, char** argv) {
       f.orientation = disc::OrientationMode::kFit;
       for (const auto& [name, opt] : std::vector<std::pair<std::string, disc::FitOptions>>{
                {"defaults", o}, {"loss huber", h}, {"orientation fit", f}}) {
-        const double s = FitAndPrint("real-seed", t, opt, name, nullptr, true, nullptr);
+        double cpu = 0;
+        const double s = FitAndPrint("real-seed", t, opt, name, nullptr, true, nullptr, &cpu);
         if (s > worst.seconds) worst = {s, "real-seed [" + name + "]"};
+        if (cpu > worst_cpu.seconds) worst_cpu = {cpu, "real-seed [" + name + "]"};
       }
     }
   }
@@ -186,6 +196,8 @@ int main(int argc, char** argv) {
   }
   std::printf("worst single-track fit: %.3f s (%s), target <= 1 s: %s\n", worst.seconds,
               worst.what.c_str(), worst.seconds <= 1.0 ? "ok" : "SLOW");
+  std::printf("worst single-track fit CPU time: %.3f s (%s), target <= 1 s: %s\n",
+              worst_cpu.seconds, worst_cpu.what.c_str(), worst_cpu.seconds <= 1.0 ? "ok" : "SLOW");
   auto print_tally = [](const std::string& label, const std::map<std::string, Tally>& m) {
     for (const char* coef : {"C_D", "C_M", "e"}) {
       const auto it = m.find(coef);
