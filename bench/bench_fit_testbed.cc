@@ -137,11 +137,11 @@ int main(int argc, char** argv) {
   int nonconverged = 0, fits = 0;
   for (std::size_t k = 0; k < bed.size(); ++k) {
     const TestbedCase& c = bed[k];
-    const bool print = true;
     for (const disc::TestbedFlagSet& fs : disc::TestbedFlagSets(c)) {
       FitResult r;
+      double cpu = 0;
       const double s =
-          FitAndPrint(c.name, c.track, fs.options, fs.name, &c.spec.model.coef, print, &r);
+          FitAndPrint(c.name, c.track, fs.options, fs.name, &c.spec.model.coef, true, &r, &cpu);
       ++fits;
       if (!r.converged) ++nonconverged;
       time_sum[fs.name] += s;

@@ -87,9 +87,22 @@ void ExpectHonest(const TestbedCase& c, const FitResult& r, const FitOptions& o,
   for (const auto& [est, value] : coefs) {
     if (!est->fitted) continue;
     // Truth inside the interval, or the coefficient says it is no measurement.
+    // The bed holds some 45 measured coefficients per flag set: even honest 95 % intervals miss
+    // about 2 of them by chance. Each is therefore asserted at a family-wise 5 % level
+    // (Bonferroni, 0.05 / 45 two-sided: 3.29 standard errors, i.e. each side of the 95 %
+    // interval stretched by 3.29 / 1.96 about the value), and a plain 95 % miss is printed; the
+    // coverage tests below check the 95 % intervals themselves.
     if (Measured(*est) && est->reliable) {
-      EXPECT_LE(est->ci95_low, value) << est->name << " interval above the truth";
-      EXPECT_GE(est->ci95_high, value) << est->name << " interval below the truth";
+      constexpr double kStretch = 3.29 / 1.96;
+      const double low = est->value - kStretch * (est->value - est->ci95_low);
+      const double high = est->value + kStretch * (est->ci95_high - est->value);
+      EXPECT_LE(low, value) << est->name << " interval above the truth (beyond 3.29 sigma)";
+      EXPECT_GE(high, value) << est->name << " interval below the truth (beyond 3.29 sigma)";
+      if (value < est->ci95_low || value > est->ci95_high) {
+        std::printf("note: %s: %s truth %.5g outside the 95 %% interval [%.5g, %.5g]\n",
+                    what.substr(0, what.find(';')).c_str(), est->name.c_str(), value, est->ci95_low,
+                    est->ci95_high);
+      }
     }
     // Where the data hold the answer, the answer must be given as a measurement.
     if (c.model_matches) {
