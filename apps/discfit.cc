@@ -374,10 +374,10 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
           << std::setw(12)
           << (std::isfinite(ball[i]) && r.ballistic.valid ? FormatSig(ball[i], 4) : "-")
           << std::setw(12) << FormatSig(start[i], 4) << "  "
-          << (!c.fitted          ? "fixed"
-              : !c.identifiable  ? "NOT IDENTIFIABLE"
-              : c.reliable       ? "fitted"
-                                 : "NOT RELIABLE: the model does not follow the data")
+          << (!c.fitted         ? "fixed"
+              : !c.identifiable ? "NOT IDENTIFIABLE"
+              : c.reliable      ? "fitted"
+                                : "NOT RELIABLE: the model does not follow the data")
           << "\n";
       if (c.fitted && (!c.identifiable || !c.reliable)) out << "      " << c.note << "\n";
     }
@@ -428,7 +428,8 @@ void PrintSummary(const DiscfitOptions& o, const FitOptions& fo, const std::stri
       if (!t.spin_sense_note.empty()) out << "      spin sense: " << t.spin_sense_note << "\n";
       if (!t.start_note.empty()) out << "      start: " << t.start_note << "\n";
       if (!t.input_note.empty()) out << "      input: " << t.input_note << "\n";
-      if (!t.model_follows) out << "      MODEL DOES NOT FOLLOW THIS TRACK: " << t.misfit_note << "\n";
+      if (!t.model_follows)
+        out << "      MODEL DOES NOT FOLLOW THIS TRACK: " << t.misfit_note << "\n";
       if (t.spin_source == "fitted") {
         out << "      spin fitted: " << FormatSig(t.spin_hz, 5) << " +- "
             << (t.spin_stderr_hz >= 0 ? FormatSig(t.spin_stderr_hz, 3) : std::string("?"))
@@ -535,13 +536,19 @@ CoefficientFile CoefficientsOf(const DiscfitOptions& o, const FitOptions& fo,
                     {"source", fo.ballistic_start ? "ballistic estimates for fitted C_D, C_M; "
                                                     "preset/options otherwise"
                                                   : "preset/options"}};
-  extra["fit"] = {{"converged", r.converged},           {"termination", r.termination},
-                  {"iterations", r.iterations},         {"initial_cost", r.initial_cost},
-                  {"final_cost", r.final_cost},         {"num_residuals", r.num_residuals},
-                  {"num_parameters", r.num_parameters}, {"residual_sigma_m", r.residual_sigma_m},
+  extra["fit"] = {{"converged", r.converged},
+                  {"termination", r.termination},
+                  {"iterations", r.iterations},
+                  {"initial_cost", r.initial_cost},
+                  {"final_cost", r.final_cost},
+                  {"num_residuals", r.num_residuals},
+                  {"num_parameters", r.num_parameters},
+                  {"residual_sigma_m", r.residual_sigma_m},
                   {"covariance_inflation", r.covariance_inflation},
-                  {"rms_residual_m", r.rms_residual_m}, {"jacobian", r.jacobian},
-                  {"solve_time_s", r.solve_time_s},     {"notes", r.notes}};
+                  {"rms_residual_m", r.rms_residual_m},
+                  {"jacobian", r.jacobian},
+                  {"solve_time_s", r.solve_time_s},
+                  {"notes", r.notes}};
   extra["disc_source"] = morph_source;
   for (const auto& [k, v] : top_extra.items()) extra[k] = v;
   extra["options"] = {{"model", o.model},
@@ -1052,14 +1059,12 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     }
   }
   if (n_edge + n_merged > 0) {
-    t.input_note = std::to_string(n_edge + n_merged) +
-                   " point(s) flagged by disctrack left out (" + std::to_string(n_edge) +
-                   " touching the frame edge, " + std::to_string(n_merged) +
-                   " merged with another blob: column quality)";
+    t.input_note = std::to_string(n_edge + n_merged) + " point(s) flagged by disctrack left out (" +
+                   std::to_string(n_edge) + " touching the frame edge, " +
+                   std::to_string(n_merged) + " merged with another blob: column quality)";
   }
   if (n_merged_kept > 0) {
-    t.input_note += std::string(t.input_note.empty() ? "" : "; ") +
-                    std::to_string(n_merged_kept) +
+    t.input_note += std::string(t.input_note.empty() ? "" : "; ") + std::to_string(n_merged_kept) +
                     " merged-blob point(s) (quality bit 2) kept, weighted by their sigma_m";
   }
   if (morphology_notes) {

@@ -640,10 +640,9 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
       for (std::size_t k = 0; k < t.t_s.size(); ++k) {
         Eigen::Vector3d d = pred[k] - t.r_m[k];
         if (!t.has_z) d.z() = 0;
-        const double w =
-            setup[i].loss_scale_m > 0
-                ? std::sqrt(LossWeight(kind, d.norm(), setup[i].loss_scale_m))
-                : 1.0;
+        const double w = setup[i].loss_scale_m > 0
+                             ? std::sqrt(LossWeight(kind, d.norm(), setup[i].loss_scale_m))
+                             : 1.0;
         change = std::max(change, std::abs(w - (*sqrt_w)[i][k]));
         (*sqrt_w)[i][k] = w;
       }
@@ -775,9 +774,9 @@ double StartCd(const FitState& st, const FitOptions& o, double alpha) {
   const double r = o.disc.radius_m, d = o.disc.thickness_m;
   const double sa = std::abs(std::sin(alpha)), ca = std::abs(std::cos(alpha));
   const double area = kPi * r * r * sa + 2.0 * d * r * ca;
-  const double c = CoefficientFromBallistic(st.ballistic.k_d_per_m, o.disc.mass_kg, area,
-                                            o.air.rho_kg_m3) -
-                   kPi * kPi * sa * sa / st.start.e;
+  const double c =
+      CoefficientFromBallistic(st.ballistic.k_d_per_m, o.disc.mass_kg, area, o.air.rho_kg_m3) -
+      kPi * kPi * sa * sa / st.start.e;
   return std::clamp(c, 0.02, 5.0);
 }
 
@@ -877,10 +876,9 @@ namespace {
 double RobustSigma(const Track& t, const FitOptions& o, const Params& q) {
   std::vector<Eigen::Vector3d> pred;
   try {
-    pred = PredictTrack(o, {q.c_d, q.c_m, q.e}, q.spin[0],
-                        Eigen::Vector3d(q.x0[0][0], q.x0[0][1], q.x0[0][2]),
-                        Eigen::Vector3d(q.x0[0][3], q.x0[0][4], q.x0[0][5]), q.orient[0][0],
-                        q.orient[0][1], t.t_s);
+    pred = PredictTrack(
+        o, {q.c_d, q.c_m, q.e}, q.spin[0], Eigen::Vector3d(q.x0[0][0], q.x0[0][1], q.x0[0][2]),
+        Eigen::Vector3d(q.x0[0][3], q.x0[0][4], q.x0[0][5]), q.orient[0][0], q.orient[0][1], t.t_s);
   } catch (const Error&) {
     return HUGE_VAL;
   }
@@ -948,23 +946,22 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       TrackSetup fitted = setup[i];
       fitted.orientation_fitted = true;
       // From the held fit's state and attitude (its phi0 tells the sense).
-      const double c =
-          prefit(fitted, alpha_fit, qh.orient[0][1], qh.x0[0], &best);
+      const double c = prefit(fitted, alpha_fit, qh.orient[0][1], qh.x0[0], &best);
       const double s2 = 2.0 * std::min(c, ch) / std::max(m - 8.0, 1.0);
       const double dchi2 = 2.0 * (ch - c) / std::max(s2, 1e-300);
       const double sigma_held = RobustSigma(tracks[i], o, qh);
       if (!(dchi2 > kDecisive)) {
         start_notes[i] = "orientation held in the camera plane (residuals " +
                          FormatSig(sigma_held, 3) + " m, tracking noise " +
-                         FormatSig(ball[i].noise_m, 3) +
-                         " m): fitting it lowered chi^2 by only " + FormatSig(dchi2, 3);
+                         FormatSig(ball[i].noise_m, 3) + " m): fitting it lowered chi^2 by only " +
+                         FormatSig(dchi2, 3);
         continue;
       }
       setup[i].orientation_fitted = true;
       start_notes[i] = "orientation fitted: held in the camera plane it left residuals of " +
                        FormatSig(sigma_held, 3) + " m (tracking noise " +
-                       FormatSig(ball[i].noise_m, 3) + " m; chi^2 lower by " +
-                       FormatSig(dchi2, 3) + " when fitted)";
+                       FormatSig(ball[i].noise_m, 3) + " m; chi^2 lower by " + FormatSig(dchi2, 3) +
+                       " when fitted)";
       cost0 = c;
       p.x0[i] = best.x0[0];
       p.orient[i] = best.orient[0];
@@ -1002,13 +999,13 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       if (alpha == from[0]) phis.push_back(from[1]);  // the start phi0 with the other alpha0
     }
     if (improved) {
-      start_notes[i] += std::string(start_notes[i].empty() ? "" : "; ") +
-                        "multi-start: the first start left residuals of " +
-                        FormatSig(sigma0, 3) + " m (tracking noise " +
-                        FormatSig(ball[i].noise_m, 3) + " m); started from alpha0 = " +
-                        FormatSig(best.orient[0][0] / kDegToRad, 4) + " deg, phi0 = " +
-                        FormatSig(best.orient[0][1] / kDegToRad, 4) + " deg (cost " +
-                        FormatSig(best_cost, 4) + " against " + FormatSig(cost0, 4) + ")";
+      start_notes[i] +=
+          std::string(start_notes[i].empty() ? "" : "; ") +
+          "multi-start: the first start left residuals of " + FormatSig(sigma0, 3) +
+          " m (tracking noise " + FormatSig(ball[i].noise_m, 3) +
+          " m); started from alpha0 = " + FormatSig(best.orient[0][0] / kDegToRad, 4) +
+          " deg, phi0 = " + FormatSig(best.orient[0][1] / kDegToRad, 4) + " deg (cost " +
+          FormatSig(best_cost, 4) + " against " + FormatSig(cost0, 4) + ")";
       phi_override[i] = best.orient[0][1];
       p.x0[i] = best.x0[0];
       p.orient[i] = best.orient[0];
@@ -1086,7 +1083,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
       if (pick[i] < 0) undecided.push_back(i);
     }
     if (!undecided.empty()) {
-      double jcost[2] = {0, 0}, jcm[2] = {0, 0};
+      double jcost[2] = {0, 0};
       bool jok[2] = {false, false};
       for (int s = 0; s < 2; ++s) {
         std::vector<TrackSetup> su = setup;
@@ -1105,7 +1102,6 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
-        jcm[s] = q.c_m;
       }
       double m = 0;
       for (const Track& t : tracks) m += (t.has_z ? 3.0 : 2.0) * t.t_s.size();
@@ -1120,8 +1116,10 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         if (dchi2 > kDecisive) {
           s_pick = jcost[0] <= jcost[1] ? 0 : 1;
         } else {
-          s_pick = jcm[0] >= 0 ? 0 : 1;
-          how += ": the data cannot tell the spin sense; chose the one with C_M >= 0";
+          s_pick = 0;  // backspin, the usual sense of a launched seed
+          how +=
+              ": the data cannot tell the spin sense (a flight of -n with -C_M is the same "
+              "flight); kept backspin";
         }
       } else {
         s_pick = jok[1] && !jok[0] ? 1 : 0;
@@ -1137,6 +1135,13 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
       p.x0[i] = best[i][pick[i]].x0[0];
       p.orient[i] = best[i][pick[i]].orient[0];
       p.spin[i] = best[i][pick[i]].spin[0];
+      if (setup[i].orientation_fitted) {
+        // A fitted orientation may have turned n over: the sense is where n ended up (phi0 in
+        // (180, 360) degrees, after wrapping alpha0 into [-90, 90], is backspin's side).
+        double a = p.orient[i][0], ph = p.orient[i][1];
+        WrapOrientation(&a, &ph);
+        setup[i].sense = std::sin(ph) <= 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
+      }
       if (setup[i].sense == SpinSense::kTopspin) {
         ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z,
                                     BallisticOpts(o, -1.0));
@@ -1529,8 +1534,8 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     // points stays below 0.3.
     if (tf.residual_autocorrelation > 0.5) {
       why.push_back("systematic residuals (lag-1 autocorrelation " +
-                    FormatSig(tf.residual_autocorrelation, 2) + " > 0.5; runs test z = " +
-                    FormatSig(z_min, 3) + ")");
+                    FormatSig(tf.residual_autocorrelation, 2) +
+                    " > 0.5; runs test z = " + FormatSig(z_min, 3) + ")");
     }
     const char* sn[6] = {"x0", "y0", "z0", "vx0", "vy0", "vz0"};
     for (int k = 0; k < 6; ++k) {
@@ -1549,8 +1554,7 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
       tf.misfit_note += (tf.misfit_note.empty() ? "" : "; ") + w;
     }
     if (!tf.model_follows) {
-      res.notes.push_back("track " + t.name + ": the model does not follow it: " +
-                          tf.misfit_note +
+      res.notes.push_back("track " + t.name + ": the model does not follow it: " + tf.misfit_note +
                           " (a local minimum, a model misfit or correlated tracking errors)");
     }
     sum2 += s2;
@@ -1640,8 +1644,7 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     std::string hint = final_fit.termination;
     if (hint.find("iteration") != std::string::npos ||
         hint.find("Maximum number") != std::string::npos) {
-      hint += ": the solver stopped at the iteration limit (" +
-              std::to_string(o.max_iterations) +
+      hint += ": the solver stopped at the iteration limit (" + std::to_string(o.max_iterations) +
               ") before the fit settled; try --max-iterations " +
               std::to_string(2 * o.max_iterations) +
               ", and check the residual plot: a track the model does not follow keeps the "
@@ -1690,17 +1693,18 @@ FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& o) {
   try {
     r2 = FitOnce(tracks, other);
   } catch (const Error&) {
-    r.notes.push_back("C_M stopped at its bound 0 with the declared " + asked +
-                      "; the fit as " + want + " failed");
+    r.notes.push_back("C_M stopped at its bound 0 with the declared " + asked + "; the fit as " +
+                      want + " failed");
     return r;
   }
   const double s2 = r2.residual_sigma_m * r2.residual_sigma_m;
   const double dchi2 = s2 > 0 ? 2.0 * (r.final_cost - r2.final_cost) / s2 : 0.0;
   if (r2.converged && dchi2 > 9.0) {
-    r2.notes.push_back("the data want " + want + ", against the declared " + asked + ": as " +
-                       asked + " the Magnus coefficient stopped at its bound C_M = 0 (C_M < 0 "
-                       "is the other sense); as " + want + " chi^2 is lower by " +
-                       FormatSig(dchi2, 3) + ". Reported as " + want + ".");
+    r2.notes.push_back(
+        "the data want " + want + ", against the declared " + asked + ": as " + asked +
+        " the Magnus coefficient stopped at its bound C_M = 0 (C_M < 0 "
+        "is the other sense); as " +
+        want + " chi^2 is lower by " + FormatSig(dchi2, 3) + ". Reported as " + want + ".");
     r2.c_m_at_bound = true;
     return r2;
   }

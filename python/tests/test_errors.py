@@ -79,7 +79,9 @@ def test_missing_video_is_value_error(tmp_path):
 def test_unconverged_fit_is_runtime_error():
     with pytest.raises(RuntimeError, match="did not converge"):
         # The ballistic start can converge in one iteration: start from the preset instead.
-        discflight.fit(sample("seed_backspin_2d.csv"), max_iterations=1, ballistic_start=False)
+        # Plain least squares: each reweighting round of the robust loss runs another iteration.
+        discflight.fit(sample("seed_backspin_2d.csv"), max_iterations=1, ballistic_start=False,
+                       loss="none")
 
 
 def test_write_track_round_trips(tmp_path):

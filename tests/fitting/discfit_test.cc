@@ -107,10 +107,12 @@ TEST_F(DiscfitTest, WritesCoefficientJsonAndResidualCsvs) {
   const CoefficientFile cf = ReadCoefficientFile(P("coef.json"));
   EXPECT_NEAR(cf.c_d.value, cd["value"].get<double>(), 1e-15);
 
-  // Residual CSV: time, observed, predicted, residual.
+  // Residual CSV: time, observed, predicted, residual, and the robust loss's weight (the
+  // default loss is the automatic one).
   const TrackTable r = ReadTrackCsv(P("res/a_residuals.csv"));
-  EXPECT_EQ(r.columns, (std::vector<std::string>{"t_s", "x_obs_m", "y_obs_m", "x_pred_m",
-                                                 "y_pred_m", "x_res_m", "y_res_m", "res_m"}));
+  EXPECT_EQ(r.columns,
+            (std::vector<std::string>{"t_s", "x_obs_m", "y_obs_m", "x_pred_m", "y_pred_m",
+                                      "x_res_m", "y_res_m", "res_m", "weight"}));
   EXPECT_EQ(r.rows.size(), 121u);
   EXPECT_NEAR(r.rows[10][5], r.rows[10][3] - r.rows[10][1], 1e-15);
   const TrackTable r3 = ReadTrackCsv(P("res/b_residuals.csv"));
@@ -161,6 +163,7 @@ TEST_F(DiscfitTest, UnconvergedFitExitsNonZeroAndWritesNothingUnlessKept) {
   o.max_iterations = 1;
   o.ballistic_start = false;
   o.c_d = 1.0;
+  o.loss = "none";  // each reweighting round of the robust loss would run another iteration
   std::ostringstream out, err;
   EXPECT_EQ(RunDiscfit(o, out, err), 1);
   EXPECT_NE(err.str().find("DID NOT CONVERGE"), std::string::npos) << err.str();

@@ -113,8 +113,7 @@ TEST(FitStages, AutoOrientationOfACameraPlaneTrackIsDecidedByTheData) {
   FitState s2 = BallisticStarts({tilted}, o);
   OrientationMultiStart({tilted}, o, &s2);
   EXPECT_TRUE(s2.setup[0].orientation_fitted) << s2.start_notes[0];
-  EXPECT_NE(s2.start_notes[0].find("orientation fitted"), std::string::npos)
-      << s2.start_notes[0];
+  EXPECT_NE(s2.start_notes[0].find("orientation fitted"), std::string::npos) << s2.start_notes[0];
 }
 
 TEST(FitStages, SpinSenseStagePicksBackspinForABackspinTrack) {

@@ -238,8 +238,15 @@ TEST(Fit, JointFitOfTenTracksWithDifferentLaunches) {
   const FitResult joint = FitTracks(tracks, SeedOptions());
   ASSERT_TRUE(joint.converged) << joint.termination;
   ASSERT_EQ(joint.tracks.size(), 10u);
-  EXPECT_TRUE(testing::WithinStderr(joint.c_d.value, kTrueCd, joint.c_d.std_error, kMaxSeCd));
-  EXPECT_TRUE(testing::WithinStderr(joint.c_m.value, kTrueCm, joint.c_m.std_error, kMaxSeCm));
+  EXPECT_TRUE(testing::WithinStderr(joint.c_d.value, kTrueCd, joint.c_d.std_error, kMaxSeCd))
+      << joint.c_d.value << " +- " << joint.c_d.std_error;
+  EXPECT_TRUE(testing::WithinStderr(joint.c_m.value, kTrueCm, joint.c_m.std_error, kMaxSeCm))
+      << joint.c_m.value << " +- " << joint.c_m.std_error << " e " << joint.e.value << " "
+      << joint.e.note;
+  for (const TrackFit& t : joint.tracks) {
+    EXPECT_TRUE(t.model_follows) << t.name << ": " << t.misfit_note << " | " << t.start_note
+                                 << " | " << t.spin_sense_note;
+  }
   // Ten tracks of up to 15° angle of attack determine e too.
   EXPECT_TRUE(joint.e.identifiable) << joint.e.note;
   if (joint.e.identifiable) {
@@ -265,7 +272,16 @@ TEST(Fit, RobustLossResistsOutliers) {
   const Track t = MakeSyntheticTrack(SeedSpec(12.0, 42.0), so, "outliers");
   FitOptions o = SeedOptions();
   o.fit_e = false;
+  o.loss = LossKind::kNone;  // plain least squares (the default is the automatic robust loss)
   const FitResult plain = FitTracks({t}, o);
+  o.loss = LossKind::kAuto;
+  const FitResult automatic = FitTracks({t}, o);
+  ASSERT_TRUE(automatic.converged);
+  // The automatic loss resists them too, and names the points it down-weighted.
+  EXPECT_TRUE(
+      testing::WithinStderr(automatic.c_d.value, kTrueCd, automatic.c_d.std_error, kMaxSeCd))
+      << automatic.c_d.value << " +- " << automatic.c_d.std_error;
+  EXPECT_GE(automatic.tracks[0].n_downweighted, 5u);
   o.loss = LossKind::kHuber;
   o.loss_scale_m = 1e-3;
   const FitResult huber = FitTracks({t}, o);
@@ -335,6 +351,8 @@ TEST(Fit, UnconvergedFitIsReported) {
   // exact at alpha 0, so the fit would converge in its one iteration and there would be
   // nothing to report.
   o.ballistic_start = false;
+  // Plain least squares: the robust loss's reweighting rounds would each run another iteration.
+  o.loss = LossKind::kNone;
   const FitResult r = FitTracks({t}, o);
   EXPECT_FALSE(r.converged);
   bool said = false;

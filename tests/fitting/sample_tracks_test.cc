@@ -120,25 +120,22 @@ TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
   }
 }
 
-// A single 60 ms track rarely shows its spin sense (delta chi^2 < 9 for four of the five); the
-// joint fit of the undecided ones does (delta chi^2 ~ 69), and all come out backspin as made.
-TEST(SampleTracks, SpinSenseTriedBothWaysIsDecidedJointly) {
+// With C_M >= 0 along the sense (issue 10), a track fitted as the wrong sense can only have C_M =
+// 0: the sense is decided by whether the Magnus push shows, alone or jointly. All five come out
+// backspin, as made, and the joint C_M is the same as with the sense given.
+TEST(SampleTracks, SpinSenseTriedBothWaysComesOutAsMade) {
   const FitResult r =
       Fit({"batch/seed_batch_01.csv", "batch/seed_batch_02.csv", "batch/seed_batch_03.csv",
            "batch/seed_batch_04.csv", "batch/seed_batch_05.csv"},
           {}, SpinSense::kBoth);
   ASSERT_TRUE(r.converged);
-  int undecided_alone = 0;
   for (const TrackFit& t : r.tracks) {
     EXPECT_EQ(t.spin_sense, SpinSense::kBackspin) << t.spin_sense_note;
-    undecided_alone += t.spin_sense_note.find("not decisive alone") != std::string::npos;
+    EXPECT_NE(t.spin_sense_note.find("tried both"), std::string::npos) << t.spin_sense_note;
   }
-  EXPECT_GE(undecided_alone, 1);
   EXPECT_NEAR(r.c_m.value, 0.0303, 5e-5);
-  // A planar 2-D track cannot tell at all (-n with -C_M is the same flight): C_M >= 0 is kept.
   const FitResult planar = Fit({"seed_backspin_2d.csv"}, {}, SpinSense::kBoth);
-  EXPECT_EQ(planar.tracks[0].spin_sense, SpinSense::kBackspin);
-  EXPECT_NE(planar.tracks[0].spin_sense_note.find("cannot tell"), std::string::npos);
+  EXPECT_EQ(planar.tracks[0].spin_sense, SpinSense::kBackspin) << planar.tracks[0].spin_sense_note;
   EXPECT_NEAR(planar.c_m.value, 0.0302, 5e-5);
 }
 
