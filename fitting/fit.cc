@@ -194,10 +194,30 @@ double SigmaReference(const std::vector<Track>& tracks) {
   return n > 0 ? std::sqrt(s2 / static_cast<double>(n)) : 1.0;
 }
 
+// The robust loss per point, exactly: the point's residual vector d (its norm squared s) is
+// returned as f(s) d with f = sqrt(rho(s) / s), so that the sum of squares the solver minimises
+// is sum rho(s_i), the M-estimate, in one solve (no reweighting rounds). Huber: rho(s) = s for
+// s <= k^2, 2 k sqrt(s) - k^2 beyond; Cauchy: rho(s) = k^2 log(1 + s / k^2). f is 1 at s = 0
+// and continuously differentiable (at s = k^2 too, for Huber).
+template <typename T>
+T RobustFactor(const T& s, double k, bool cauchy) {
+  using std::log;
+  using std::sqrt;
+  const double k2 = k * k;
+  if (cauchy) {
+    const T x = s / k2;
+    if (ScalarOf(x) < 1e-12) return T(1.0) - x / 4.0;
+    return sqrt(log(T(1.0) + x) / x);
+  }
+  if (ScalarOf(s) <= k2) return T(1.0);
+  return sqrt((T(2.0 * k) * sqrt(s) - T(k2)) / s);
+}
+
 struct ShootingResidual {
   const Track* track;
-  const std::vector<double>* sqrt_w;  // per-point weights of the robust loss (IRLS), or null
-  double sigma_ref;                   // Track::sigma_m is divided by it (see fit.h)
+  double loss_scale_m;  // > 0: robust loss at this scale (TrackSetup::loss_scale_m)
+  bool cauchy;          // the loss is Cauchy's, else Huber's
+  double sigma_ref;     // Track::sigma_m is divided by it (see fit.h)
   int dims;
   Formulation form;
   double mass, radius, thickness, rho, g;
@@ -215,10 +235,16 @@ struct ShootingResidual {
     try {
       Shoot<T>(form, k, r0, v0, orient[0], orient[1], track->t_s, rk,
                [&](std::size_t i, const Vec3T<T>& p) {
-                 const double w = (sqrt_w ? (*sqrt_w)[i] : 1.0) *
-                                  (track->sigma_m.empty() ? 1.0 : sigma_ref / track->sigma_m[i]);
+                 const double w = track->sigma_m.empty() ? 1.0 : sigma_ref / track->sigma_m[i];
+                 T* r = residuals + dims * i;
+                 T s2(0.0);
                  for (int d = 0; d < dims; ++d) {
-                   residuals[dims * i + d] = T(w) * (p[d] - T(track->r_m[i][d]));
+                   r[d] = T(w) * (p[d] - T(track->r_m[i][d]));
+                   s2 += r[d] * r[d];
+                 }
+                 if (loss_scale_m > 0) {
+                   const T f = RobustFactor(s2, loss_scale_m, cauchy);
+                   for (int d = 0; d < dims; ++d) r[d] *= f;
                  }
                });
     } catch (const Error&) {
@@ -274,8 +300,8 @@ class FitProblem {
  public:
   FitProblem(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
              const std::vector<TrackSetup>& setup, const std::array<bool, 3>& coef_free,
-             const std::vector<std::vector<double>>* sqrt_w)
-      : tracks_(tracks), o_(o), p_(p), setup_(setup), coef_free_(coef_free), sqrt_w_(sqrt_w) {
+             const std::vector<std::vector<double>>* = nullptr)
+      : tracks_(tracks), o_(o), p_(p), setup_(setup), coef_free_(coef_free) {
     ceres::Problem::Options po;
     po.manifold_ownership = ceres::TAKE_OWNERSHIP;
     problem_ = std::make_unique<ceres::Problem>(po);
@@ -396,7 +422,8 @@ class FitProblem {
     const Track& t = tracks_[i];
     const int dims = t.has_z ? 3 : 2;
     auto* f = new ShootingResidual{&t,
-                                   sqrt_w_ ? &(*sqrt_w_)[i] : nullptr,
+                                   setup_[i].loss_scale_m,
+                                   o_.loss == LossKind::kCauchy,
                                    SigmaReference(tracks_),
                                    dims,
                                    o_.formulation,
@@ -468,7 +495,6 @@ class FitProblem {
   Params* p_;
   std::vector<TrackSetup> setup_;
   std::array<bool, 3> coef_free_;
-  const std::vector<std::vector<double>>* sqrt_w_;
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<double*> free_blocks_;
   std::vector<Column> columns_;
@@ -577,6 +603,8 @@ namespace {
 struct Outcome {
   ceres::Solver::Summary summary;
   double seconds = 0;
+  double inlier_ss = 0;           // sum of squared residual coordinates over the inliers
+  std::size_t inlier_coords = 0;  // their number of coordinates
 };
 
 // Robust-loss weight of one point with residual norm r (Huber or Cauchy, scale k): the IRLS
@@ -594,15 +622,16 @@ double LossWeight(LossKind kind, double r, double k) {
   return 1.0;
 }
 
-// Solves; with a robust loss, by iteratively reweighted least squares over the points (each
-// point's weight from its 2-D or 3-D residual norm), until the weights settle.
+// Solves once (the robust loss is exact in the residuals, RobustFactor), then records each
+// point's robust-loss weight rho'(s) at the solution (its square root in *sqrt_w), and the sum of
+// squared residual coordinates and their count over the inliers (weight >= 0.5; all points
+// without a loss), from which the residual variance is estimated (Outcome).
 Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
                  const std::vector<TrackSetup>& setup, const std::array<bool, 3>& free,
                  std::unique_ptr<FitProblem>* keep,
                  std::vector<std::vector<double>>* sqrt_w = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
   Outcome out;
-  std::unique_ptr<FitProblem> fp;
   std::vector<std::vector<double>> local;
   if (!sqrt_w) sqrt_w = &local;
   sqrt_w->resize(tracks.size());
@@ -615,49 +644,56 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
       p->x0[i][k] = std::clamp(p->x0[i][k], setup[i].lower[k], setup[i].upper[k]);
     }
   }
-  bool robust = false;
-  for (const TrackSetup& su : setup) robust = robust || su.loss_scale_m > 0;
+  auto fp = std::make_unique<FitProblem>(tracks, o, p, setup, free);
+  out.summary = fp->Solve();
   const LossKind kind = o.loss == LossKind::kCauchy ? LossKind::kCauchy : LossKind::kHuber;
-  const int rounds = robust ? 30 : 1;
-  for (int round = 0; round < rounds; ++round) {
-    fp = std::make_unique<FitProblem>(tracks, o, p, setup, free, sqrt_w);
-    out.summary = fp->Solve();
-    if (!robust || out.summary.termination_type == ceres::FAILURE) break;
-    double change = 0;
-    const Coefficients coef{p->c_d, p->c_m, p->e};
-    for (std::size_t i = 0; i < tracks.size(); ++i) {
-      const Track& t = tracks[i];
-      std::vector<Eigen::Vector3d> pred;
-      try {
-        pred = PredictTrack(o, coef, p->spin[i],
-                            Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
-                            Eigen::Vector3d(p->x0[i][3], p->x0[i][4], p->x0[i][5]), p->orient[i][0],
-                            p->orient[i][1], t.t_s);
-      } catch (const Error&) {
-        change = 1;
-        break;
-      }
-      for (std::size_t k = 0; k < t.t_s.size(); ++k) {
-        Eigen::Vector3d d = pred[k] - t.r_m[k];
-        if (!t.has_z) d.z() = 0;
-        const double w = setup[i].loss_scale_m > 0
-                             ? std::sqrt(LossWeight(kind, d.norm(), setup[i].loss_scale_m))
-                             : 1.0;
-        change = std::max(change, std::abs(w - (*sqrt_w)[i][k]));
-        (*sqrt_w)[i][k] = w;
-      }
+  const double sigma_ref = SigmaReference(tracks);
+  const Coefficients coef{p->c_d, p->c_m, p->e};
+  for (std::size_t i = 0; i < tracks.size() && std::isfinite(out.summary.final_cost); ++i) {
+    const Track& t = tracks[i];
+    std::vector<Eigen::Vector3d> pred;
+    try {
+      pred =
+          PredictTrack(o, coef, p->spin[i], Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
+                       Eigen::Vector3d(p->x0[i][3], p->x0[i][4], p->x0[i][5]), p->orient[i][0],
+                       p->orient[i][1], t.t_s);
+    } catch (const Error&) {
+      continue;
     }
-    if (change < 1e-4) {
-      // Weights settled: one more solve so that the problem holds the final weights.
-      fp = std::make_unique<FitProblem>(tracks, o, p, setup, free, sqrt_w);
-      out.summary = fp->Solve();
-      break;
+    for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+      Eigen::Vector3d d = pred[k] - t.r_m[k];
+      if (!t.has_z) d.z() = 0;
+      if (!t.sigma_m.empty()) d *= sigma_ref / t.sigma_m[k];
+      const double w =
+          setup[i].loss_scale_m > 0 ? LossWeight(kind, d.norm(), setup[i].loss_scale_m) : 1.0;
+      (*sqrt_w)[i][k] = std::sqrt(w);
+      if (w >= 0.5) {
+        out.inlier_ss += d.squaredNorm();
+        out.inlier_coords += t.has_z ? 3 : 2;
+      }
     }
   }
   for (auto& q : p->orient) fit_internal::WrapOrientation(&q[0], &q[1]);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (keep) *keep = std::move(fp);
   return out;
+}
+
+// Residual variance per coordinate at a solve's optimum with np free parameters: over the
+// inliers when a robust loss acts (the down-weighted points would inflate 2 cost / (m - p)),
+// else 2 cost / (m - p).
+double ResidualVariance(const Outcome& out, std::size_t m, std::size_t np, bool robust) {
+  if (robust && out.inlier_coords > np) {
+    return out.inlier_ss / static_cast<double>(out.inlier_coords - np);
+  }
+  return m > np ? 2.0 * out.summary.final_cost / static_cast<double>(m - np) : 0.0;
+}
+
+bool AnyRobust(const std::vector<TrackSetup>& setup) {
+  for (const TrackSetup& su : setup) {
+    if (su.loss_scale_m > 0) return true;
+  }
+  return false;
 }
 
 bool Converged(const ceres::Solver::Summary& s) {
@@ -1177,7 +1213,7 @@ void ProbeE(const std::vector<Track>& tracks, const FitOptions& o, FitState* sta
       FitProblem probe(tracks, o, &p, setup, free, &weights);
       Eigen::MatrixXd jtj;
       const std::size_t m = probe.num_residuals(), np = probe.columns().size();
-      const double s2 = m > np ? 2.0 * out.summary.final_cost / static_cast<double>(m - np) : 0.0;
+      const double s2 = ResidualVariance(out, m, np, AnyRobust(setup));
       if (probe.NormalMatrix(&jtj)) {
         int ce = -1;
         for (std::size_t c = 0; c < probe.columns().size(); ++c) {
@@ -1257,8 +1293,8 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
     res.c_m_at_bound = res.c_m_at_bound || (free[1] && p.c_m <= 1e-9);
     const std::size_t m = fp->num_residuals();
     const std::size_t np = fp->columns().size();
-    const double cost = out.summary.final_cost;
-    sigma2 = m > np ? 2.0 * cost / static_cast<double>(m - np) : 0.0;
+    sigma2 = ResidualVariance(out, m, np, AnyRobust(setup));
+
     Eigen::MatrixXd jtj;
     bool changed = false;
     std::optional<JacobianAnalysis> ja;  // of this round's optimum, for checks (2) and (3)

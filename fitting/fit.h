@@ -27,7 +27,8 @@
 // fit. A fitted coefficient that has no effect on the predictions, lies in a null direction of the
 // column-scaled Jacobian, or has a relative standard error above max_relative_stderr is reported
 // not identifiable (with the reason) and held at its given value, and the rest is refitted.
-// The robust loss acts per point, by iteratively reweighted least squares.
+// The robust loss acts per point, exactly (each point's residual vector is rescaled so that its
+// squared norm is the loss), in the one solve.
 //
 // No Ceres type appears here: the solver can be swapped without touching callers.
 #pragma once
@@ -98,8 +99,8 @@ struct FitOptions {
   bool phi0_given = false;
   double phi0_rad = 270.0 * kDegToRad;
   bool fit_spin = false;  // fit each track's spin rate
-  // Robust loss per observed point, on the norm of its position residual, applied by iteratively
-  // reweighted least squares (a Ceres loss would act on a whole track at once).
+  // Robust loss per observed point, on the norm of its position residual (a Ceres loss would act
+  // on a whole track at once): each point's residual vector is rescaled to the loss exactly.
   LossKind loss = LossKind::kAuto;
   double loss_scale_m = 1e-3;        // residual size where the robust loss starts to act
   double rtol = 1e-8, atol = 1e-10;  // integrator tolerances (model/rk.h)

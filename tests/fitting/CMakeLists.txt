@@ -22,5 +22,11 @@ target_compile_definitions(fitting_tests PRIVATE
 set(_fast "Ballistic.*:FitStages.*:FitWeights.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*:TestbedGenerator.*:TestbedCoverage.Binomial*")
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
                      PROPERTIES TIMEOUT 300 LABELS fast)
-gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "-${_fast}"
-                     PROPERTIES TIMEOUT 300 LABELS slow)
+# The test bed's replicas and flag sets (hundreds of fits) also get the label testbed, which the
+# sanitizer run of CI leaves out: under ASan they take an hour, and the same fitting code runs
+# there in every other fitting test.
+set(_testbed "Testbed/*:TestbedCoverage.*Near95Percent:TestbedRealTrack.*")
+gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "-${_fast}:${_testbed}" PROPERTIES TIMEOUT 300 LABELS slow)
+gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "${_testbed}" PROPERTIES TIMEOUT 900 LABELS "slow;testbed")
