@@ -94,9 +94,10 @@ int main(int argc, char** argv) {
   double phi0_deg = std::nan("");
   auto* phi = cli::AddQuantity(&app, "phi-deg", &phi0_deg);  // default by --spin-sense
   app.add_flag("--fit-spin", o.fit_spin, "Fit each track's spin rate");
-  app.add_option("--loss", o.loss,
-                 "Robust loss per point: auto (Huber at 3x each track's tracking-noise "
-                 "estimate), none (plain least squares), huber, cauchy (at --loss-scale)")
+  app.add_option(
+         "--loss", o.loss,
+         "Robust loss per point: auto (Huber, then Cauchy, at 3x each track's tracking-noise "
+         "estimate), none (plain least squares), huber, cauchy (at --loss-scale)")
       ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
       ->capture_default_str();
   app.add_option("--loss-scale", o.loss_scale_m, "Robust loss scale (m) of huber and cauchy")

@@ -423,7 +423,7 @@ class FitProblem {
     const int dims = t.has_z ? 3 : 2;
     auto* f = new ShootingResidual{&t,
                                    setup_[i].loss_scale_m,
-                                   o_.loss == LossKind::kCauchy,
+                                   setup_[i].cauchy,
                                    SigmaReference(tracks_),
                                    dims,
                                    o_.formulation,
@@ -616,7 +616,7 @@ double LossWeight(LossKind kind, double r, double k) {
     case LossKind::kCauchy:
       return 1.0 / (1.0 + (r / k) * (r / k));
     case LossKind::kNone:
-    case LossKind::kAuto:  // resolved to Huber per track (TrackSetup::loss_scale_m)
+    case LossKind::kAuto:  // resolved to Cauchy per track (TrackSetup::loss_scale_m)
       break;
   }
   return 1.0;
@@ -646,7 +646,6 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
   }
   auto fp = std::make_unique<FitProblem>(tracks, o, p, setup, free);
   out.summary = fp->Solve();
-  const LossKind kind = o.loss == LossKind::kCauchy ? LossKind::kCauchy : LossKind::kHuber;
   const double sigma_ref = SigmaReference(tracks);
   const Coefficients coef{p->c_d, p->c_m, p->e};
   for (std::size_t i = 0; i < tracks.size() && std::isfinite(out.summary.final_cost); ++i) {
@@ -664,6 +663,7 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
       Eigen::Vector3d d = pred[k] - t.r_m[k];
       if (!t.has_z) d.z() = 0;
       if (!t.sigma_m.empty()) d *= sigma_ref / t.sigma_m[k];
+      const LossKind kind = setup[i].cauchy ? LossKind::kCauchy : LossKind::kHuber;
       const double w =
           setup[i].loss_scale_m > 0 ? LossWeight(kind, d.norm(), setup[i].loss_scale_m) : 1.0;
       (*sqrt_w)[i][k] = std::sqrt(w);
@@ -709,6 +709,26 @@ double BallisticCoefficient(double k_per_m, const FitOptions& o) {
   return CoefficientFromBallistic(k_per_m, o.disc.mass_kg,
                                   EdgeOnArea(o.disc.radius_m, o.disc.thickness_m), o.air.rho_kg_m3);
 }
+
+namespace {
+
+// The 95 % interval of a coefficient bounded below by 0 (C_D, C_M, e) from its value and standard
+// error: that of the logarithm (delta method), so that it stays inside the bounds; e's upper end
+// (upper_one) at most 1. Equal to value +- 1.96 stderr to first order in the relative error.
+void SetBoundedInterval(CoefficientEstimate* e, bool upper_one) {
+  constexpr double kZ = 1.959963984540054;
+  if (e->value > 0) {
+    const double rel = e->std_error / e->value;
+    e->ci95_low = e->value * std::exp(-kZ * rel);
+    e->ci95_high = e->value * std::exp(kZ * rel);
+  } else {
+    e->ci95_low = 0;
+    e->ci95_high = kZ * e->std_error;
+  }
+  if (upper_one) e->ci95_high = std::min(e->ci95_high, 1.0);
+}
+
+}  // namespace
 
 // fitting/fit_stages.h. Inside each stage, references to the state carry the names the code had
 // as one function (res, ball, setup, p, free, ...).
@@ -878,6 +898,7 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
                      ": no start velocity from the polynomial fit (is the track moving?)");
     }
     setup[i].loss_scale_m = LossScale(o, tracks[i], ball[i]);
+    setup[i].cauchy = o.loss == LossKind::kCauchy;
     SetLaunchBounds(tracks[i], ball[i], &setup[i]);
   }
   // Pooled ballistic estimate (medians over the tracks) and the start values taken from it.
@@ -1154,8 +1175,8 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         } else {
           s_pick = 0;  // backspin, the usual sense of a launched seed
           how +=
-              ": the data cannot tell the spin sense (a flight of -n with -C_M is the same "
-              "flight); kept backspin";
+              ": the data cannot tell the spin sense (delta chi^2 < 9); kept backspin, the "
+              "usual sense of a launched seed";
         }
       } else {
         s_pick = jok[1] && !jok[0] ? 1 : 0;
@@ -1171,13 +1192,6 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
       p.x0[i] = best[i][pick[i]].x0[0];
       p.orient[i] = best[i][pick[i]].orient[0];
       p.spin[i] = best[i][pick[i]].spin[0];
-      if (setup[i].orientation_fitted) {
-        // A fitted orientation may have turned n over: the sense is where n ended up (phi0 in
-        // (180, 360) degrees, after wrapping alpha0 into [-90, 90], is backspin's side).
-        double a = p.orient[i][0], ph = p.orient[i][1];
-        WrapOrientation(&a, &ph);
-        setup[i].sense = std::sin(ph) <= 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
-      }
       if (setup[i].sense == SpinSense::kTopspin) {
         ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z,
                                     BallisticOpts(o, -1.0));
@@ -1277,6 +1291,9 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
   std::vector<double>& spin_var = fin.spin_var;
   std::vector<int>& cov_coefs = fin.cov_coefs;
   double& sigma2 = fin.sigma2;
+  if (o.loss == LossKind::kAuto) {
+    for (TrackSetup& su : setup) su.cauchy = true;  // from the Huber optimum of the stages
+  }
   const Params initial = p;  // warm start for every later round
   for (int round = 0; round < 4; ++round) {
     out = RunSolve(tracks, o, &p, setup, free, &fp, &weights);
@@ -1490,10 +1507,7 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     if (setup[i].spin_fitted && i < spin_var.size() && spin_var[i] >= 0) {
       tf.spin_stderr_hz = std::sqrt(spin_var[i] * sigma2);
     }
-    // A fitted orientation carries the sense in n itself: phi0 in (180, 360) is backspin's side.
-    tf.spin_sense = setup[i].orientation_fitted
-                        ? (std::sin(tf.phi0_rad) <= 0 ? SpinSense::kBackspin : SpinSense::kTopspin)
-                        : setup[i].sense;
+    tf.spin_sense = setup[i].sense;
     tf.spin_sense_note = sense_notes[i];
     tf.start_note = start_notes[i];
     tf.input_note = t.input_note;
@@ -1661,16 +1675,7 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     // C_D > 0, C_M >= 0, 0 < e <= 1: the interval of the logarithm (delta method), so that it
     // stays inside the bounds; e's upper end at most 1. Equal to value +- 1.96 stderr to first
     // order in the relative standard error.
-    constexpr double kZ = 1.959963984540054;
-    if (e.value > 0) {
-      const double rel = e.std_error / e.value;
-      e.ci95_low = e.value * std::exp(-kZ * rel);
-      e.ci95_high = e.value * std::exp(kZ * rel);
-    } else {
-      e.ci95_low = 0;
-      e.ci95_high = kZ * e.std_error;
-    }
-    if (cov_coefs[a] == 2) e.ci95_high = std::min(e.ci95_high, 1.0);
+    SetBoundedInterval(&e, cov_coefs[a] == 2);
     for (int b = 0; b < cov.cols(); ++b) {
       const double d = std::sqrt(cov(a, a) * cov(b, b));
       res.correlation(a, b) = d > 0 ? cov(a, b) / d : 0.0;
@@ -1695,6 +1700,63 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
 
 namespace {
 
+// The formulations of the model differ once the disc flies tilted (MODEL.md §14.3: the thesis
+// forms leave out the rotation of the V-aligned frame), and a track of 60 ms that one of them
+// follows to the noise is often followed as well by another with other coefficients: the data
+// cannot tell which physics holds, and an interval of one formulation alone would be
+// confidently wrong for the other. So when a fitted orientation leaves the plane (|alpha0| > 1
+// degree), the final fit is repeated with the other formulation (thesis-atan2 for vector, vector
+// for the thesis forms), warm-started, and each coefficient's standard error includes the
+// difference in quadrature: sqrt(se^2 + delta^2), noted in the coefficient's note.
+void FormulationCheck(const std::vector<Track>& tracks, const FitOptions& o,
+                      const fit_internal::FitState& state, FitResult* r) {
+  bool tilted = false;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    tilted = tilted || (state.setup[i].orientation_fitted &&
+                        std::abs(r->tracks[i].alpha0_rad) > 1.0 * kDegToRad);
+  }
+  if (!tilted) return;
+  FitOptions alt = o;
+  alt.formulation =
+      o.formulation == Formulation::kVector ? Formulation::kThesisAtan2 : Formulation::kVector;
+  fit_internal::Params q = state.p;
+  Outcome out;
+  try {
+    out = RunSolve(tracks, alt, &q, state.setup, state.free, nullptr);
+  } catch (const Error& e) {
+    r->notes.push_back(std::string("formulation check with ") + FormulationName(alt.formulation) +
+                       " failed: " + e.what());
+    return;
+  }
+  if (out.summary.termination_type == ceres::FAILURE || !std::isfinite(out.summary.final_cost)) {
+    r->notes.push_back(std::string("formulation check with ") + FormulationName(alt.formulation) +
+                       " failed: " + out.summary.message);
+    return;
+  }
+  CoefficientEstimate* ce[3] = {&r->c_d, &r->c_m, &r->e};
+  std::string diffs;
+  for (int c = 0; c < 3; ++c) {
+    CoefficientEstimate& e = *ce[c];
+    if (!e.fitted || !e.identifiable || e.std_error < 0) continue;
+    const double delta = *q.coef(c) - e.value;
+    e.std_error = std::hypot(e.std_error, delta);
+    SetBoundedInterval(&e, c == 2);
+    const std::string what = std::string("the ") + FormulationName(alt.formulation) +
+                             " formulation gives " + FormatSig(*q.coef(c), 4) +
+                             "; the standard error includes the difference " + FormatSig(delta, 3) +
+                             " (model form, MODEL.md §14.3)";
+    e.note += (e.note.empty() ? "" : "; ") + what;
+    diffs += (diffs.empty() ? "" : ", ") + e.name + " " + FormatSig(*q.coef(c), 4);
+  }
+  if (!diffs.empty()) {
+    r->notes.push_back(std::string("the disc flew tilted, where the formulations differ: ") +
+                       FormulationName(alt.formulation) + " gives " + diffs + " (chi^2 " +
+                       FormatSig(2.0 * out.summary.final_cost, 4) + " against " +
+                       FormatSig(2.0 * r->final_cost, 4) +
+                       "); standard errors and intervals include the difference");
+  }
+}
+
 FitResult FitOnce(const std::vector<Track>& tracks, const FitOptions& o) {
   // The stages of fitting/fit_stages.h, in the order of the procedure in fit.h.
   fit_internal::FitState state = fit_internal::BallisticStarts(tracks, o);
@@ -1704,6 +1766,7 @@ FitResult FitOnce(const std::vector<Track>& tracks, const FitOptions& o) {
   const fit_internal::FinalFit final_fit = fit_internal::SolveIdentifiable(tracks, o, &state);
   FitResult r = fit_internal::AssembleResult(tracks, o, state, final_fit);
   r.c_m_at_bound = state.c_m_at_bound;
+  FormulationCheck(tracks, o, state, &r);
   return r;
 }
 

@@ -77,8 +77,11 @@ enum class OrientationMode {
 OrientationMode ParseOrientationMode(const std::string& name);  // auto|fit|fixed
 std::string OrientationModeName(OrientationMode m);
 
-// kAuto (the default): Huber per point, at a scale of 3 times each track's tracking-noise estimate
-// (per coordinate, times sqrt of the dimensions), none for a track without a noise estimate.
+// kAuto (the default): Huber for the starts and stages, then Cauchy from that optimum
+// (redescending: a gross error has almost no pull, where Huber's bounded pull of many outliers
+// still biases), per point, at a scale of 3 times each track's
+// tracking-noise estimate (per coordinate, times sqrt of the dimensions); none for a track without
+// a noise estimate.
 enum class LossKind { kNone, kHuber, kCauchy, kAuto };
 LossKind ParseLossKind(const std::string& name);  // none|huber|cauchy|auto
 std::string LossKindName(LossKind k);

@@ -56,6 +56,10 @@ struct TrackSetup {
   SpinSense sense = SpinSense::kBackspin;  // never kBoth
   // Scale of this track's robust loss (m, on the point's residual norm); 0: plain least squares.
   double loss_scale_m = 0;
+  // The loss is Cauchy's (else Huber's). LossKind::kAuto: Huber for the starts and stages, Cauchy
+  // from the full fit on, which then starts at the Huber optimum: a redescending loss from a
+  // far start can settle on a minimum that explains only part of a track.
+  bool cauchy = false;
   // Box around the ballistic launch state [x y z vx vy vz] that the fit stays in (issue 10: the
   // launch velocity within what the track shows, the position near the first points).
   std::array<double, 6> lower{}, upper{};

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -123,7 +124,9 @@ TEST(FitStages, SpinSenseStagePicksBackspinForABackspinTrack) {
   o.fit_e = false;
   FitState s = BallisticStarts({t}, o);
   DecideSpinSense({t}, o, &s);
-  EXPECT_EQ(s.setup[0].sense, SpinSense::kBackspin) << s.sense_notes[0];
+  EXPECT_EQ(s.setup[0].sense, SpinSense::kBackspin)
+      << s.sense_notes[0] << " alpha " << s.p.orient[0][0] / kDegToRad << " phi "
+      << s.p.orient[0][1] / kDegToRad;
   EXPECT_NE(s.sense_notes[0].find("tried both"), std::string::npos) << s.sense_notes[0];
   // The pre-fits are not counted in the solve statistics.
   EXPECT_TRUE(s.first_solve);
@@ -140,7 +143,7 @@ TEST(FitStages, SpinSenseStagePicksTopspinForATopspinTrack) {
   EXPECT_EQ(s.setup[0].sense, SpinSense::kTopspin) << s.sense_notes[0];
   // The track's ballistic k_M is re-estimated along topspin's n x v and pooled again.
   EXPECT_EQ(s.ballistic.k_m_per_m, s.ball[0].k_m_per_m);
-  EXPECT_EQ(s.p.c_m, s.start.c_m);
+  EXPECT_EQ(s.p.c_m, std::clamp(s.start.c_m, 1e-3, 10.0));  // C_M starts inside its bound
 }
 
 TEST(FitStages, SpinSenseStageDoesNothingForAGivenSense) {

@@ -82,8 +82,8 @@ FitResult Fit(const std::vector<std::string>& files, DiscfitOptions o = DiscfitO
 TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
   {
     const FitResult r = Fit({"seed_backspin_2d.csv"});
-    EXPECT_NEAR(r.c_d.value, 0.3006, 5e-5);
-    EXPECT_NEAR(r.c_m.value, 0.0302, 5e-5);
+    EXPECT_NEAR(r.c_d.value, 0.3010, 5e-5);
+    EXPECT_NEAR(r.c_m.value, 0.0304, 5e-5);
     EXPECT_FALSE(r.e.identifiable);
   }
   {
@@ -99,7 +99,7 @@ TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
     o.columns = "t=time,x=x,y=y";
     o.units = "cm,ms";
     const FitResult r = Fit({"seed_tracker_cm_ms.csv"}, o);
-    EXPECT_NEAR(r.c_d.value, 0.2977, 5e-5);
+    EXPECT_NEAR(r.c_d.value, 0.2972, 5e-5);
   }
   {
     const FitResult r =
@@ -107,8 +107,8 @@ TEST(SampleTracks, DiscfitReturnsWhatTheReadmeSays) {
              "batch/seed_batch_04.csv", "batch/seed_batch_05.csv"});
     ASSERT_TRUE(r.converged);
     EXPECT_NEAR(r.c_d.value, 0.3026, 5e-5);
-    EXPECT_NEAR(r.c_m.value, 0.0303, 5e-5);
-    EXPECT_NEAR(r.e.value, 0.528, 5e-4);
+    EXPECT_NEAR(r.c_m.value, 0.0302, 5e-5);
+    EXPECT_NEAR(r.e.value, 0.520, 5e-4);
     EXPECT_NEAR(r.e.std_error, 0.071, 5e-4);
     // Truth inside the 95 % intervals.
     EXPECT_LT(r.c_d.ci95_low, 0.301);
@@ -133,10 +133,10 @@ TEST(SampleTracks, SpinSenseTriedBothWaysComesOutAsMade) {
     EXPECT_EQ(t.spin_sense, SpinSense::kBackspin) << t.spin_sense_note;
     EXPECT_NE(t.spin_sense_note.find("tried both"), std::string::npos) << t.spin_sense_note;
   }
-  EXPECT_NEAR(r.c_m.value, 0.0303, 5e-5);
+  EXPECT_NEAR(r.c_m.value, 0.0302, 5e-5);
   const FitResult planar = Fit({"seed_backspin_2d.csv"}, {}, SpinSense::kBoth);
   EXPECT_EQ(planar.tracks[0].spin_sense, SpinSense::kBackspin) << planar.tracks[0].spin_sense_note;
-  EXPECT_NEAR(planar.c_m.value, 0.0302, 5e-5);
+  EXPECT_NEAR(planar.c_m.value, 0.0304, 5e-5);
 }
 
 }  // namespace
