@@ -12,9 +12,9 @@ namespace {
 
 TEST(CoefficientJson, RoundTrip) {
   CoefficientFile f;
-  f.c_d = {0.31, 0.01, true, true, ""};
-  f.c_m = {0.04, 0.002, true, true, ""};
-  f.e = {0.5, -1, false, false, "angle of attack stays near zero"};
+  f.c_d = {0.31, 0.01, true, true, true, false, 0, 0, ""};
+  f.c_m = {0.04, 0.002, true, true, true, false, 0, 0, ""};
+  f.e = {0.5, -1, false, false, true, false, 0, 0, "angle of attack stays near zero"};
   f.has_disc = true;
   f.disc = {1.7e-6, 0.00125, 0.00046, 1000};
   f.extra["tracks"] = nlohmann::json::array({{{"file", "a.csv"}, {"rms_residual_m", 1e-4}}});

@@ -13,35 +13,12 @@
 
 #include "core/error.h"
 #include "core/units.h"
+#include "test_util.h"
 #include "tracking/synthetic_camera.h"
 #include "tracking/track_video.h"
 
 namespace disc {
 namespace {
-
-class MemorySource : public FrameSource {
- public:
-  explicit MemorySource(std::vector<cv::Mat> frames) : frames_(std::move(frames)) {
-    info_.path = "memory";
-    info_.size = frames_.at(0).size();
-    info_.depth = frames_[0].depth();
-    info_.channels = frames_[0].channels();
-  }
-  bool Read(cv::Mat* frame) override {
-    if (position_ >= static_cast<long>(frames_.size())) return false;
-    *frame = frames_[position_++];
-    return true;
-  }
-  bool Skip() override {
-    if (position_ >= static_cast<long>(frames_.size())) return false;
-    ++position_;
-    return true;
-  }
-  void Rewind() override { position_ = 0; }
-
- private:
-  std::vector<cv::Mat> frames_;
-};
 
 struct SeedLaunch {
   double speed, angle_deg, k_d, k_m;
@@ -179,7 +156,7 @@ void CheckBurst(const Case& c) {
   {
     TrackingOptions o = Options();
     o.bursts = false;
-    MemorySource src(r.frames);
+    testing::MemorySource src(r.frames, kFps);
     const TrackingResult plain = TrackVideo(src, o);
     long latest = 0;
     for (const VideoTrack& t : plain.tracks) latest = std::max(latest, t.points.front().frame);
@@ -188,7 +165,7 @@ void CheckBurst(const Case& c) {
     EXPECT_GE(latest - birth, 2);
   }
 
-  MemorySource src(r.frames);
+  testing::MemorySource src(r.frames, kFps);
   const TrackingResult res = TrackVideo(src, Options());
   ASSERT_EQ(res.tracks.size(), c.seeds.size());
   std::map<int, int> tracks_of_seed;
