@@ -33,9 +33,9 @@ TEST(ParseGrid, MathematicaRangeSemantics) {
 TEST(BuildSpec, PresetThenCoefficientFileThenOptions) {
   const auto dir = testing::TempDir();
   CoefficientFile f;
-  f.c_d = {0.5, 0.01, true, true, ""};
-  f.c_m = {0.05, 0.01, true, true, ""};
-  f.e = {0.7, 0.01, true, true, ""};
+  f.c_d = {0.5, 0.01, true, true, true, false, 0, 0, ""};
+  f.c_m = {0.05, 0.01, true, true, true, false, 0, 0, ""};
+  f.e = {0.7, 0.01, true, true, true, false, 0, 0, ""};
   f.has_disc = true;
   f.disc = {2e-6, 0.0013, 0.0003, 900};
   const std::string p = (dir / "c.json").string();
