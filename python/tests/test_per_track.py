@@ -28,7 +28,20 @@ def comparable(j):
     j["fit"]["notes"] = [re.sub(r"^track \S+: ", "track: ", n) for n in j["fit"]["notes"]]
     for t in j["tracks"]:
         t.pop("file", None)
-    return j
+    return rounded(j)
+
+
+def rounded(x):
+    """Floats to 12 significant digits: the covariance of a tilted 3-D fit differs in its last
+    one or two bits from run to run (measured: 2.0416965482605284e-05 against ...264e-05; sparse QR
+    in the covariance), far below the 3-5 digits the CLI prints, which is what must agree."""
+    if isinstance(x, float):
+        return float(f"{x:.12g}")
+    if isinstance(x, dict):
+        return {k: rounded(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [rounded(v) for v in x]
+    return x
 
 
 @pytest.fixture(scope="module")

@@ -134,7 +134,9 @@ TEST(FitStages, SpinSenseStagePicksBackspinForABackspinTrack) {
 }
 
 TEST(FitStages, SpinSenseStagePicksTopspinForATopspinTrack) {
-  const Track t = Synthetic(Launch(3.0, 95.0), 21, true);
+  // Tilted 10 degrees: one 3-D track then tells its sense (at 3 degrees the Magnus push, the
+  // only term that n and -n do not share, is too small: delta chi^2 < 1).
+  const Track t = Synthetic(Launch(10.0, 95.0), 21, true);
   FitOptions o = Options();
   o.spin_sense = SpinSense::kBoth;
   o.fit_e = false;
