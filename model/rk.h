@@ -49,6 +49,25 @@ struct DenseSegment {
   }
 };
 
+// Dormand-Prince 5(4) coefficients (Hairer, Norsett & Wanner): the one tableau of the scalar
+// integrator below and the batched one (model/batch_simulate.cc).
+namespace dopri5 {
+inline constexpr double a21 = 1.0 / 5;
+inline constexpr double a31 = 3.0 / 40, a32 = 9.0 / 40;
+inline constexpr double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
+inline constexpr double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561,
+                        a54 = -212.0 / 729;
+inline constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
+                        a64 = 49.0 / 176, a65 = -5103.0 / 18656;
+inline constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192,
+                        a75 = -2187.0 / 6784, a76 = 11.0 / 84;
+inline constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920,
+                        e5 = -17253.0 / 339200, e6 = 22.0 / 525, e7 = -1.0 / 40;
+inline constexpr double d1 = -12715105075.0 / 11282082432, d3 = 87487479700.0 / 32700410799,
+                        d4 = -10690763975.0 / 1880347072, d5 = 701980252875.0 / 199316789632,
+                        d6 = -1453857185.0 / 822651844, d7 = 69997945.0 / 29380423;
+}  // namespace dopri5
+
 // Integrates dy/dt = f(y) from t0 towards t_end. After each accepted step calls
 // observer(segment), which returns false to stop. Returns the final time reached.
 // Throws IntegrationError on a non-finite state, a collapsing step size or an exhausted budget.
@@ -56,20 +75,7 @@ template <typename T, int N, typename Rhs, typename Observer>
 double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double t_end,
                        const RkOptions& opt, Observer&& observer, RkStats* stats = nullptr) {
   using Vec = Eigen::Matrix<T, N, 1>;
-  constexpr double a21 = 1.0 / 5;
-  constexpr double a31 = 3.0 / 40, a32 = 9.0 / 40;
-  constexpr double a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9;
-  constexpr double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561,
-                   a54 = -212.0 / 729;
-  constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
-                   a65 = -5103.0 / 18656;
-  constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784,
-                   a76 = 11.0 / 84;
-  constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
-                   e6 = 22.0 / 525, e7 = -1.0 / 40;
-  constexpr double d1 = -12715105075.0 / 11282082432, d3 = 87487479700.0 / 32700410799,
-                   d4 = -10690763975.0 / 1880347072, d5 = 701980252875.0 / 199316789632,
-                   d6 = -1453857185.0 / 822651844, d7 = 69997945.0 / 29380423;
+  using namespace dopri5;
 
   RkStats local;
   RkStats& st = stats ? *stats : local;
