@@ -515,6 +515,15 @@ CoefficientFile CoefficientsOf(const DiscfitOptions& o, const FitOptions& fo,
     if (!t.start_note.empty()) tj["start_note"] = t.start_note;
     if (!t.misfit_note.empty()) tj["misfit_note"] = t.misfit_note;
     if (!t.input_note.empty()) tj["input_note"] = t.input_note;
+    if (!t.morphology_source.empty()) {
+      tj["disc"] = {{keys::kMass, t.disc.mass_kg},
+                    {keys::kRadius, t.disc.radius_m},
+                    {keys::kThickness, t.disc.thickness_m}};
+      tj["disc_source"] = t.morphology_source;
+      FitOptions own = fo;
+      own.disc = t.disc;
+      tj["ballistic"] = BallisticJson(t.ballistic, own);
+    }
     if (!res_paths.empty() && !t.t_s.empty()) tj["residuals_csv"] = res_paths[i];
     if (i < track_extra.size()) {
       for (const auto& [k, v] : track_extra[i].items()) tj[k] = v;
@@ -691,7 +700,8 @@ LandingEstimate LandTrack(const FitOptions& fo, const CoefficientEstimate (&c)[3
                           const TrackFit& t, const Track& track, double ground_height_m) {
   const Coefficients coef{c[0].value, c[1].value, c[2].value};
   const double ground_y = track.r_m.front().y() - ground_height_m;
-  return PredictLanding(fo, LaunchVectorOf(coef, t), ground_y, &t.launch_covariance);
+  return PredictLanding(OptionsForTrack(fo, track), LaunchVectorOf(coef, t), ground_y,
+                        &t.launch_covariance);
 }
 
 json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -980,6 +990,50 @@ void PrintPerTrack(const DiscfitOptions& o, const FitOptions& fo, const std::str
 
 }  // namespace
 
+void ApplyMetadataMorphology(const std::vector<std::pair<std::string, std::string>>& metadata,
+                             const std::string& name, const DiscfitOptions& o,
+                             const DiscParams& used_disc, Track* t,
+                             std::vector<std::string>* morphology_notes) {
+  // Morphology: the track's own metadata (disctrack writes what it was told) unless the option
+  // is given; an option that differs from the metadata is said.
+  const struct {
+    const char* key;
+    const char* option;
+    const std::optional<double>& given;
+    double used;
+    double* own;
+  } morph[] = {
+      {"mass_kg", "--mass", o.mass_kg, used_disc.mass_kg, &t->mass_kg},
+      {"radius_m", "--radius", o.radius_m, used_disc.radius_m, &t->radius_m},
+      {"thickness_m", "--thickness", o.thickness_m, used_disc.thickness_m, &t->thickness_m}};
+  std::vector<std::string> from_meta;
+  for (const auto& m : morph) {
+    std::string text;
+    for (const auto& [k, v] : metadata) {
+      if (k == m.key) text = v;
+    }
+    if (text.empty()) continue;
+    double v = 0;
+    if (!ParseFiniteDouble(text, &v) || !(v > 0)) {
+      throw InputError(name, 0,
+                       std::string("metadata ") + m.key + ": '" + text +
+                           "' is not a number > 0 (fix it, or give " + m.option + ")");
+    }
+    if (!m.given) {
+      *m.own = v;
+      from_meta.push_back(m.key);
+    } else if (morphology_notes && std::abs(v - m.used) > 1e-9 * std::abs(m.used)) {
+      morphology_notes->push_back(name + ": metadata " + m.key + " = " + text + " differs from " +
+                                  m.option + " " + FormatSig(m.used) + ", which is used");
+    }
+  }
+  if (!from_meta.empty()) {
+    std::string keys;
+    for (const std::string& k : from_meta) keys += (keys.empty() ? "" : ", ") + k;
+    t->morphology_source = "track metadata (" + keys + ")";
+  }
+}
+
 Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default,
                       const DiscParams& used_disc, std::vector<std::string>* morphology_notes,
                       std::vector<std::pair<std::string, std::string>>* metadata) {
@@ -1067,20 +1121,7 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
     t.input_note += std::string(t.input_note.empty() ? "" : "; ") + std::to_string(n_merged_kept) +
                     " merged-blob point(s) (quality bit 2) kept, weighted by their sigma_m";
   }
-  if (morphology_notes) {
-    const std::pair<const char*, double> used[] = {{"mass_kg", used_disc.mass_kg},
-                                                   {"radius_m", used_disc.radius_m},
-                                                   {"thickness_m", used_disc.thickness_m}};
-    for (const auto& [key, value] : used) {
-      double v = 0;
-      const std::string m = table.Meta(key);
-      if (!m.empty() && ParseFiniteDouble(m, &v) && std::abs(v - value) > 1e-9 * std::abs(value)) {
-        morphology_notes->push_back(path + ": metadata " + key + " = " + m +
-                                    " differs from the value used, " + FormatSig(value) +
-                                    " (set it with --mass/--radius/--thickness)");
-      }
-    }
-  }
+  ApplyMetadataMorphology(table.metadata, path, o, used_disc, &t, morphology_notes);
   if (t.t_s.size() < o.min_points) {
     throw InputError(path, 0,
                      std::to_string(t.t_s.size()) + " samples: need at least " +
@@ -1103,6 +1144,36 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
 DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& o) {
   const FitSetup s = BuildFitOptions(o);
   return {s.fo, s.morph_source};
+}
+
+void ResolveMorphology(const std::vector<Track>& tracks, DiscfitSetup* setup) {
+  const auto own = [](const Track& t) { return !t.morphology_source.empty(); };
+  if (tracks.empty() || std::none_of(tracks.begin(), tracks.end(), own)) return;
+  const DiscParams first = OptionsForTrack(setup->fit, tracks.front()).disc;
+  std::size_t n_own = 0;
+  bool same = true;
+  for (const Track& t : tracks) {
+    const DiscParams d = OptionsForTrack(setup->fit, t).disc;
+    same = same && d.mass_kg == first.mass_kg && d.radius_m == first.radius_m &&
+           d.thickness_m == first.thickness_m &&
+           t.morphology_source == tracks.front().morphology_source;
+    n_own += own(t);
+  }
+  if (same) {
+    setup->fit.disc.mass_kg = first.mass_kg;
+    setup->fit.disc.radius_m = first.radius_m;
+    setup->fit.disc.thickness_m = first.thickness_m;
+    const bool all = tracks.front().morphology_source.find("thickness_m") != std::string::npos &&
+                     tracks.front().morphology_source.find("mass_kg") != std::string::npos &&
+                     tracks.front().morphology_source.find("radius_m") != std::string::npos;
+    setup->morph_source = tracks.front().morphology_source +
+                          (tracks.size() > 1 ? " of every track" : "") +
+                          (all ? "" : "; the rest from " + setup->morph_source);
+  } else {
+    setup->morph_source = "each track's own: track metadata of " + std::to_string(n_own) + " of " +
+                          std::to_string(tracks.size()) +
+                          " tracks (tracks[i].disc), the rest from " + setup->morph_source;
+  }
 }
 
 void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& o) {
@@ -1387,11 +1458,12 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
     throw InvalidArgument("--group-by needs --per-track (a joint fit has one set of coefficients)");
   }
 
-  const FitSetup setup = BuildFitOptions(o);
-  const FitOptions& fo = setup.fo;
+  DiscfitSetup setup = BuildDiscfitSetup(o);
   std::vector<std::string> morph_notes;
   std::vector<std::vector<std::pair<std::string, std::string>>> meta;
-  const std::vector<Track> tracks = ReadTracks(o, fo, &morph_notes, &meta);
+  const std::vector<Track> tracks = ReadTracks(o, setup.fit, &morph_notes, &meta);
+  ResolveMorphology(tracks, &setup);
+  const FitOptions& fo = setup.fit;
   const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
   for (const Track& t : tracks) {  // said before the fit, which may take long
     if (t.t_s.size() > kLargeTrackPoints) {

@@ -75,6 +75,10 @@ struct DiscfitSetup {
   std::string morph_source;
 };
 DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& options);
+// After the tracks are read: when every track has the same morphology (its own metadata where
+// no option gave one), it becomes the run's (setup->fit.disc) and morph_source says where each
+// part came from; tracks that differ keep their own, and morph_source says so.
+void ResolveMorphology(const std::vector<Track>& tracks, DiscfitSetup* setup);
 void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& options);
 // RunDiscfit's fits of `tracks` (joint, or each on its own with options.per_track), each track's
 // landing where its ground is known (its metadata launch_height_m, else ground_height_m), and
@@ -88,9 +92,19 @@ nlohmann::json DiscfitFitJson(
     const std::vector<std::vector<std::pair<std::string, std::string>>>& metadata,
     std::ostream& err, bool* accepted);
 
+// A track's own morphology from its `# mass_kg:`, `# radius_m:`, `# thickness_m:` metadata, for
+// each one whose option (--mass, --radius, --thickness) is not given; a metadata value that
+// differs from a given option adds a line to `morphology_notes`. Throws InputError naming `name`
+// for a value that is not a number > 0.
+void ApplyMetadataMorphology(const std::vector<std::pair<std::string, std::string>>& metadata,
+                             const std::string& name, const DiscfitOptions& options,
+                             const DiscParams& used_disc, Track* track,
+                             std::vector<std::string>* morphology_notes);
+
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,
-// radius_m or thickness_m that differ from `used_disc` add a line to `morphology_notes`.
+// radius_m and thickness_m become the track's own morphology unless the option is given; where
+// they differ from a given option (`used_disc`), a line goes to `morphology_notes`.
 // `metadata`, when given, receives the file's `# key: value` lines.
 Track ReadTrackForFit(const std::string& path, const DiscfitOptions& options,
                       double spin_hz_default, const DiscParams& used_disc,

@@ -357,6 +357,19 @@ FlightSpec ReplaySpec(const FlyOptions& o, FlyReplay* rp, std::string* coef_note
     throw InputError(path, 0, "missing member " + where + ".spin_hz");
   }
   spec.model.disc.spin_hz = t.at("spin_hz").get<double>();
+  if (t.contains("disc")) {  // the track's own morphology (its metadata), explicit options win
+    const nlohmann::json& d = t.at("disc");
+    const std::pair<const char*, std::pair<const char*, double*>> own[] = {
+        {"mass", {keys::kMass, &spec.model.disc.mass_kg}},
+        {"radius", {keys::kRadius, &spec.model.disc.radius_m}},
+        {"thickness", {keys::kThickness, &spec.model.disc.thickness_m}}};
+    for (const auto& [option, member] : own) {
+      if (!d.contains(member.first) || !d.at(member.first).is_number()) {
+        throw InputError(path, 0, "missing member " + where + ".disc." + member.first);
+      }
+      if (!s.overrides.count(option)) *member.second = d.at(member.first).get<double>();
+    }
+  }
   const Eigen::Vector3d r0 = Vec3(t, "r0_m", where, path), v0 = Vec3(t, "v0_m_s", where, path);
   if (!t.contains("landing") || !t.at("landing").contains("ground_y_m")) {
     throw InputError(path, 0,

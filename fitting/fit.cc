@@ -109,6 +109,14 @@ void Track::Validate(std::size_t min_points) const {
                             "] = " + FormatSig(sigma_m[i]) + ": must be a finite number > 0");
     }
   }
+  const std::pair<const char*, double> morph[] = {
+      {"mass_kg", mass_kg}, {"radius_m", radius_m}, {"thickness_m", thickness_m}};
+  for (const auto& [key, v] : morph) {
+    if (!(v >= 0) || !std::isfinite(v)) {
+      throw InvalidArgument(who + ": " + key + " = " + FormatSig(v) +
+                            ": must be a finite number > 0 (or 0: the options' morphology)");
+    }
+  }
   if (!(spin_hz >= 0) || !std::isfinite(spin_hz)) {
     throw InvalidArgument(who + ": spin_hz = " + FormatSig(spin_hz) +
                           ": must be >= 0 (0 = default)");
@@ -305,6 +313,7 @@ class FitProblem {
     ceres::Problem::Options po;
     po.manifold_ownership = ceres::TAKE_OWNERSHIP;
     problem_ = std::make_unique<ceres::Problem>(po);
+    for (const Track& t : tracks) disc_.push_back(OptionsForTrack(o, t).disc);
     for (std::size_t i = 0; i < tracks.size(); ++i) AddTrack(i);
     for (int c = 0; c < 3; ++c) {
       if (!coef_free_[c]) problem_->SetParameterBlockConstant(p_->coef(c));
@@ -427,9 +436,9 @@ class FitProblem {
                                    SigmaReference(tracks_),
                                    dims,
                                    o_.formulation,
-                                   o_.disc.mass_kg,
-                                   o_.disc.radius_m,
-                                   o_.disc.thickness_m,
+                                   disc_[i].mass_kg,
+                                   disc_[i].radius_m,
+                                   disc_[i].thickness_m,
                                    o_.air.rho_kg_m3,
                                    o_.air.g_m_s2,
                                    MakeRk(o_)};
@@ -492,6 +501,7 @@ class FitProblem {
 
   const std::vector<Track>& tracks_;
   const FitOptions& o_;
+  std::vector<DiscParams> disc_;  // each track's morphology (OptionsForTrack)
   Params* p_;
   std::vector<TrackSetup> setup_;
   std::array<bool, 3> coef_free_;
@@ -652,10 +662,10 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
     const Track& t = tracks[i];
     std::vector<Eigen::Vector3d> pred;
     try {
-      pred =
-          PredictTrack(o, coef, p->spin[i], Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
-                       Eigen::Vector3d(p->x0[i][3], p->x0[i][4], p->x0[i][5]), p->orient[i][0],
-                       p->orient[i][1], t.t_s);
+      pred = PredictTrack(OptionsForTrack(o, t), coef, p->spin[i],
+                          Eigen::Vector3d(p->x0[i][0], p->x0[i][1], p->x0[i][2]),
+                          Eigen::Vector3d(p->x0[i][3], p->x0[i][4], p->x0[i][5]), p->orient[i][0],
+                          p->orient[i][1], t.t_s);
     } catch (const Error&) {
       continue;
     }
@@ -933,9 +943,10 @@ namespace {
 double RobustSigma(const Track& t, const FitOptions& o, const Params& q) {
   std::vector<Eigen::Vector3d> pred;
   try {
-    pred = PredictTrack(
-        o, {q.c_d, q.c_m, q.e}, q.spin[0], Eigen::Vector3d(q.x0[0][0], q.x0[0][1], q.x0[0][2]),
-        Eigen::Vector3d(q.x0[0][3], q.x0[0][4], q.x0[0][5]), q.orient[0][0], q.orient[0][1], t.t_s);
+    pred = PredictTrack(OptionsForTrack(o, t), {q.c_d, q.c_m, q.e}, q.spin[0],
+                        Eigen::Vector3d(q.x0[0][0], q.x0[0][1], q.x0[0][2]),
+                        Eigen::Vector3d(q.x0[0][3], q.x0[0][4], q.x0[0][5]), q.orient[0][0],
+                        q.orient[0][1], t.t_s);
   } catch (const Error&) {
     return HUGE_VAL;
   }
@@ -1511,14 +1522,17 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
     tf.spin_sense_note = sense_notes[i];
     tf.start_note = start_notes[i];
     tf.input_note = t.input_note;
+    tf.disc = OptionsForTrack(o, t).disc;
+    tf.disc.spin_hz = tf.spin_hz;
+    tf.morphology_source = t.morphology_source;
     tf.t0_s = t.t_s.front();
     tf.t_s = t.t_s;
     tf.observed = t.r_m;
     tf.ballistic = ball[i];
     if (i < final_fit.launch_cov.size()) tf.launch_covariance = final_fit.launch_cov[i];
     try {
-      tf.predicted =
-          PredictTrack(o, fitted, tf.spin_hz, tf.r0, tf.v0, tf.alpha0_rad, tf.phi0_rad, t.t_s);
+      tf.predicted = PredictTrack(OptionsForTrack(o, t), fitted, tf.spin_hz, tf.r0, tf.v0,
+                                  tf.alpha0_rad, tf.phi0_rad, t.t_s);
     } catch (const Error& err) {
       throw FitError("track " + t.name +
                      ": prediction at the final parameters failed: " + err.what());
@@ -1772,10 +1786,30 @@ FitResult FitOnce(const std::vector<Track>& tracks, const FitOptions& o) {
 
 }  // namespace
 
-FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& o) {
-  o.Validate();
+FitOptions OptionsForTrack(const FitOptions& options, const Track& track) {
+  FitOptions o = options;
+  if (track.mass_kg > 0) o.disc.mass_kg = track.mass_kg;
+  if (track.radius_m > 0) o.disc.radius_m = track.radius_m;
+  if (track.thickness_m > 0) o.disc.thickness_m = track.thickness_m;
+  return o;
+}
+
+FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& options) {
+  options.Validate();
   if (tracks.empty()) throw InvalidArgument("FitTracks: no tracks given");
-  for (const Track& t : tracks) t.Validate(o.min_points);
+  for (const Track& t : tracks) t.Validate(options.min_points);
+  // Tracks that all carry the same morphology of their own: it is the fit's (the pooled ballistic
+  // start values convert with it too). Tracks that differ keep theirs in residuals and
+  // predictions; the start values then convert with the options' morphology.
+  const auto same_disc = [&](const Track& t) {
+    const FitOptions a = OptionsForTrack(options, t), b = OptionsForTrack(options, tracks[0]);
+    return a.disc.mass_kg == b.disc.mass_kg && a.disc.radius_m == b.disc.radius_m &&
+           a.disc.thickness_m == b.disc.thickness_m;
+  };
+  const FitOptions o = std::all_of(tracks.begin(), tracks.end(), same_disc)
+                           ? OptionsForTrack(options, tracks[0])
+                           : options;
+  for (const Track& t : tracks) OptionsForTrack(o, t).disc.Validate();
   FitResult r = FitOnce(tracks, o);
   if (o.spin_sense == SpinSense::kBoth || !o.fit_c_m || !r.c_m_at_bound) return r;
   // C_M >= 0 along the declared sense stopped at 0: the data may want the other direction, i.e.

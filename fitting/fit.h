@@ -52,6 +52,11 @@ struct Track {
   double spin_hz = 0;       // > 0: this track's spin; 0: FitOptions.disc.spin_hz
   std::string spin_source;  // where spin_hz came from ("metadata", "option", ...), for output
   std::string input_note;   // what the reader left out or changed (e.g. flagged points), for output
+  // This track's own morphology, e.g. the `# mass_kg:` metadata that disctrack writes; a field
+  // <= 0 takes FitOptions.disc's. The coefficients are dimensionless and shared by a joint fit;
+  // the morphology that turns them into forces need not be.
+  double mass_kg = 0, radius_m = 0, thickness_m = 0;
+  std::string morphology_source;  // where the three came from, for output; empty: FitOptions.disc
   // Per-point position standard deviation (m, each coordinate), e.g. disctrack's sigma_m column;
   // empty: unweighted. Residuals are divided by sigma_m / sigma_ref, sigma_ref the RMS of every
   // given sigma_m over all tracks (points of tracks without sigma_m count as sigma_ref), so equal
@@ -148,6 +153,8 @@ struct TrackFit {
   double spin_hz = 0;
   std::string spin_source;
   double spin_stderr_hz = -1;
+  DiscParams disc;                // the morphology this track was fitted with (OptionsForTrack)
+  std::string morphology_source;  // Track::morphology_source
   SpinSense spin_sense = SpinSense::kBackspin;  // the sense used (never kBoth)
   std::string spin_sense_note;                  // how it was chosen when tried both ways
   std::string start_note;  // how the orientation start was chosen, when not the default
@@ -208,6 +215,9 @@ struct FitResult {
   double solve_time_s = 0;
   std::string jacobian;  // "autodiff" or "central differences"
 };
+
+// `options` with the disc morphology replaced by the track's own where it has one (fields > 0).
+FitOptions OptionsForTrack(const FitOptions& options, const Track& track);
 
 // C = 2 m k / (rho A) of the ballistic route (ballistic/ballistic.h) with the options' disc
 // (mass, edge-on area 2 r d) and air density.

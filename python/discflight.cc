@@ -531,6 +531,8 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
                                      py::str(kv.second).cast<std::string>());
       }
       tracks.push_back(TrackFromTable(table, meta, name, o, setup.fit.disc));
+      disc::ApplyMetadataMorphology(metadata.back(), name, o, setup.fit.disc, &tracks.back(),
+                                    &morph_notes);
     }
     disc::Track& t = tracks.back();
     if (t.spin_source.empty()) {
@@ -541,6 +543,7 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
 
   PythonInterrupt interrupt;
   disc::DiscfitSetup run = setup;
+  disc::ResolveMorphology(tracks, &run);
   const auto start = std::chrono::steady_clock::now();
   std::atomic<long> iterations{0};  // per_track: asked from several fitting threads
   run.fit.keep_going = [&]() {

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds everything with warnings as errors (preset ci) and runs the
 # whole test suite; then builds with address and undefined-behaviour sanitizers (preset
-# ci-sanitize) and runs the suite again there; last, every libFuzzer target of fuzz/ for 20 s
-# (scripts/fuzz.sh; 5 targets, about 2 min with the build). This is what CI runs (.ci/run).
+# ci-sanitize) and runs the suite again there, but for the labels heavy and testbed (statistical
+# tests of hundreds of fits: over an hour under the sanitizers); last, every libFuzzer target of
+# fuzz/ for 20 s (scripts/fuzz.sh; 5 targets, about 2 min with the build). This is what CI runs
+# (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh

@@ -52,6 +52,13 @@ def test_fit_from_dict_equals_cli(cli_fit):
     want = comparable(cli_fit)
     assert bare["tracks"][0].pop("spin_source") == "option --spin-hz"
     want["tracks"][0].pop("spin_source")
+    # ... and so does its morphology (mass_kg, radius_m, thickness_m): a bare dict has the
+    # preset's, here the same numbers.
+    assert want["tracks"][0].pop("disc_source") == "track metadata (mass_kg, radius_m, thickness_m)"
+    own = want["tracks"][0].pop("disc")
+    assert all(want["disc"][k] == v for k, v in own.items())
+    assert want.pop("disc_source").startswith("track metadata")
+    assert bare.pop("disc_source").startswith("preset ruellia")
     assert bare == want
 
 

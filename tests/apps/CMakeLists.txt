@@ -28,8 +28,13 @@ endif()
 set(_fast "TrackCsv.*:CoefficientJson.*:ParseGrid.*:BuildSpec.*:RunFly.*:RunSweep.*")
 gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
                      PROPERTIES LABELS fast)
-gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60 TEST_FILTER "-${_fast}"
-                     PROPERTIES LABELS slow)
+# Label heavy (left out of CI's sanitizer run, see tests/fitting/CMakeLists.txt): every --help
+# example run as printed, and the sweep maps (gnuplot over whole sweeps).
+set(_heavy "HelpExamples.*:Figures.SweepMaps*:FigureStyle.SweepMaps*")
+gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "-${_fast}:${_heavy}" PROPERTIES LABELS slow)
+gtest_discover_tests(apps_tests TEST_PREFIX "apps." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_heavy}"
+                     PROPERTIES LABELS heavy)
 
 # The README's main job end to end; needs every tool.
 if(TARGET disctrack AND TARGET discfit)
@@ -40,6 +45,7 @@ if(TARGET disctrack AND TARGET discfit)
     DEMO_BATCH_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/run_demo_batch.sh"
     DEMO_BIN_DIR="$<TARGET_FILE_DIR:discsim>")
   add_dependencies(demo_tests discsim disctrack discfit demo_report)
+  # The whole demo, single and batch: heavy (left out of CI's sanitizer run).
   gtest_discover_tests(demo_tests TEST_PREFIX "demo." DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT 600 LABELS slow)
+                       PROPERTIES TIMEOUT 600 LABELS heavy)
 endif()

@@ -22,11 +22,16 @@ target_compile_definitions(fitting_tests PRIVATE
 set(_fast "Ballistic.*:FitStages.*:FitWeights.*:Landing.*:Fit.RecoversPlanar*:Fit.EIsNot*:Fit.CmNot*:Fit.Unconverged*:Fit.BadOptions*:TestbedGenerator.*:TestbedCoverage.Binomial*")
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60 TEST_FILTER "${_fast}"
                      PROPERTIES TIMEOUT 300 LABELS fast)
-# The test bed's replicas and flag sets (hundreds of fits) also get the label testbed, which the
-# sanitizer run of CI leaves out: under ASan they take an hour, and the same fitting code runs
-# there in every other fitting test.
+# Label heavy: the statistical tests (hundreds of fits each) and the long flights, 3 to 25 s
+# each in release; label testbed: the test bed's replicas and flag sets. The sanitizer run of
+# CI leaves both out (ASan/UBSan make these fits 11-15 times slower: 300 s and more each, past
+# CI's budget); the same fitting code runs there in every other fitting test.
+# (One label per test: gtest_discover_tests flattens a list of labels to its first.)
+set(_heavy "Fit.NinetyFivePercent*:Fit.FarOrientation*:Fit.JointFitOfTen*:DiscfitTest.LongTrack*")
 set(_testbed "Testbed/*:TestbedCoverage.*Near95Percent:TestbedRealTrack.*")
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60
-                     TEST_FILTER "-${_fast}:${_testbed}" PROPERTIES TIMEOUT 300 LABELS slow)
+                     TEST_FILTER "-${_fast}:${_heavy}:${_testbed}" PROPERTIES TIMEOUT 300 LABELS slow)
 gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60
-                     TEST_FILTER "${_testbed}" PROPERTIES TIMEOUT 900 LABELS "slow;testbed")
+                     TEST_FILTER "${_heavy}" PROPERTIES TIMEOUT 300 LABELS heavy)
+gtest_discover_tests(fitting_tests TEST_PREFIX "fitting." DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "${_testbed}" PROPERTIES TIMEOUT 900 LABELS testbed)

@@ -12,8 +12,10 @@
 
 #include "../common/test_util.h"
 #include "apps/common/coefficients_json.h"
+#include "apps/common/json_keys.h"
 #include "apps/common/track_csv.h"
 #include "core/error.h"
+#include "core/format.h"
 #include "fitting/synthetic.h"
 
 namespace disc {
@@ -152,6 +154,88 @@ TEST_F(DiscfitTest, MissingSpinIsAssumedAndSaidSo) {
       << out.str();
   EXPECT_NE(out.str().find("from preset ruellia"), std::string::npos);
   EXPECT_EQ(ReadJson(P("c.json"))["tracks"][0]["spin_hz"], 1000.0);
+}
+
+// Morphology that disctrack wrote into the track files (its --mass, --radius, --thickness) is
+// the fit's, and the output says so. A seed twice as heavy as the preset's flies as the preset
+// seed would with half its C_D: fitted with the preset's mass, C_D would come out half the truth.
+TEST_F(DiscfitTest, MorphologyFromTrackMetadataIsUsedAndSaidSo) {
+  const auto heavy_track = [](std::uint64_t seed, double mass_kg) {
+    FlightSpec spec = Preset("ruellia");
+    spec.launch.speed_m_s = 12;
+    spec.launch.beta_rad = 42 * kDegToRad;
+    spec.model.disc.mass_kg = mass_kg;
+    SyntheticTrackOptions so;
+    so.seed = seed;
+    return MakeSyntheticTrack(spec, so, "heavy");
+  };
+  const double preset_mass = Preset("ruellia").model.disc.mass_kg;
+  const double true_cd = Preset("ruellia").model.coef.c_d;
+  const auto write_with_mass = [&](const std::string& path, const Track& t, double mass_kg) {
+    WriteTrack(path, t);
+    TrackTable tab = ReadTrackCsv(path);
+    tab.SetMeta(keys::kMass, FormatSig(mass_kg, 10));
+    WriteTrackCsv(path, tab);
+  };
+  write_with_mass(P("heavy.csv"), heavy_track(21, 2 * preset_mass), 2 * preset_mass);
+  DiscfitOptions o;
+  o.tracks = {P("heavy.csv")};
+  o.output = P("c.json");
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDiscfit(o, out, err), 0) << out.str() << err.str();
+  EXPECT_NE(out.str().find("from track metadata (mass_kg); the rest from preset ruellia"),
+            std::string::npos)
+      << out.str();
+  nlohmann::json j = ReadJson(P("c.json"));
+  EXPECT_DOUBLE_EQ(j["disc"][keys::kMass].get<double>(), 2 * preset_mass);
+  EXPECT_NE(j["disc_source"].get<std::string>().find("track metadata"), std::string::npos);
+  const double cd = j["coefficients"][keys::kCD]["value"].get<double>();
+  const double se = j["coefficients"][keys::kCD]["stderr"].get<double>();
+  EXPECT_LT(std::abs(cd - true_cd), 3 * se) << cd << " +- " << se << ", truth " << true_cd;
+
+  // An explicit option wins, and the difference is said.
+  o.mass_kg = preset_mass;
+  o.output = P("c_option.json");
+  std::ostringstream out2, err2;
+  ASSERT_EQ(RunDiscfit(o, out2, err2), 0) << err2.str();
+  EXPECT_NE(err2.str().find("metadata mass_kg = " + FormatSig(2 * preset_mass, 10) +
+                            " differs from --mass"),
+            std::string::npos)
+      << err2.str();
+  const double cd_option =
+      ReadJson(P("c_option.json"))["coefficients"][keys::kCD]["value"].get<double>();
+  EXPECT_NEAR(cd_option, cd / 2, 0.1 * cd);  // the preset's mass: half the drag coefficient
+
+  // Seeds of different masses in one joint fit: each track's own, one shared C_D near the truth.
+  write_with_mass(P("light.csv"), heavy_track(22, preset_mass), preset_mass);
+  o.mass_kg.reset();
+  o.tracks = {P("heavy.csv"), P("light.csv")};
+  o.output = P("c_joint.json");
+  std::ostringstream out3, err3;
+  ASSERT_EQ(RunDiscfit(o, out3, err3), 0) << err3.str();
+  EXPECT_NE(out3.str().find("each track's own"), std::string::npos) << out3.str();
+  j = ReadJson(P("c_joint.json"));
+  EXPECT_DOUBLE_EQ(j["tracks"][0]["disc"][keys::kMass].get<double>(), 2 * preset_mass);
+  EXPECT_DOUBLE_EQ(j["tracks"][1]["disc"][keys::kMass].get<double>(), preset_mass);
+  const double cd_joint = j["coefficients"][keys::kCD]["value"].get<double>();
+  const double se_joint = j["coefficients"][keys::kCD]["stderr"].get<double>();
+  EXPECT_LT(std::abs(cd_joint - true_cd), 3 * se_joint) << cd_joint << " +- " << se_joint;
+
+  // A metadata value that is no mass stops with the file named.
+  TrackTable bad = ReadTrackCsv(P("light.csv"));
+  bad.SetMeta(keys::kMass, "heavy");
+  WriteTrackCsv(P("bad.csv"), bad);
+  o.tracks = {P("bad.csv")};
+  o.output = P("c_bad.json");
+  std::ostringstream out4, err4;
+  try {
+    RunDiscfit(o, out4, err4);
+    ADD_FAILURE() << "a mass_kg of 'heavy' was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.csv"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("metadata mass_kg"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(P("c_bad.json")));
 }
 
 TEST_F(DiscfitTest, UnconvergedFitExitsNonZeroAndWritesNothingUnlessKept) {

@@ -233,12 +233,20 @@ TEST(PerTrack, ReplayOfATrackMatchesTheFitsLanding) {
   DiscfitOptions o;
   o.tracks = WriteSeeds(dir);
   o.tracks.resize(2);
+  // Seed 2 is twice as heavy, as its metadata says: fitted and replayed with its own mass (with
+  // the shared one its replay would land metres away from the fit's landing).
+  FlightSpec heavy = Launch(kLaunches[1].first, kLaunches[1].second);
+  heavy.model.disc.mass_kg *= 2;
+  WriteSeed(o.tracks[1], heavy, 2, {{"mass_kg", FormatSig(heavy.model.disc.mass_kg, 10)}});
   o.output = (dir / "fit.json").string();
   o.fit = "C_D,C_M";
   o.ground_height_m = 1.0;
   std::ostringstream out, err;
   ASSERT_EQ(RunDiscfit(o, out, err), 0) << err.str();
   const json fit = ReadJson(o.output);
+  EXPECT_DOUBLE_EQ(fit.at("tracks")[1].at("disc").at("mass_kg").get<double>(),
+                   heavy.model.disc.mass_kg);
+  EXPECT_FALSE(fit.at("tracks")[0].contains("disc"));  // seed 1: the preset's, shared
   const json& l = fit.at("tracks")[1].at("landing");
   const TrackTable observed = ReadTrackCsv(o.tracks[1]);
   for (const std::string k : {"2", "seed_2.csv"}) {

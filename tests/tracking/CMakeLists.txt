@@ -18,5 +18,10 @@ add_dependencies(tracking_tests disctrack)
 set(_fast "Background.*:Centroid.*:Calibration.*:Render.*:SyntheticCamera.*:TrackVideo.*:Cine.*")
 gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30 TEST_FILTER "${_fast}"
                      PROPERTIES LABELS fast)
-gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30 TEST_FILTER "-${_fast}"
-                     PROPERTIES LABELS slow)
+# Label heavy (left out of CI's sanitizer run, see tests/fitting/CMakeLists.txt): five whole
+# flights rendered, tracked and fitted.
+set(_heavy "Disctrack.ConstantK*")
+gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30
+                     TEST_FILTER "-${_fast}:${_heavy}" PROPERTIES LABELS slow)
+gtest_discover_tests(tracking_tests TEST_PREFIX "tracking." DISCOVERY_TIMEOUT 30
+                     TEST_FILTER "${_heavy}" PROPERTIES LABELS heavy)
