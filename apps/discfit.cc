@@ -882,56 +882,111 @@ std::string SummaryLine(const json& s) {
   return l.str();
 }
 
-// The dispersal map (issue 9, part 8): a top view of every landed seed's landing point relative to
-// its launch point, with the 95 % interval of its range drawn along the launch-to-landing line.
-// With 10 seeds or more only every k-th is labelled. Returns the picture (or script) path, or
+// The dispersal map (issue 9, part 8). Seeds with a lateral coordinate (3-D tracks): a top view
+// of every landed seed's landing point relative to its launch point, with the 95 % interval of
+// its range drawn along the launch-to-landing line. Camera-plane tracks only (every landing on
+// the downrange axis, where a top view piles all seeds onto one line): a range chart, one row per
+// seed, its range with the 95 % interval. Seeds coloured by number, labelled by their short file
+// names (from 10 seeds on, a few labelled: TrackStyle). Returns the picture (or script) path, or
 // nothing when no seed landed.
 std::vector<std::string> PlotDispersal(const std::vector<SeedRow>& rows, const std::string& prefix,
                                        const PlotOptions& opt) {
-  std::ostringstream d;
-  d << "# dx_m dz_m lo_dx_m lo_dz_m hi_dx_m hi_dz_m label (landing point minus launch point; "
-       "interval ends of the range); index 1: the launch point (black square)\n";
-  std::size_t landed = 0;
-  for (const SeedRow& r : rows) landed += r.fit && r.landing && r.landing->landed;
-  if (landed == 0) return {};
-  const std::size_t every = landed < 10 ? 1 : (landed + 7) / 8;
-  std::size_t k = 0;
-  double max_x = 0, max_z = 0;
+  struct Landed {
+    std::size_t row;
+    double dx, dz, lo, hi;  // landing point minus launch point; interval ends as range fractions
+  };
+  std::vector<Landed> seeds;
+  bool lateral = false;
+  std::vector<std::string> files;
+  for (const SeedRow& r : rows) files.push_back(r.file);
+  const std::vector<std::string> names = ShortTrackNames(files);
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const SeedRow& r = rows[i];
     if (!(r.fit && r.landing && r.landing->landed)) continue;
     const LandingEstimate& l = *r.landing;
-    const double dx = l.point_m.x() - r.fit->r0.x(), dz = l.point_m.z() - r.fit->r0.z();
-    const double lo = l.range_stderr_m >= 0 && l.range_m > 0 ? l.range_ci95_low_m / l.range_m : 1;
-    const double hi = l.range_stderr_m >= 0 && l.range_m > 0 ? l.range_ci95_high_m / l.range_m : 1;
-    const std::string base = r.file.substr(r.file.find_last_of('/') + 1);
-    d << FormatDouble(dx) << ' ' << FormatDouble(dz) << ' ' << FormatDouble(lo * dx) << ' '
-      << FormatDouble(lo * dz) << ' ' << FormatDouble(hi * dx) << ' ' << FormatDouble(hi * dz)
-      << " \""
-      << (k++ % every != 0 ? std::string()
-          : every == 1     ? std::to_string(i + 1) + " " + base
-                           : std::to_string(i + 1))
-      << "\"\n";
-    max_x = std::max(max_x, std::abs(hi * dx));
-    max_z = std::max(max_z, std::max(std::abs(hi * dz), std::abs(lo * dz)));
+    const bool ci = l.range_stderr_m >= 0 && l.range_m > 0;
+    seeds.push_back({i, l.point_m.x() - r.fit->r0.x(), l.point_m.z() - r.fit->r0.z(),
+                     ci ? l.range_ci95_low_m / l.range_m : 1,
+                     ci ? l.range_ci95_high_m / l.range_m : 1});
+    lateral = lateral || r.fit->dims == 3;
   }
-  d << "\n\n# the launch point\n0 0\n";
-  // Equal scales; the lateral axis spans at least a tenth of the range (2-D tracks: z = 0).
-  const double half_z = std::max(1.2 * max_z, 0.1 * max_x);
+  if (seeds.empty()) return {};
+  const TrackStyle style(seeds.size());
+  std::ostringstream d, labels;
+  std::string plot;
+  const std::string title_end = "\nbars: 95% interval of the range (delta method)";
+  if (lateral) {
+    d << "# dx_m dz_m lo_dx_m lo_dz_m hi_dx_m hi_dz_m seed (landing point minus launch point; "
+         "interval ends of the range); index 1: the launch point (black square)\n";
+    double max_x = 0, max_z = 0;
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      const Landed& s = seeds[k];
+      d << FormatDouble(s.dx) << ' ' << FormatDouble(s.dz) << ' ' << FormatDouble(s.lo * s.dx)
+        << ' ' << FormatDouble(s.lo * s.dz) << ' ' << FormatDouble(s.hi * s.dx) << ' '
+        << FormatDouble(s.hi * s.dz) << ' ' << s.row + 1 << "\n";
+      labels << style.Label(k, std::to_string(s.row + 1) + " " + names[s.row], s.dx, s.dz);
+      max_x = std::max(max_x, std::abs(s.hi * s.dx));
+      max_z = std::max(max_z, std::max(std::abs(s.hi * s.dz), std::abs(s.lo * s.dz)));
+    }
+    d << "\n\n# the launch point\n0 0\n";
+    // The lateral spread of a dispersal study is a small fraction of the range: to one scale the
+    // seeds would lie on a thin strip. The lateral axis spans the seeds (at least a twentieth of
+    // the range), and the title gives how much it is stretched.
+    const double half_z = std::max(1.2 * max_z, 0.05 * max_x);
+    const double stretch = (1.15 * max_x / (2 * half_z)) / 1.5;  // plot area about 3:2
+    plot = "set title " +
+           GnuplotText("Dispersal: landing points of " + std::to_string(seeds.size()) +
+                       " seeds relative to their launch points (top view" +
+                       (stretch > 1.2 ? ", lateral axis stretched " + FormatSig(stretch, 2) + "x"
+                                      : std::string()) +
+                       ")" + title_end) +
+           " noenhanced\nset key noenhanced\nset xrange [" + FormatDouble(-0.02 * max_x) + ":" +
+           FormatDouble(1.15 * max_x) + "]\nset yrange [" + FormatDouble(-half_z) + ":" +
+           FormatDouble(half_z) + "]\nset xlabel 'downrange x (m)'\nset ylabel 'lateral z (m)'\n" +
+           style.Setup() + labels.str() + "plot ";
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      const std::string every = "every ::" + std::to_string(k) + "::" + std::to_string(k);
+      plot += std::string(k ? ", " : "") + "@DATA@ index 0 " + every +
+              " using 3:4:($5-$3):($6-$4) with vectors nohead lw 2 " + style.Colour(k) + " " +
+              style.Title(std::to_string(seeds[k].row + 1) + " " + names[seeds[k].row]) +
+              ", @DATA@ index 0 " + every + " using 1:2 with points pt 7 ps 0.8 " +
+              style.Colour(k) + " notitle";
+    }
+    plot += ", @DATA@ index 1 using 1:2 with points pt 5 ps 1.2 lc rgb 'black' title 'launch'\n";
+  } else {
+    d << "# range_m lo_m hi_m row colour seed (camera-plane tracks: landing on the downrange "
+         "axis)\n";
+    double max_r = 0;
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      const Landed& s = seeds[k];
+      const double range = std::hypot(s.dx, s.dz), row = double(seeds.size() - k);
+      d << FormatDouble(range) << ' ' << FormatDouble(s.lo * range) << ' '
+        << FormatDouble(s.hi * range) << ' ' << FormatDouble(row) << ' ' << k + 1 << ' '
+        << s.row + 1 << "\n";
+      max_r = std::max(max_r, s.hi * range);
+      if (!style.many() || style.Labelled(k)) {
+        labels << "set label " << k + 1 << " " << GnuplotText(names[s.row]) << " at "
+               << FormatDouble(s.hi * range) << "," << FormatDouble(row)
+               << " offset char 1,0 left noenhanced font ',9'\n";
+      }
+    }
+    plot = "set title " +
+           GnuplotText("Dispersal: range of each of " + std::to_string(seeds.size()) +
+                       " seeds from its launch point (camera-plane tracks: no lateral "
+                       "coordinate)" +
+                       title_end) +
+           " noenhanced\nset xrange [0:" + FormatDouble(1.35 * max_r) +
+           "]\nset yrange [0:" + std::to_string(seeds.size() + 1) +
+           "]\nset xlabel 'range from the launch point (m)'\nset ylabel 'seed'\nunset key\n" +
+           // Seed numbers on the axis (up to 40 rows; beyond, the labelled few name them).
+           (seeds.size() <= 40 ? "" : "unset ytics\n") +
+           (style.many() ? style.Setup() : std::string()) + labels.str() +
+           "plot @DATA@ using 1:4:2:3" + (style.many() ? ":5" : "") +
+           (seeds.size() <= 40 ? ":ytic(6)" : "") + " with xerrorbars pt 7 ps 0.8 lw 2 " +
+           (style.many() ? "lc palette" : "lc rgb '#21908d'") + " notitle\n";
+  }
   FigureWriter fw(prefix, opt);
-  const std::string body =
-      "set title " +
-      GnuplotText("Dispersal: landing points of " + std::to_string(landed) +
-                  " seeds relative to their launch points (top view)\nbars: 95% interval of "
-                  "the range (delta method)") +
-      " noenhanced\nset grid\nunset key\nset size ratio -1\nset yrange [" + FormatDouble(-half_z) +
-      ":" + FormatDouble(half_z) +
-      "]\nset xlabel 'downrange x (m)'\n"
-      "set ylabel 'lateral z (m)'\nplot @DATA@ index 0 using 3:4:($5-$3):($6-$4) with vectors "
-      "nohead lw 2 lc rgb '#3b528b', @DATA@ index 0 using 1:2 with points pt 7 ps 0.8 lc rgb "
-      "'#21908d', @DATA@ index 0 using 1:2:7 with labels offset char 1,0.6 left noenhanced font "
-      "',9', @DATA@ index 1 using 1:2 with points pt 5 ps 1.2 lc rgb 'black'\n";
-  fw.Write("dispersal", d.str(), body);
+  fw.Write("dispersal", d.str(), "set grid\n" + plot);
   return fw.pictures();
 }
 

@@ -42,8 +42,8 @@ $B/disctrack "$OUT/videos" --fps 2000 "${CAMERA[@]}" "${MORPH[@]}" --spin-hz 104
     --out "$OUT/tracks" -q
 echo "   $OUT/tracks/summary.csv: one row per seed"
 
-echo "== 4. discfit --per-track --ground-height 1"
-$B/discfit "$OUT"/tracks/seed*/track_*.csv "${MORPH[@]}" --per-track --ground-height 1 \
+echo "== 4. discfit --per-track --ground-height 1 (each track's morphology from its metadata)"
+$B/discfit "$OUT"/tracks/seed*/track_*.csv --per-track --ground-height 1 \
     --fit C_D,C_M -o "$OUT/fit.json" --table "$OUT/seeds.csv" --plot "$OUT/figures/batch"
 
 echo "== 5. the true landing of every seed: its launch with the true coefficients, to a ground"

@@ -150,6 +150,9 @@ TEST(Demo, BatchTrueLandingRangesLieInsideTheReportedIntervals) {
   // The dispersal table, the summary and the map.
   EXPECT_EQ(DataRows(out / "seeds.csv"), 5);
   EXPECT_EQ(fit.at("summary").at("range_m").at("n"), 5);
+  // disctrack was told the morphology; discfit was not, and used the tracks' own.
+  EXPECT_EQ(fit.at("disc_source"),
+            "track metadata (mass_kg, radius_m, thickness_m) of every track");
   EXPECT_NE(r.out.find("true range inside the 95 % interval: 5 of 5 seeds"), std::string::npos);
   if (GnuplotAvailable()) {
     EXPECT_TRUE(IsPng(out / "figures" / "batch_dispersal.png", 1200, 800));

@@ -92,12 +92,16 @@ TEST(PerTrack, FitsEachSeedWithSummaryGroupsTableAndLandings) {
   ASSERT_EQ(RunDiscfit(o, out, err), 0) << err.str();
   const json j = ReadJson(o.output);
   EXPECT_EQ(j.at("mode"), "per-track");
-  // The dispersal map's data: the four landing points and the launch point.
+  // The dispersal map of camera-plane tracks is a range chart: one row per landed seed, its range
+  // and 95 % interval (a top view would put every seed on one line).
   {
     std::istringstream dat(testing::Slurp(dir / "figs" / "seeds_dispersal.dat"));
     int points = 0;
     for (std::string line; std::getline(dat, line);) points += !line.empty() && line[0] != '#';
-    EXPECT_EQ(points, 5);
+    EXPECT_EQ(points, 4);
+    const std::string gp = testing::Slurp(dir / "figs" / "seeds_dispersal.gp");
+    EXPECT_NE(gp.find("xerrorbars"), std::string::npos) << gp;
+    EXPECT_NE(gp.find("seed_3.csv"), std::string::npos) << gp;  // labelled by file name
   }
   const json& tracks = j.at("tracks");
   ASSERT_EQ(tracks.size(), 4u);
