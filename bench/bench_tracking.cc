@@ -23,17 +23,25 @@
 // Again at load 4-9 (raw packets 0.21 ms/frame, ffv1 19.6, png 4.6): raw old 0.24 ms (114 %),
 // 831 frames/s; new 0.09 ms (44 %), 811 frames/s; ffv1 old 20.1, new 21.0 frames/s; png old 104,
 // new 123-130 frames/s. The rest of detection+linking is the per-track window detection.
-// Every run found the same 4 tracks, starting at frames 0, 0, 0 and 516.
+// Every run found the same 4 tracks, starting at frames 0, 0, 0 and 516: 4 tracks of 3 seeds, as
+// they should be. Seed 3 (from (0.02, 0.01) m at 0.6, 1.6 m/s) leaves through the top edge at
+// frame 136 and comes back into view at frame 518 (the renderer's truth); after 380 frames out of
+// view its return is a new track. (Issue 14's "the bench video's three seeds give four tracks".)
+// The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
+// 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
+// burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -270,7 +278,30 @@ void BenchBursts(const fs::path& dir, long frames) {
   ro.codec = "raw";
   ro.output = (dir / "burst_raw.mkv").string();
   if (!fs::exists(ro.output)) disc::RunRender(ro);
-  std::cout << "  burst video (3 seeds from one point at frame 4, " << frames << " frames raw):\n";
+  // The seeds' true first frames, from the renderer's truth file (frame,t_s,seed,...,visible).
+  std::map<int, long> first_true;
+  {
+    std::ifstream in(ro.output.substr(0, ro.output.size() - 4) + ".truth.csv");
+    std::string line;
+    bool header = true;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      if (header) {
+        header = false;
+        continue;
+      }
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+      if (f.size() < 3 || f.back() != "1") continue;
+      const int seed = std::stoi(f[2]);
+      if (!first_true.count(seed)) first_true[seed] = std::stol(f[0]);
+    }
+  }
+  std::string truth;
+  for (const auto& [seed, f] : first_true) truth += (truth.empty() ? "" : ", ") + std::to_string(f);
+  std::cout << "  burst video (3 seeds from one point at frame 4, " << frames
+            << " frames raw; true first frames " << truth << "):\n";
   for (bool on : {false, true}) {
     disc::TrackingOptions o;
     o.fps = fps;
@@ -297,6 +328,13 @@ int main(int argc, char** argv) {
   cv::setNumThreads(1);  // OpenCV's own loops on one thread: the second core is the read-ahead's
   if (argc > 1 && std::string(argv[1]) == "--centroids") {  // that section only
     CentroidSection();
+    return 0;
+  }
+  if (argc > 1 && std::string(argv[1]) == "--bursts") {  // that section only: [frames] [dir]
+    const long n = argc > 2 ? std::stol(argv[2]) : 1000;
+    const fs::path d = argc > 3 ? fs::path(argv[3]) : fs::temp_directory_path() / "bench_tracking";
+    fs::create_directories(d);
+    BenchBursts(d, n);
     return 0;
   }
   const long frames = argc > 1 ? std::stol(argv[1]) : 1000;

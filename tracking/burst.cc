@@ -267,6 +267,43 @@ bool SameBlob(const Detection& a, double x, double y) {
   return std::hypot(a.x_px - x, a.y_px - y) < 0.5;
 }
 
+// Where the motion models of `members` come closest within frames [lo, hi]: the fractional frame,
+// the mean position there and the RMS distance of the members' positions from it.
+struct Convergence {
+  double frame = 0;
+  cv::Point2d origin;
+  double spread_px = 1e300;
+};
+
+Convergence Converge(const std::vector<Walk>& walks, const std::vector<std::size_t>& members,
+                     double lo, double hi) {
+  Convergence best;
+  for (double f = lo; f <= hi + 1e-9; f += 0.01) {
+    cv::Point2d mean(0, 0);
+    for (std::size_t i : members) mean += walks[i].motion.At(f);
+    mean *= 1.0 / static_cast<double>(members.size());
+    double s2 = 0;
+    for (std::size_t i : members) {
+      const cv::Point2d d = walks[i].motion.At(f) - mean;
+      s2 += d.dot(d);
+    }
+    s2 /= static_cast<double>(members.size());
+    if (std::sqrt(s2) < best.spread_px) best = {f, mean, std::sqrt(s2)};
+  }
+  return best;
+}
+
+// The frames in which a burst's members may have left their common point: up to the joint blob's
+// first frame (half a frame later for an exposure that catches the launch), from a frame and a
+// half before the frame before it (a birth blob below the detection limit); when the blob is
+// already there in the first frame of the range, as far back as the tracks are followed.
+void LaunchWindow(long first_seen, long range_first, const BurstOptions& o, double* lo,
+                  double* hi) {
+  *hi = static_cast<double>(first_seen) + 0.5;
+  *lo = first_seen <= range_first ? static_cast<double>(first_seen - o.max_back_frames)
+                                  : static_cast<double>(first_seen) - 2.5;
+}
+
 }  // namespace
 
 void BurstOptions::Validate() const {
@@ -282,6 +319,10 @@ void BurstOptions::Validate() const {
   if (!(prior_growth_px >= 0))
     bad("prior_growth_px", std::to_string(prior_growth_px), "must be >= 0");
   if (fit_iterations < 1) bad("fit_iterations", std::to_string(fit_iterations), "must be >= 1");
+  if (crossing_lookback_frames < 1)
+    bad("crossing_lookback_frames", std::to_string(crossing_lookback_frames), "must be >= 1");
+  if (!(origin_tolerance_px >= 0))
+    bad("origin_tolerance_px", std::to_string(origin_tolerance_px), "must be >= 0");
 }
 
 std::vector<Burst> ResolveBursts(FrameSource& source, const Detector& detector,
@@ -298,6 +339,7 @@ std::vector<Burst> ResolveBursts(FrameSource& source, const Detector& detector,
     const std::size_t head = FirstSeparated(tracks[i]);
     if (head < tracks[i].points.size()) FitMotion(tracks[i], head, o, &walks[i]);
   }
+  const std::vector<Walk> walks0 = walks;  // as the linker gave them: restored for a non-burst
   auto start_of = [&](std::size_t i) { return tracks[i].points[walks[i].head].frame; };
 
   // Candidates: tracks that begin with merged points, or whose extrapolation comes next to
@@ -407,6 +449,91 @@ std::vector<Burst> ResolveBursts(FrameSource& source, const Detector& detector,
       changed = true;
     }
     if (!changed) break;
+  }
+
+  // The guard (burst.h): groups of followed tracks that share a blob, each checked for a birth
+  // and a common launch point; the tracks of a group that fails are left as the linker gave them.
+  {
+    std::vector<int> comp(nt);
+    std::iota(comp.begin(), comp.end(), 0);
+    std::function<int(int)> find = [&](int a) {
+      return comp[a] == a ? a : comp[a] = find(comp[a]);
+    };
+    std::map<long, std::vector<std::size_t>> at;
+    for (std::size_t i = 0; i < nt; ++i) {
+      if (!follow[i]) continue;
+      for (const auto& fb : walks[i].blobs) at[fb.first].push_back(i);
+    }
+    for (const auto& [f, members] : at) {
+      for (std::size_t a = 0; a < members.size(); ++a) {
+        const Detection& blob = walks[members[a]].blobs.at(f);
+        for (std::size_t b = a + 1; b < members.size(); ++b) {
+          if (SameBlob(walks[members[b]].blobs.at(f), blob.x_px, blob.y_px))
+            comp[find(static_cast<int>(members[b]))] = find(static_cast<int>(members[a]));
+        }
+      }
+    }
+    std::map<int, std::vector<std::size_t>> groups;
+    for (std::size_t i = 0; i < nt; ++i) {
+      if (follow[i]) groups[find(static_cast<int>(i))].push_back(i);
+    }
+    for (const auto& [r, members] : groups) {
+      if (members.size() < 2) continue;
+      std::set<std::size_t> in(members.begin(), members.end());
+      long f0 = std::numeric_limits<long>::max();
+      std::vector<double> sizes;
+      for (std::size_t m : members) {
+        f0 = std::min(f0, tracks[m].points.front().frame);
+        if (!walks[m].blobs.empty()) f0 = std::min(f0, walks[m].blobs.begin()->first);
+        sizes.push_back(walks[m].shape.a);
+      }
+      // A birth: no member's own past among the separated tracks just before f0.
+      bool crossing = false;
+      for (std::size_t k = 0; k < nt && !crossing; ++k) {
+        if (in.count(k)) continue;
+        const PixelTrackPoint* last = nullptr;
+        const PixelTrackPoint* prev = nullptr;
+        for (const PixelTrackPoint& p : tracks[k].points) {
+          if (p.frame >= f0) break;
+          if (p.det.quality & kQualityMerged) continue;
+          prev = last;
+          last = &p;
+        }
+        if (!last || !prev || last->frame < f0 - o.crossing_lookback_frames) continue;
+        const double fk = static_cast<double>(last->frame);
+        const double gap = static_cast<double>(last->frame - prev->frame);
+        const cv::Point2d vk((last->det.x_px - prev->det.x_px) / gap,
+                             (last->det.y_px - prev->det.y_px) / gap);
+        for (std::size_t m : members) {
+          const Walk& w = walks[m];
+          const cv::Point2d pm = w.motion.At(fk);
+          const cv::Point2d vm(w.motion.x.Derivative(fk, 1), w.motion.y.Derivative(fk, 1));
+          // Reach: the seed's size, 2 px, and 0.1 px per frame of extrapolation of the model.
+          const double reach = w.shape.a + 2.0 + 0.1 * static_cast<double>(start_of(m) - fk);
+          const cv::Point2d dv = vm - vk;
+          if (std::hypot(pm.x - last->det.x_px, pm.y - last->det.y_px) <= reach &&
+              std::hypot(dv.x, dv.y) <= std::max(1.0, 0.3 * std::hypot(vk.x, vk.y))) {
+            crossing = true;
+            break;
+          }
+        }
+      }
+      // One launch point at or before f0.
+      double lo, hi;
+      LaunchWindow(f0, first_frame, o, &lo, &hi);
+      const double tol =
+          o.origin_tolerance_px > 0 ? o.origin_tolerance_px : std::max(0.75, 0.5 * Median(sizes));
+      // The closest approach inside the window: at its upper end the paths still converge (they
+      // cross later, inside the joint blob); at its lower end they met before the blob was seen.
+      const Convergence c = Converge(walks, members, lo, hi);
+      const bool one_point = c.spread_px <= tol && c.frame > lo + 0.05 && c.frame < hi - 0.05;
+      if (crossing || !one_point) {
+        for (std::size_t m : members) {
+          follow[m] = false;
+          walks[m] = walks0[m];
+        }
+      }
+    }
   }
 
   // Per frame, the followed tracks that fell into one blob.
@@ -535,27 +662,13 @@ std::vector<Burst> ResolveBursts(FrameSource& source, const Detector& detector,
       b.separated_frame = std::max(b.separated_frame, *merged_frames[i].rbegin() + 1);
     }
     std::sort(b.tracks.begin(), b.tracks.end());
-    // Launch: where the members' motion models (from their separated points) come closest,
-    // within a frame and a half of the first frame the blob shows.
-    double best = 1e300;
-    for (double f = static_cast<double>(b.first_frame) - 1.5;
-         f <= static_cast<double>(b.first_frame) + 1.0 + 1e-9; f += 0.01) {
-      cv::Point2d mean(0, 0);
-      for (std::size_t i : members) mean += walks[i].motion.At(f);
-      mean *= 1.0 / static_cast<double>(members.size());
-      double s2 = 0;
-      for (std::size_t i : members) {
-        const cv::Point2d d = walks[i].motion.At(f) - mean;
-        s2 += d.dot(d);
-      }
-      s2 /= static_cast<double>(members.size());
-      if (s2 < best) {
-        best = s2;
-        b.launch_frame = f;
-        b.origin_px = mean;
-        b.spread_px = std::sqrt(s2);
-      }
-    }
+    // Launch: where the members' motion models (from their separated points) come closest.
+    double lo, hi;
+    LaunchWindow(b.first_frame, first_frame, o, &lo, &hi);
+    const Convergence c = Converge(walks, members, lo, hi);
+    b.launch_frame = c.frame;
+    b.origin_px = c.origin;
+    b.spread_px = c.spread_px;
     bursts.push_back(b);
   }
   std::sort(bursts.begin(), bursts.end(), [](const Burst& a, const Burst& b) {

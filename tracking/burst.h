@@ -18,7 +18,16 @@
 //    such points (the blob itself, when no seed kept it) is removed.
 //
 // Tracks that share a blob form a burst; its origin is where the members' motion models come
-// closest, searched around the first frame the blob shows.
+// closest, searched around the first frame the blob shows. Seeds whose paths cross mid-flight
+// also share a blob for a few frames, so a group of tracks is a burst only when
+//  - the joint blob is a birth: no separated track (not flagged merged) lies, in the
+//    crossing_lookback_frames before the group's first frame, where a member's motion model puts
+//    that member, moving as the member moves (that track is the member's own past: the seeds met
+//    in flight), and
+//  - the members' motion models meet at one point (RMS spread <= origin_tolerance_px, the
+//    closest approach inside the launch window, not at its ends) at or before that first frame
+//    (paths that cross meet later, inside the joint blob).
+// A group that fails is left as the linker gave it: its tracks are not followed back.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -38,6 +47,14 @@ struct BurstOptions {
   double prior_px = 0.2;     // prior width of an extrapolated position, plus prior_growth_px ...
   double prior_growth_px = 0.05;  // ... per frame of extrapolation
   int fit_iterations = 15;
+  // Guard against seeds that cross (see above): how far before the joint blob a separated track
+  // counts as a member's past (as far as the tracks are followed back).
+  int crossing_lookback_frames = 16;
+  // Seeds born in one blob leave from within a seed's size of one point; the rendered bursts'
+  // models meet within 0.15 px, two seeds crossing are about one seed radius apart (their
+  // outlines touching) at the joint blob's first frame. 0: half the members' median semi-major
+  // axis (at least 0.75 px).
+  double origin_tolerance_px = 0;
   void Validate() const;  // throws TrackingOptionError naming the field
 };
 

@@ -245,12 +245,78 @@ TEST(Burst, FourSeedsSeparatingLate) {
               13});
 }
 
+// Seeds whose paths cross mid-flight share a blob too, and at a shallow angle the linker loses
+// them there and starts new tracks where they separate, next to each other: the burst handling
+// must not take that for seeds born together (burst.h, the guard). Two seeds in view from frame
+// 0, crossing at frame 50 at 20, 10 and 6 degrees, 3 and 6 px in radius: no burst, and the tracks
+// are those of the linker alone (without the guard, each of these but the 6 degree 6 px one gave
+// a burst in mid-flight).
+TEST(Burst, SeedsWhosePathsCrossAreNoBurst) {
+  struct Crossing {
+    double angle_deg, radius_m;
+  };
+  for (const Crossing& c : {Crossing{20, 6e-4}, Crossing{20, 1.2e-3}, Crossing{10, 6e-4},
+                            Crossing{10, 1.2e-3}, Crossing{6, 6e-4}}) {
+    SCOPED_TRACE(std::to_string(c.angle_deg) + " deg, radius " + std::to_string(c.radius_m));
+    const double v = 1.0, vy = v * std::tan(0.5 * c.angle_deg * kDegToRad), t0 = -0.001,
+                 t_cross = 0.025;
+    std::vector<SyntheticSeed> seeds;
+    for (double sign : {-1.0, 1.0}) {
+      SyntheticSeed s;
+      s.radius_m = c.radius_m;
+      for (int k = 0; t0 + k * 5e-5 <= 0.06; ++k) {
+        const double t = t0 + k * 5e-5;
+        s.t_s.push_back(t);
+        s.x_m.push_back(0.006 + v * (t - t0));
+        s.y_m.push_back(0.016 + sign * vy * (t - t_cross) - 4.9 * (t - t0) * (t - t0));
+        s.vx_m_s.push_back(v);
+        s.vy_m_s.push_back(sign * vy - 9.8 * (t - t0));
+      }
+      seeds.push_back(s);
+    }
+    SyntheticCameraOptions o;
+    o.width = 320, o.height = 160;
+    o.scale_m_per_px = 2e-4;
+    o.origin_px = {10, 150};
+    SyntheticCamera cam(o, seeds);
+    std::vector<cv::Mat> frames;
+    for (long f = 0; f < 100; ++f) frames.push_back(cam.Render(f, nullptr));
+    TrackingOptions to;
+    to.fps = kFps;
+    to.scale_m_per_px = 2e-4;
+    to.origin_px = {10, 150};
+    testing::MemorySource src(frames, kFps);
+    const TrackingResult with = TrackVideo(src, to);
+    to.bursts = false;
+    const TrackingResult without = TrackVideo(src, to);
+    std::printf("crossing at %.0f deg, radius %.1f mm: %zu tracks, %zu bursts\n", c.angle_deg,
+                1e3 * c.radius_m, with.tracks.size(), with.bursts.size());
+    EXPECT_TRUE(with.bursts.empty());
+    ASSERT_EQ(with.tracks.size(), without.tracks.size());
+    for (std::size_t i = 0; i < with.tracks.size(); ++i) {
+      const VideoTrack &a = with.tracks[i], &b = without.tracks[i];
+      ASSERT_EQ(a.points.size(), b.points.size()) << "track " << a.id;
+      for (std::size_t k = 0; k < a.points.size(); ++k) {
+        EXPECT_EQ(a.points[k].frame, b.points[k].frame);
+        EXPECT_EQ(a.points[k].det.x_px, b.points[k].det.x_px);
+        EXPECT_EQ(a.points[k].det.quality, b.points[k].det.quality);
+      }
+    }
+  }
+}
+
 TEST(Burst, OptionsAreChecked) {
   BurstOptions o;
   o.min_model_points = 2;
   EXPECT_THROW(o.Validate(), TrackingOptionError);
   o = BurstOptions();
   o.prior_px = 0;
+  EXPECT_THROW(o.Validate(), TrackingOptionError);
+  o = BurstOptions();
+  o.crossing_lookback_frames = 0;
+  EXPECT_THROW(o.Validate(), TrackingOptionError);
+  o = BurstOptions();
+  o.origin_tolerance_px = -1;
   EXPECT_THROW(o.Validate(), TrackingOptionError);
 }
 

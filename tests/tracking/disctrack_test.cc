@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
 #include <set>
@@ -850,6 +853,131 @@ TEST(Disctrack, ConstantKFlightsGiveKWithinTwoAndFivePercent) {
     EXPECT_NEAR(b.k_d_per_m, k_d, 1e-9 * std::abs(k_d));
     EXPECT_NEAR(b.k_m_per_m, k_m, 1e-9 * std::abs(k_m));
   }
+}
+
+}  // namespace
+}  // namespace disc
+
+namespace disc {
+namespace {
+
+// Issue 14 through the CLI path: three seeds leave (0.02, 0.02) m together at t = 4.2 ms (frame
+// 8.4), 10-12 m/s, 36-58 deg apart by 11 deg, with exposure blur. Every track CSV starts at its
+// seed's first frame (within 1), its merged-frame rows carry quality bit 2 and a larger sigma_px
+// than its separated rows, and the burst's origin is in the JSON and the tracks' metadata. With
+// --no-bursts (DisctrackOptions.bursts = false) the launch is missing.
+TEST(Disctrack, BurstOfThreeSeedsStartsAtTheLaunchAndReportsItsOrigin) {
+  TempDir dir;
+  const double t_launch = 0.0042, x0 = 0.02, y0 = 0.02, scale = 6e-4;
+  const double speeds[3] = {10, 12, 11}, angles[3] = {36, 47, 58};
+  RenderOptions o;
+  for (int i = 0; i < 3; ++i) {
+    const std::string p = dir / ("seed" + std::to_string(i + 1) + ".csv");
+    const double vx = speeds[i] * std::cos(angles[i] * kDegToRad),
+                 vy = speeds[i] * std::sin(angles[i] * kDegToRad);
+    // Nothing before the launch: the renderer draws a seed within its trajectory's times only.
+    WriteTrajectory(p, t_launch, 0.04, 0.00005, [&](double t, double* x, double* y) {
+      const double u = t - t_launch;
+      *x = x0 + vx * u;
+      *y = y0 + vy * u - 4.9 * u * u;
+    });
+    o.trajectories.push_back(p);
+  }
+  o.output = dir / "burst.mkv";
+  o.width = 640, o.height = 400;
+  o.scale_m_per_px = scale;
+  o.origin_px = {20, 380};
+  o.fps = 2000;
+  o.frames = 60;
+  o.exposure_s = 1e-4;
+  RunRender(o);  // default noise, background, disc level and size
+  std::map<int, long> first_true;
+  for (int seed = 1; seed <= 3; ++seed) {
+    for (const auto& [f, row] : ReadTruth(dir / "burst.truth.csv", seed)) {
+      if (row.visible) {
+        first_true[seed] = f;
+        break;
+      }
+    }
+    ASSERT_EQ(first_true.count(seed), 1u) << seed;
+  }
+
+  DisctrackOptions t = TrackOptions(dir / "burst.mkv", dir / "tracks");
+  t.scale_m_per_px = scale;
+  t.origin_px = {20, 380};
+  t.json = true;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunDisctrack(t, out, err).tracks, 3) << out.str() << err.str();
+  const auto tracks = ReadTracks(dir / "tracks");
+  ASSERT_EQ(tracks.size(), 3u);
+  std::set<int> seeds_seen;
+  for (const TrackTable& tt : tracks) {
+    const std::size_t c_frame = tt.Column("frame"), c_x = tt.Column("x_px"),
+                      c_y = tt.Column("y_px"), c_q = tt.Column("quality"),
+                      c_s = tt.Column("sigma_px");
+    // The seed of this track: the nearest at its last row.
+    const auto& last = tt.rows.back();
+    int seed = 0;
+    double best = 1e9;
+    for (int s = 1; s <= 3; ++s) {
+      const auto tr = ReadTruth(dir / "burst.truth.csv", s).at(std::lround(last[c_frame]));
+      const double d = std::hypot(last[c_x] - tr.cx, last[c_y] - tr.cy);
+      if (d < best) best = d, seed = s;
+    }
+    ASSERT_LT(best, 1.0);
+    seeds_seen.insert(seed);
+    const long first = std::lround(tt.rows.front()[c_frame]);
+    std::vector<double> clean, merged;
+    for (const auto& row : tt.rows) {
+      const int q = static_cast<int>(row[c_q]);
+      if (q & 2) {
+        merged.push_back(row[c_s]);
+      } else if (q == 0) {
+        clean.push_back(row[c_s]);
+      }
+    }
+    ASSERT_FALSE(merged.empty()) << "seed " << seed;
+    ASSERT_FALSE(clean.empty()) << "seed " << seed;
+    const double clean_max = *std::max_element(clean.begin(), clean.end());
+    const double merged_min = *std::min_element(merged.begin(), merged.end());
+    std::printf(
+        "burst seed %d: track starts at frame %ld (truth %ld), %zu merged rows with sigma_px >= "
+        "%.3f, %zu clean rows with sigma_px <= %.3f\n",
+        seed, first, first_true[seed], merged.size(), merged_min, clean.size(), clean_max);
+    EXPECT_LE(std::abs(first - first_true[seed]), 1) << "seed " << seed;
+    // The first row is inside the joint blob: flagged.
+    EXPECT_EQ(static_cast<int>(tt.rows.front()[c_q]) & 2, 2) << "seed " << seed;
+    EXPECT_GT(merged_min, clean_max) << "seed " << seed;
+    EXPECT_FALSE(tt.Meta("burst").empty());
+    EXPECT_FALSE(tt.Meta("burst_origin_m").empty());
+  }
+  EXPECT_EQ(seeds_seen.size(), 3u);
+  const nlohmann::json js = nlohmann::json::parse(out.str());
+  ASSERT_EQ(js.at("bursts").size(), 1u);
+  const nlohmann::json& b = js["bursts"][0];
+  EXPECT_EQ(b.at("tracks").size(), 3u);
+  std::printf("burst origin (%.5f, %.5f) m at t = %.5f s (truth (%.3f, %.3f) m at %.4f s)\n",
+              b["origin_m"][0].get<double>(), b["origin_m"][1].get<double>(),
+              b["launch_t_s"].get<double>(), x0, y0, t_launch);
+  EXPECT_NEAR(b["origin_m"][0].get<double>(), x0, scale);  // within a pixel
+  EXPECT_NEAR(b["origin_m"][1].get<double>(), y0, scale);
+  EXPECT_NEAR(b["launch_t_s"].get<double>(), t_launch, 1.0 / 2000);  // within a frame
+
+  // Without the burst handling the tracks start where the seeds separate.
+  t.bursts = false;
+  t.out_dir = dir / "plain";
+  std::ostringstream out2, err2;
+  RunDisctrack(t, out2, err2);
+  const nlohmann::json js2 = nlohmann::json::parse(out2.str());
+  EXPECT_TRUE(js2.at("bursts").empty());
+  long latest_late = 0;
+  for (const TrackTable& tt : ReadTracks(dir / "plain")) {
+    const long first = std::lround(tt.rows.front()[tt.Column("frame")]);
+    latest_late = std::max(latest_late, first - first_true[1]);
+  }
+  std::printf("without burst handling: latest track starts %ld frames after the launch\n",
+              latest_late);
+  EXPECT_GE(latest_late, 2);
 }
 
 }  // namespace
