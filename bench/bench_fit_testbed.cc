@@ -3,7 +3,8 @@
 // flags, whether the truth is inside; then the worst single-track fit time (target <= 1 s) and
 // the coverage tally per flag set (bed cases plus `replicas` replicas each of the tilted and the
 // outlier groups). With a path, the real seed track too (its truth unknown: no coverage).
-// Usage: bench_fit_testbed [replicas=20] [real_track.csv]
+// Usage: bench_fit_testbed [replicas=20] [real_track.csv|-] [threads=every core]
+// (threads: FitOptions::num_threads, as discfit's --threads, whose default is every core)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include <fstream>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "apps/common/track_csv.h"
@@ -68,6 +70,8 @@ void Count(const CoefficientEstimate& c, double truth, Tally* t) {
   t->confidently_wrong += !in;
 }
 
+int g_threads = 1;
+
 double FitAndPrint(const std::string& name, const disc::Track& track,
                    const disc::FitOptions& options, const std::string& flags,
                    const disc::Coefficients* truth, bool print, FitResult* out, double* cpu_s) {
@@ -76,7 +80,9 @@ double FitAndPrint(const std::string& name, const disc::Track& track,
   std::string error;
   FitResult r;
   try {
-    r = disc::FitTracks({track}, options);
+    disc::FitOptions o = options;
+    o.num_threads = g_threads;
+    r = disc::FitTracks({track}, o);
   } catch (const std::exception& e) {
     error = e.what();
   }
@@ -112,14 +118,16 @@ double FitAndPrint(const std::string& name, const disc::Track& track,
 
 int main(int argc, char** argv) {
   const int replicas = argc > 1 ? std::max(0, std::atoi(argv[1])) : 20;
-  const std::string real = argc > 2 ? argv[2] : "";
+  const std::string real = argc > 2 && std::string(argv[2]) != "-" ? argv[2] : "";
+  g_threads = argc > 3 ? std::max(1, std::atoi(argv[3]))
+                       : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   std::printf(
-      "bench_fit_testbed: issue 10 test bed, %d replicas each of tilted and outliers; one "
-      "single-track fit per line, target <= 1 s\n"
+      "bench_fit_testbed: issue 10 test bed, %d replicas each of tilted and outliers; %d "
+      "thread(s) per fit; one single-track fit per line, target <= 1 s\n"
       "columns: case, flag set, wall time, iterations, converged, C_D, C_M, e (value [95 %% "
       "interval] reliable, truth in/OUT), rms, inlier rms, down-weighted points, model follows, "
       "alpha0 and phi0 (deg)\n",
-      replicas);
+      replicas, g_threads);
   std::vector<TestbedCase> bed = disc::MakeTestbed();
   const std::size_t n_bed = bed.size();
   for (TestbedCase& c : disc::MakeTestbedReplicas(disc::TestbedGroup::kTilted, replicas, 5001)) {

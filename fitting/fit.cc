@@ -7,9 +7,12 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "core/error.h"
 #include "core/format.h"
@@ -959,6 +962,33 @@ double RobustSigma(const Track& t, const FitOptions& o, const Params& q) {
 
 }  // namespace
 
+// Runs job(k) for k in [0, n) on up to `threads` threads (the calling one among them), in order
+// of k within each thread; the first exception (by k) is rethrown after all have run.
+void ParallelFor(std::size_t n, int threads, const std::function<void(std::size_t)>& job) {
+  const std::size_t nthreads = std::min<std::size_t>(n, std::max(1, threads));
+  if (nthreads <= 1) {
+    for (std::size_t k = 0; k < n; ++k) job(k);
+    return;
+  }
+  std::vector<std::exception_ptr> errors(n);
+  auto run = [&](std::size_t first) {
+    for (std::size_t k = first; k < n; k += nthreads) {
+      try {
+        job(k);
+      } catch (...) {
+        errors[k] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < nthreads; ++t) pool.emplace_back(run, t);
+  run(0);
+  for (std::thread& th : pool) th.join();
+  for (const std::exception_ptr& e : errors) {
+    if (e) std::rethrow_exception(e);
+  }
+}
+
 void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
   FitState& res = *state;
   const std::size_t nt = tracks.size();
@@ -976,7 +1006,10 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
   // estimate gets a multi-start over phi0 (the start + 90, 180, 270 degrees, and the azimuth of
   // the cross-velocity acceleration) and alpha0 (start, 20, 50 degrees), keeping the best
   // (MODEL.md §14.7: flights are sensitive to the orientation, and a far start can end in a local
-  // minimum). Deterministic: the same starts in the same order.
+  // minimum). The starts run o.num_threads at a time, and the multi-start stops at the first
+  // round whose best start leaves residuals within 1.5 times the tracking noise (the minimum the
+  // data allow is found). Deterministic: the same starts in the same rounds, the best by cost
+  // (ties: the earlier start).
   const double kDecisive = 9.0;
   for (std::size_t i = 0; i < nt; ++i) {
     if (o.phi0_given) continue;
@@ -1003,12 +1036,19 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       held.orientation_fitted = false;
       Params qh;
       double ch = HUGE_VAL;
+      std::vector<SpinSense> senses;
       for (SpinSense s : {SpinSense::kBackspin, SpinSense::kTopspin}) {
-        if (o.spin_sense != SpinSense::kBoth && s != setup[i].sense) continue;
-        held.sense = s;
-        Params q;
-        const double c = prefit(held, o.alpha0_rad, StartPhi(o, s), p.x0[i], &q);
-        if (c < ch) ch = c, qh = q;
+        if (o.spin_sense == SpinSense::kBoth || s == setup[i].sense) senses.push_back(s);
+      }
+      std::vector<Params> qs(senses.size());
+      std::vector<double> cs(senses.size(), HUGE_VAL);
+      ParallelFor(senses.size(), o.num_threads, [&](std::size_t k) {
+        TrackSetup su = held;
+        su.sense = senses[k];
+        cs[k] = prefit(su, o.alpha0_rad, StartPhi(o, senses[k]), p.x0[i], &qs[k]);
+      });
+      for (std::size_t k = 0; k < senses.size(); ++k) {
+        if (cs[k] < ch) ch = cs[k], qh = qs[k];
       }
       if (!std::isfinite(ch)) continue;
       TrackSetup fitted = setup[i];
@@ -1054,17 +1094,32 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       phis.push_back(phi_m);
     }
     bool improved = false;
+    std::vector<std::array<double, 2>> starts;
     for (double alpha : {from[0], 20.0 * kDegToRad, 50.0 * kDegToRad}) {
-      for (double phi : phis) {
-        Params q;
-        const double c = prefit(setup[i], alpha, phi, res.p.x0[i], &q);
-        if (c < best_cost) {
-          best_cost = c;
-          best = q;
-          improved = true;
+      for (double phi : phis) starts.push_back({alpha, phi});
+      if (alpha == from[0]) phis.push_back(from[1]);  // the start phi0 with the other alpha0
+    }
+    // Done when the best start's residuals are within 1.5 x the tracking noise (a robust scale:
+    // outliers do not count).
+    const double enough_m = 1.5 * ball[i].noise_m;
+    const std::size_t round = static_cast<std::size_t>(std::max(1, o.num_threads));
+    bool done = false;
+    for (std::size_t first = 0; first < starts.size() && !done; first += round) {
+      const std::size_t n = std::min(round, starts.size() - first);
+      std::vector<Params> qs(n);
+      std::vector<double> cs(n, HUGE_VAL);
+      ParallelFor(n, o.num_threads, [&](std::size_t k) {
+        cs[k] = prefit(setup[i], starts[first + k][0], starts[first + k][1], res.p.x0[i], &qs[k]);
+      });
+      bool better = false;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (cs[k] < best_cost) {
+          best_cost = cs[k];
+          best = qs[k];
+          improved = better = true;
         }
       }
-      if (alpha == from[0]) phis.push_back(from[1]);  // the start phi0 with the other alpha0
+      done = better && RobustSigma(tracks[i], o, best) <= enough_m;
     }
     if (improved) {
       start_notes[i] +=
