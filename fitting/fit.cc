@@ -1013,7 +1013,11 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
   const double kDecisive = 9.0;
   for (std::size_t i = 0; i < nt; ++i) {
     if (o.phi0_given) continue;
-    const bool decide = o.orientation == OrientationMode::kAuto && !tracks[i].has_z;
+    // A 2-D track starts from its fit held in the camera plane: in kAuto to decide, with the
+    // orientation fitted (kFit) as the start of that fit (from the default attitude the fit of a
+    // tilted seed often needs the whole multi-start).
+    const bool auto_2d = o.orientation == OrientationMode::kAuto && !tracks[i].has_z;
+    const bool decide = !tracks[i].has_z && (auto_2d || setup[i].orientation_fitted);
     if (!setup[i].orientation_fitted && !decide) continue;
     const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
     auto prefit = [&](const TrackSetup& su, double alpha, double phi,
@@ -1058,7 +1062,7 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       const double s2 = 2.0 * std::min(c, ch) / std::max(m - 8.0, 1.0);
       const double dchi2 = 2.0 * (ch - c) / std::max(s2, 1e-300);
       const double sigma_held = RobustSigma(tracks[i], o, qh);
-      if (!(dchi2 > kDecisive)) {
+      if (auto_2d && !(dchi2 > kDecisive)) {
         start_notes[i] = "orientation held in the camera plane (residuals " +
                          FormatSig(sigma_held, 3) + " m, tracking noise " +
                          FormatSig(ball[i].noise_m, 3) + " m): fitting it lowered chi^2 by only " +
@@ -1066,10 +1070,11 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
         continue;
       }
       setup[i].orientation_fitted = true;
-      start_notes[i] = "orientation fitted: held in the camera plane it left residuals of " +
-                       FormatSig(sigma_held, 3) + " m (tracking noise " +
-                       FormatSig(ball[i].noise_m, 3) + " m; chi^2 lower by " + FormatSig(dchi2, 3) +
-                       " when fitted)";
+      start_notes[i] =
+          std::string(auto_2d ? "orientation fitted" : "orientation fitted (as asked)") +
+          ": held in the camera plane it left residuals of " + FormatSig(sigma_held, 3) +
+          " m (tracking noise " + FormatSig(ball[i].noise_m, 3) + " m; chi^2 lower by " +
+          FormatSig(dchi2, 3) + " when fitted)";
       cost0 = c;
       p.x0[i] = best.x0[0];
       p.orient[i] = best.orient[0];
@@ -1159,7 +1164,9 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     pre[2] = false;  // e held, as in stage 1 below
     for (std::size_t i = 0; i < nt; ++i) {
       std::vector<Track> one = {tracks[i]};
-      for (int s = 0; s < 2; ++s) {
+      // The two senses at once on two threads (each its own problem; results in their slots).
+      ParallelFor(2, o.num_threads, [&](std::size_t sk) {
+        const int s = static_cast<int>(sk);
         std::vector<TrackSetup> su = {setup[i]};
         su[0].sense = s == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
         Params q;
@@ -1182,7 +1189,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;
         best[i][s] = q;
-      }
+      });
       const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
       if (ok[i][0] && ok[i][1]) {
         const double s2 = 2.0 * std::min(cost[i][0], cost[i][1]) / std::max(m - 10.0, 1.0);
@@ -1208,7 +1215,8 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     if (!undecided.empty()) {
       double jcost[2] = {0, 0};
       bool jok[2] = {false, false};
-      for (int s = 0; s < 2; ++s) {
+      ParallelFor(2, o.num_threads, [&](std::size_t sk) {
+        const int s = static_cast<int>(sk);
         std::vector<TrackSetup> su = setup;
         Params q = p;
         double cm = 0;
@@ -1225,7 +1233,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
-      }
+      });
       double m = 0;
       for (const Track& t : tracks) m += (t.has_z ? 3.0 : 2.0) * t.t_s.size();
       int s_pick = 0;
