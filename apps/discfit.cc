@@ -965,7 +965,11 @@ std::vector<std::string> PlotDispersal(const std::vector<SeedRow>& rows, const s
         << s.row + 1 << "\n";
       max_r = std::max(max_r, s.hi * range);
       if (!style.many() || style.Labelled(k)) {
-        labels << "set label " << k + 1 << " " << GnuplotText(names[s.row]) << " at "
+        // The interval in numbers too: a few millimetres in metres of range are not visible.
+        const std::string text = names[s.row] + "  " + FormatSig(range, 4) + " m [" +
+                                 FormatSig(s.lo * range, 4) + ", " + FormatSig(s.hi * range, 4) +
+                                 "]";
+        labels << "set label " << k + 1 << " " << GnuplotText(text) << " at "
                << FormatDouble(s.hi * range) << "," << FormatDouble(row)
                << " offset char 1,0 left noenhanced font ',9'\n";
       }
@@ -975,7 +979,7 @@ std::vector<std::string> PlotDispersal(const std::vector<SeedRow>& rows, const s
                        " seeds from its launch point (camera-plane tracks: no lateral "
                        "coordinate)" +
                        title_end) +
-           " noenhanced\nset xrange [0:" + FormatDouble(1.35 * max_r) +
+           " noenhanced\nset xrange [0:" + FormatDouble(1.6 * max_r) +
            "]\nset yrange [0:" + std::to_string(seeds.size() + 1) +
            "]\nset xlabel 'range from the launch point (m)'\nset ylabel 'seed'\nunset key\n" +
            // Seed numbers on the axis (up to 40 rows; beyond, the labelled few name them).
