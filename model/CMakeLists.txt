@@ -6,6 +6,12 @@ add_library(disc_model
 )
 # Square roots in the lanes become vector instructions only without errno (never read here).
 set_source_files_properties(batch_simulate.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+if(DISC_FUZZ)
+  # The fuzz targets (readers) never run the batched integrator, and clang's UBSan on its lanes
+  # takes 9 minutes to compile this one file (measured; 69 s with ASan alone, 30 s without
+  # either). Its UBSan run is the ci-sanitize build's (gcc), whose tests do run it.
+  set_property(SOURCE batch_simulate.cc APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=undefined)
+endif()
 target_include_directories(disc_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(disc_model
   PUBLIC disc_core Eigen3::Eigen
