@@ -1,7 +1,6 @@
 #include "apps/discfit.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -22,6 +21,7 @@
 #include "core/atomic_output.h"
 #include "core/error.h"
 #include "core/format.h"
+#include "core/parallel.h"
 #include "core/stats.h"
 #include "core/version.h"
 #include "fitting/landing.h"
@@ -1208,27 +1208,18 @@ DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& o) {
 void ResolveMorphology(const std::vector<Track>& tracks, DiscfitSetup* setup) {
   const auto own = [](const Track& t) { return !t.morphology_source.empty(); };
   if (tracks.empty() || std::none_of(tracks.begin(), tracks.end(), own)) return;
-  const DiscParams first = OptionsForTrack(setup->fit, tracks.front()).disc;
-  std::size_t n_own = 0;
-  bool same = true;
-  for (const Track& t : tracks) {
-    const DiscParams d = OptionsForTrack(setup->fit, t).disc;
-    same = same && d.mass_kg == first.mass_kg && d.radius_m == first.radius_m &&
-           d.thickness_m == first.thickness_m &&
-           t.morphology_source == tracks.front().morphology_source;
-    n_own += own(t);
-  }
+  const Track& t0 = tracks.front();
+  const std::optional<DiscParams> common = CommonMorphology(setup->fit, tracks);
+  const bool same = common && std::all_of(tracks.begin(), tracks.end(), [&](const Track& t) {
+                      return t.morphology_source == t0.morphology_source;
+                    });
   if (same) {
-    setup->fit.disc.mass_kg = first.mass_kg;
-    setup->fit.disc.radius_m = first.radius_m;
-    setup->fit.disc.thickness_m = first.thickness_m;
-    const bool all = tracks.front().morphology_source.find("thickness_m") != std::string::npos &&
-                     tracks.front().morphology_source.find("mass_kg") != std::string::npos &&
-                     tracks.front().morphology_source.find("radius_m") != std::string::npos;
-    setup->morph_source = tracks.front().morphology_source +
-                          (tracks.size() > 1 ? " of every track" : "") +
+    setup->fit.disc = *common;
+    const bool all = t0.mass_kg > 0 && t0.radius_m > 0 && t0.thickness_m > 0;
+    setup->morph_source = t0.morphology_source + (tracks.size() > 1 ? " of every track" : "") +
                           (all ? "" : "; the rest from " + setup->morph_source);
   } else {
+    const auto n_own = std::count_if(tracks.begin(), tracks.end(), own);
     setup->morph_source = "each track's own: track metadata of " + std::to_string(n_own) + " of " +
                           std::to_string(tracks.size()) +
                           " tracks (tracks[i].disc), the rest from " + setup->morph_source;
@@ -1339,32 +1330,23 @@ void RunFitStage(const DiscfitOptions& o, const FitOptions& fo, const std::vecto
     // Every track on its own, one fit per thread (each fit single-threaded).
     FitOptions one = fo;
     one.num_threads = 1;
-    std::atomic<std::size_t> next{0};
-    auto worker = [&]() {
-      for (std::size_t i = next++; i < nt; i = next++) {
-        try {
-          singles[i] = FitTracks({tracks[i]}, one);
-          SeedRow& row = rows[i];
-          row.coef[0] = singles[i].c_d;
-          row.coef[1] = singles[i].c_m;
-          row.coef[2] = singles[i].e;
-          row.converged = singles[i].converged;
-          if (ground[i].height_m) {
-            row.landing =
-                LandTrack(fo, row.coef, singles[i].tracks[0], tracks[i], *ground[i].height_m);
-          }
-        } catch (const std::exception& e) {
-          rows[i].error = e.what();
+    const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    ParallelFor(nt, o.threads > 0 ? o.threads : hw, [&](std::size_t i) {
+      try {
+        singles[i] = FitTracks({tracks[i]}, one);
+        SeedRow& row = rows[i];
+        row.coef[0] = singles[i].c_d;
+        row.coef[1] = singles[i].c_m;
+        row.coef[2] = singles[i].e;
+        row.converged = singles[i].converged;
+        if (ground[i].height_m) {
+          row.landing =
+              LandTrack(fo, row.coef, singles[i].tracks[0], tracks[i], *ground[i].height_m);
         }
+      } catch (const std::exception& e) {
+        rows[i].error = e.what();
       }
-    };
-    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t nthreads =
-        std::min<std::size_t>(nt, o.threads > 0 ? static_cast<std::size_t>(o.threads) : hw);
-    std::vector<std::thread> pool;
-    for (std::size_t k = 1; k < nthreads; ++k) pool.emplace_back(worker);
-    worker();
-    for (std::thread& t : pool) t.join();
+    });
     // Gather into one FitResult for the shared outputs (residuals, figures, JSON tracks).
     double cost = 0, time = 0;
     std::size_t m = 0, np = 0, n_ok = 0, n_conv = 0;

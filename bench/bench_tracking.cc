@@ -35,13 +35,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -281,21 +279,13 @@ void BenchBursts(const fs::path& dir, long frames) {
   // The seeds' true first frames, from the renderer's truth file (frame,t_s,seed,...,visible).
   std::map<int, long> first_true;
   {
-    std::ifstream in(ro.output.substr(0, ro.output.size() - 4) + ".truth.csv");
-    std::string line;
-    bool header = true;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      if (header) {
-        header = false;
-        continue;
+    const disc::TrackTable t =
+        disc::ReadTrackCsv(ro.output.substr(0, ro.output.size() - 4) + ".truth.csv");
+    const int ff = t.Column("frame"), fs = t.Column("seed"), fv = t.Column("visible");
+    for (const auto& row : t.rows) {
+      if (row[fv] == 1 && !first_true.count(static_cast<int>(row[fs]))) {
+        first_true[static_cast<int>(row[fs])] = static_cast<long>(row[ff]);
       }
-      std::vector<std::string> f;
-      std::stringstream ss(line);
-      for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-      if (f.size() < 3 || f.back() != "1") continue;
-      const int seed = std::stoi(f[2]);
-      if (!first_true.count(seed)) first_true[seed] = std::stol(f[0]);
     }
   }
   std::string truth;

@@ -1,5 +1,5 @@
-# core: errors, number formatting, atomic output, robust statistics, the build version. Standard
-# library and Eigen only; every module may use it.
+# core: errors, number formatting, atomic output, robust statistics, ParallelFor, the build
+# version. Standard library and Eigen only; every module may use it.
 set(DISC_VERSION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/disc_version_generated.h)
 add_custom_target(disc_version
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${DISC_VERSION_HEADER}
@@ -10,6 +10,7 @@ add_custom_target(disc_version
 add_library(disc_core
   atomic_output.cc
   format.cc
+  parallel.cc
   robust.cc
   stats.cc
   version.cc
@@ -17,4 +18,4 @@ add_library(disc_core
 add_dependencies(disc_core disc_version)
 target_include_directories(disc_core PUBLIC ${PROJECT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(disc_core PUBLIC Eigen3::Eigen)
+target_link_libraries(disc_core PUBLIC Eigen3::Eigen Threads::Threads)

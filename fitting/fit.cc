@@ -7,15 +7,13 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <exception>
-#include <functional>
 #include <memory>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include "core/error.h"
 #include "core/format.h"
+#include "core/parallel.h"
 #include "core/robust.h"
 #include "fitting/fit_stages.h"
 #include "model/dynamics.h"
@@ -962,33 +960,6 @@ double RobustSigma(const Track& t, const FitOptions& o, const Params& q) {
 
 }  // namespace
 
-// Runs job(k) for k in [0, n) on up to `threads` threads (the calling one among them), in order
-// of k within each thread; the first exception (by k) is rethrown after all have run.
-void ParallelFor(std::size_t n, int threads, const std::function<void(std::size_t)>& job) {
-  const std::size_t nthreads = std::min<std::size_t>(n, std::max(1, threads));
-  if (nthreads <= 1) {
-    for (std::size_t k = 0; k < n; ++k) job(k);
-    return;
-  }
-  std::vector<std::exception_ptr> errors(n);
-  auto run = [&](std::size_t first) {
-    for (std::size_t k = first; k < n; k += nthreads) {
-      try {
-        job(k);
-      } catch (...) {
-        errors[k] = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < nthreads; ++t) pool.emplace_back(run, t);
-  run(0);
-  for (std::thread& th : pool) th.join();
-  for (const std::exception_ptr& e : errors) {
-    if (e) std::rethrow_exception(e);
-  }
-}
-
 void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
   FitState& res = *state;
   const std::size_t nt = tracks.size();
@@ -1857,6 +1828,20 @@ FitOptions OptionsForTrack(const FitOptions& options, const Track& track) {
   return o;
 }
 
+std::optional<DiscParams> CommonMorphology(const FitOptions& options,
+                                           const std::vector<Track>& tracks) {
+  if (tracks.empty()) return std::nullopt;
+  const DiscParams first = OptionsForTrack(options, tracks.front()).disc;
+  for (const Track& t : tracks) {
+    const DiscParams d = OptionsForTrack(options, t).disc;
+    if (d.mass_kg != first.mass_kg || d.radius_m != first.radius_m ||
+        d.thickness_m != first.thickness_m) {
+      return std::nullopt;
+    }
+  }
+  return first;
+}
+
 FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& options) {
   options.Validate();
   if (tracks.empty()) throw InvalidArgument("FitTracks: no tracks given");
@@ -1864,14 +1849,8 @@ FitResult FitTracks(const std::vector<Track>& tracks, const FitOptions& options)
   // Tracks that all carry the same morphology of their own: it is the fit's (the pooled ballistic
   // start values convert with it too). Tracks that differ keep theirs in residuals and
   // predictions; the start values then convert with the options' morphology.
-  const auto same_disc = [&](const Track& t) {
-    const FitOptions a = OptionsForTrack(options, t), b = OptionsForTrack(options, tracks[0]);
-    return a.disc.mass_kg == b.disc.mass_kg && a.disc.radius_m == b.disc.radius_m &&
-           a.disc.thickness_m == b.disc.thickness_m;
-  };
-  const FitOptions o = std::all_of(tracks.begin(), tracks.end(), same_disc)
-                           ? OptionsForTrack(options, tracks[0])
-                           : options;
+  FitOptions o = options;
+  if (const std::optional<DiscParams> common = CommonMorphology(options, tracks)) o.disc = *common;
   for (const Track& t : tracks) OptionsForTrack(o, t).disc.Validate();
   FitResult r = FitOnce(tracks, o);
   if (o.spin_sense == SpinSense::kBoth || !o.fit_c_m || !r.c_m_at_bound) return r;

@@ -35,6 +35,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -218,6 +219,9 @@ struct FitResult {
 
 // `options` with the disc morphology replaced by the track's own where it has one (fields > 0).
 FitOptions OptionsForTrack(const FitOptions& options, const Track& track);
+// The morphology (OptionsForTrack's disc) that all `tracks` share; empty when they differ.
+std::optional<DiscParams> CommonMorphology(const FitOptions& options,
+                                           const std::vector<Track>& tracks);
 
 // C = 2 m k / (rho A) of the ballistic route (ballistic/ballistic.h) with the options' disc
 // (mass, edge-on area 2 r d) and air density.

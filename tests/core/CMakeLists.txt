@@ -1,5 +1,6 @@
 add_executable(core_tests
   format_test.cc
+  parallel_test.cc
   robust_test.cc
   stats_test.cc
 )
