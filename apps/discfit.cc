@@ -1205,7 +1205,8 @@ DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& o) {
   return {s.fo, s.morph_source};
 }
 
-void ResolveMorphology(const std::vector<Track>& tracks, DiscfitSetup* setup) {
+void ResolveMorphology(const std::vector<Track>& tracks, const DiscfitOptions& o,
+                       DiscfitSetup* setup) {
   const auto own = [](const Track& t) { return !t.morphology_source.empty(); };
   if (tracks.empty() || std::none_of(tracks.begin(), tracks.end(), own)) return;
   const Track& t0 = tracks.front();
@@ -1215,14 +1216,29 @@ void ResolveMorphology(const std::vector<Track>& tracks, DiscfitSetup* setup) {
                     });
   if (same) {
     setup->fit.disc = *common;
-    const bool all = t0.mass_kg > 0 && t0.radius_m > 0 && t0.thickness_m > 0;
-    setup->morph_source = t0.morphology_source + (tracks.size() > 1 ? " of every track" : "") +
-                          (all ? "" : "; the rest from " + setup->morph_source);
+    // Each quantity's source: the tracks' metadata, an option, or the preset.
+    const struct {
+      const char* key;
+      bool from_meta, given;
+    } fields[] = {{"mass_kg", t0.mass_kg > 0, o.mass_kg.has_value()},
+                  {"radius_m", t0.radius_m > 0, o.radius_m.has_value()},
+                  {"thickness_m", t0.thickness_m > 0, o.thickness_m.has_value()}};
+    std::string options, preset;
+    for (const auto& f : fields) {
+      if (f.from_meta) continue;
+      std::string& list = f.given ? options : preset;
+      list += (list.empty() ? "" : ", ") + std::string(f.key);
+    }
+    setup->morph_source = t0.morphology_source + (tracks.size() > 1 ? " of every track" : "");
+    if (!options.empty()) setup->morph_source += "; options (" + options + ")";
+    if (!preset.empty()) {
+      setup->morph_source += "; preset " + o.preset + " (" + preset + "): assumed";
+    }
   } else {
     const auto n_own = std::count_if(tracks.begin(), tracks.end(), own);
     setup->morph_source = "each track's own: track metadata of " + std::to_string(n_own) + " of " +
-                          std::to_string(tracks.size()) +
-                          " tracks (tracks[i].disc), the rest from " + setup->morph_source;
+                          std::to_string(tracks.size()) + " tracks (tracks[i].disc); otherwise " +
+                          setup->morph_source;
   }
 }
 
@@ -1503,7 +1519,7 @@ int RunDiscfit(const DiscfitOptions& options, std::ostream& out, std::ostream& e
   std::vector<std::string> morph_notes;
   std::vector<std::vector<std::pair<std::string, std::string>>> meta;
   const std::vector<Track> tracks = ReadTracks(o, setup.fit, &morph_notes, &meta);
-  ResolveMorphology(tracks, &setup);
+  ResolveMorphology(tracks, o, &setup);
   const FitOptions& fo = setup.fit;
   const std::vector<std::string> res_paths = ResidualPaths(o, tracks.size());
   for (const Track& t : tracks) {  // said before the fit, which may take long

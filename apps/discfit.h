@@ -78,7 +78,8 @@ DiscfitSetup BuildDiscfitSetup(const DiscfitOptions& options);
 // After the tracks are read: when every track has the same morphology (its own metadata where
 // no option gave one), it becomes the run's (setup->fit.disc) and morph_source says where each
 // part came from; tracks that differ keep their own, and morph_source says so.
-void ResolveMorphology(const std::vector<Track>& tracks, DiscfitSetup* setup);
+void ResolveMorphology(const std::vector<Track>& tracks, const DiscfitOptions& options,
+                       DiscfitSetup* setup);
 void CheckTrackFrameRates(const std::vector<Track>& tracks, const DiscfitOptions& options);
 // RunDiscfit's fits of `tracks` (joint, or each on its own with options.per_track), each track's
 // landing where its ground is known (its metadata launch_height_m, else ground_height_m), and

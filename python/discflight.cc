@@ -543,7 +543,7 @@ py::dict Fit(const py::object& tracks_arg, const FitArgs& a) {
 
   PythonInterrupt interrupt;
   disc::DiscfitSetup run = setup;
-  disc::ResolveMorphology(tracks, &run);
+  disc::ResolveMorphology(tracks, o, &run);
   const auto start = std::chrono::steady_clock::now();
   std::atomic<long> iterations{0};  // per_track: asked from several fitting threads
   run.fit.keep_going = [&]() {

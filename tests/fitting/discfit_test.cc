@@ -183,7 +183,8 @@ TEST_F(DiscfitTest, MorphologyFromTrackMetadataIsUsedAndSaidSo) {
   o.output = P("c.json");
   std::ostringstream out, err;
   ASSERT_EQ(RunDiscfit(o, out, err), 0) << out.str() << err.str();
-  EXPECT_NE(out.str().find("from track metadata (mass_kg); the rest from preset ruellia"),
+  EXPECT_NE(out.str().find(
+                "from track metadata (mass_kg); preset ruellia (radius_m, thickness_m): assumed"),
             std::string::npos)
       << out.str();
   nlohmann::json j = ReadJson(P("c.json"));
@@ -205,6 +206,21 @@ TEST_F(DiscfitTest, MorphologyFromTrackMetadataIsUsedAndSaidSo) {
   const double cd_option =
       ReadJson(P("c_option.json"))["coefficients"][keys::kCD]["value"].get<double>();
   EXPECT_NEAR(cd_option, cd / 2, 0.1 * cd);  // the preset's mass: half the drag coefficient
+  // Each quantity's source is named: the option's mass, the file's radius and thickness.
+  {
+    TrackTable tab = ReadTrackCsv(P("heavy.csv"));
+    tab.SetMeta(keys::kRadius, "0.00125");
+    tab.SetMeta(keys::kThickness, "0.00046");
+    WriteTrackCsv(P("heavy_all.csv"), tab);
+    DiscfitOptions oa = o;
+    oa.tracks = {P("heavy_all.csv")};
+    oa.output = P("c_all.json");
+    std::ostringstream outa, erra;
+    ASSERT_EQ(RunDiscfit(oa, outa, erra), 0) << erra.str();
+    EXPECT_NE(outa.str().find("(from track metadata (radius_m, thickness_m); options (mass_kg))"),
+              std::string::npos)
+        << outa.str();
+  }
 
   // Seeds of different masses in one joint fit: each track's own, one shared C_D near the truth.
   write_with_mass(P("light.csv"), heavy_track(22, preset_mass), preset_mass);
