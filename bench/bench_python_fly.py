@@ -6,7 +6,8 @@ calls (the minimum filters out a loaded machine):
   1. a flight that costs next to nothing (t_max = 1 us: one step, "no landing"): the call's
      whole cost is overhead (argument conversion, BuildSpec, the result dict);
   2. fly() of the Table 4.2 launch against the same flight inside a one-thread sweep of N copies
-     (per flight; the sweep's own call overhead is spread over N).
+     (per flight; the sweep's own call overhead is spread over N), integrated one flight at a
+     time as fly() does (per_flight=True: the batched SIMD path is faster per flight).
 The cost of sampling and returning a trajectory (dt 1 ms) is printed separately.
 
     PYTHONPATH=build/release/python /usr/bin/python3 bench/bench_python_fly.py
@@ -33,7 +34,7 @@ def main():
     fly = best(lambda: discflight.fly(**LAUNCH, trajectory=False), 300)
     grid = ",".join(["100"] * N)
     sweep = best(lambda: discflight.sweep(preset="coaster", model="thesis-atan2", phi_deg=grid,
-                                          rtol=1e-8, threads=1), 10) / N
+                                          rtol=1e-8, threads=1, per_flight=True), 10) / N
     traj = best(lambda: discflight.fly(**LAUNCH), 50)
     print(f"1. fly() of a 1-step flight:      {empty * 1e6:8.1f} us per call (all overhead)")
     print(f"2. fly() of the Table 4.2 flight: {fly * 1e6:8.1f} us per call")

@@ -301,7 +301,8 @@ py::dict Sweep(const py::object& phi_deg, const py::object& beta_deg, const py::
                const py::object& height, const py::object& speed, const std::string& preset,
                const std::string& model, const py::object& coefficients, const Quantities& q,
                const std::string& integrator, double rtol, double atol, double t_max,
-               long max_steps, int threads, const std::string& shard, bool progress) {
+               long max_steps, int threads, const std::string& shard, bool per_flight,
+               bool progress) {
   disc::SweepOptions o;
   FillSetup(&o.setup, preset, model, coefficients, q, std::nullopt, integrator, rtol, atol, t_max,
             max_steps);
@@ -312,6 +313,7 @@ py::dict Sweep(const py::object& phi_deg, const py::object& beta_deg, const py::
   o.speed_m_s = GridSpec(speed);
   o.threads = threads;
   o.shard = shard;
+  o.per_flight = per_flight;
   PythonInterrupt interrupt;
   disc::SweepTable t;
   {
@@ -772,12 +774,14 @@ PYBIND11_MODULE(_discflight, m) {
          std::optional<double> radius, std::optional<double> thickness, std::optional<double> cd,
          std::optional<double> cm, std::optional<double> e, std::optional<double> rho,
          std::optional<double> g, const std::string& integrator, double rtol, double atol,
-         double t_max, long max_steps, int threads, const std::string& shard, bool progress) {
+         double t_max, long max_steps, int threads, const std::string& shard, bool per_flight,
+         bool progress) {
         const Quantities q{std::nullopt, std::nullopt, alpha_deg, azimuth_deg, std::nullopt,
                            std::nullopt, std::nullopt, mass,      radius,      thickness,
                            cd,           cm,           e,         rho,         g};
         return Sweep(phi_deg, beta_deg, spin_hz, height, speed, preset, model, coefficients, q,
-                     integrator, rtol, atol, t_max, max_steps, threads, shard, progress);
+                     integrator, rtol, atol, t_max, max_steps, threads, shard, per_flight,
+                     progress);
       },
       py::kw_only(), py::arg("phi_deg") = py::none(), py::arg("beta_deg") = py::none(),
       py::arg("spin_hz") = py::none(), py::arg("height") = py::none(),
@@ -788,9 +792,12 @@ PYBIND11_MODULE(_discflight, m) {
       py::arg("cm") = py::none(), py::arg("e") = py::none(), py::arg("rho") = py::none(),
       py::arg("g") = py::none(), py::arg("integrator") = "rk45", py::arg("rtol") = 1e-6,
       py::arg("atol") = 0.0, py::arg("t_max") = 10.0, py::arg("max_steps") = 200000,
-      py::arg("threads") = 0, py::arg("shard") = "1/1", py::arg("progress") = false,
+      py::arg("threads") = 0, py::arg("shard") = "1/1", py::arg("per_flight") = false,
+      py::arg("progress") = false,
       "A grid of launches, as `discsim sweep`: a dict of NumPy arrays with the sweep CSV's\n"
-      "columns, rows in index order. Grids: 'start:stop:step', 'a,b,c', a number or a sequence.");
+      "columns, rows in index order. Grids: 'start:stop:step', 'a,b,c', a number or a sequence.\n"
+      "per_flight=True integrates one flight at a time (discsim sweep --per-flight) instead of\n"
+      "in SIMD batches.");
 
   m.def(
       "fit",

@@ -2,6 +2,7 @@
 import csv
 
 import numpy as np
+import pytest
 
 import discflight
 from conftest import run, tool
@@ -18,14 +19,15 @@ def read_sweep_csv(path):
     return cols
 
 
-def test_sweep_equals_cli(tmp_path):
+@pytest.mark.parametrize("per_flight", [False, True])
+def test_sweep_equals_cli(tmp_path, per_flight):
     out = tmp_path / "s.csv"
     run([tool("discsim"), "sweep", "--preset", "ruellia", "--phi-deg", "90:270:60",
          "--beta-deg", "10,40", "--spin-hz", "500,1500", "--height", "0.5", "-q", "-j", "2",
-         "-o", str(out)])
+         "-o", str(out)] + (["--per-flight"] if per_flight else []))
     cli = read_sweep_csv(out)
     py = discflight.sweep(preset="ruellia", phi_deg="90:270:60", beta_deg=[10, 40],
-                          spin_hz=(500, 1500), height=0.5, threads=2)
+                          spin_hz=(500, 1500), height=0.5, threads=2, per_flight=per_flight)
     assert list(py) == list(cli)
     assert len(py["index"]) == 4 * 2 * 2
     for k in cli:
