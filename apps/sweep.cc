@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -153,13 +154,32 @@ Meta IdentityMeta(const Grid& g, const Meta& params) {
   return m;
 }
 
+// One row of the sweep CSV appended to `out`: index, landed and status as integers, every other
+// column the shortest text that reads back to the value (FormatDouble). Written with
+// std::to_chars into the string's own storage: a sweep formats a row per flight.
+void AppendRowText(const std::vector<double>& r, std::string* out) {
+  char buf[32 * kNumColumns];
+  char* p = buf;
+  char* const end = buf + sizeof buf;
+  for (std::size_t j = 0; j < r.size(); ++j) {
+    if (j) *p++ = ',';
+    const double v = r[j];
+    if (j == 0 || j == 6 || j == 12) {
+      p = std::to_chars(p, end, static_cast<long>(v)).ptr;
+    } else if (std::isfinite(v)) {
+      p = std::to_chars(p, end, v).ptr;
+    } else {
+      const std::string t = FormatDouble(v);  // nan, inf, -inf
+      p = std::copy(t.begin(), t.end(), p);
+    }
+  }
+  *p++ = '\n';
+  out->append(buf, p);
+}
+
 std::string RowText(const std::vector<double>& r) {
   std::string s;
-  for (std::size_t j = 0; j < r.size(); ++j) {
-    if (j) s += ',';
-    s += j == 0 || j == 6 || j == 12 ? std::to_string(static_cast<long>(r[j])) : FormatDouble(r[j]);
-  }
-  s += '\n';
+  AppendRowText(r, &s);
   return s;
 }
 
@@ -294,32 +314,52 @@ class Progress {
 };
 
 // Writes the finished sweep: rows sorted by index, atomically; then the best-phi summary.
+// `lines` is empty, or holds the text of every row (RowText), in the order of `rows`.
 void Finish(const std::string& out_path, const Meta& meta, std::vector<std::vector<double>> rows,
-            std::ostream& out) {
-  std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a[0] < b[0]; });
+            std::vector<std::string> lines, std::ostream& out) {
+  auto by_index = [](const auto& a, const auto& b) { return a[0] < b[0]; };
+  if (!std::is_sorted(rows.begin(), rows.end(), by_index)) {
+    // Texts are passed for rows already in order only (RunSweep places rows by index).
+    lines.clear();
+    std::sort(rows.begin(), rows.end(), by_index);
+  }
   {
     AtomicFile f(out_path);
-    for (const auto& kv : meta) f.stream() << "# " << kv.first << ": " << kv.second << "\n";
-    f.stream() << Header();
-    for (const auto& r : rows) f.stream() << RowText(r);
+    std::string text;
+    for (const auto& kv : meta) text += "# " + kv.first + ": " + kv.second + "\n";
+    text += Header();
+    // Written in pieces of about a megabyte: one copy of the text, not one per row.
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (lines.empty()) {
+        AppendRowText(rows[i], &text);
+      } else {
+        text += lines[i];
+      }
+      if (text.size() > (1u << 20)) {
+        f.stream().write(text.data(), static_cast<std::streamsize>(text.size()));
+        text.clear();
+      }
+    }
+    f.stream().write(text.data(), static_cast<std::streamsize>(text.size()));
     f.Commit();
   }
   // Best phi per (beta0, spin, height, speed), MODEL.md §8: scan phi upwards, take the first
-  // strict maximum of range; the running maximum starts at 0 so failures never win.
+  // strict maximum of range; the running maximum starts at 0 so failures never win. Scanning in
+  // index order instead: the longest range wins, a tie the smaller phi, then the smaller index
+  // (what a stable scan by ascending phi keeps), with no sort of the rows.
   std::map<std::tuple<double, double, double, double>, std::pair<double, double>> best;
   std::map<std::tuple<double, double, double, double>, long> failures;
-  std::vector<const std::vector<double>*> by_phi;
-  for (const auto& r : rows) by_phi.push_back(&r);
-  std::stable_sort(by_phi.begin(), by_phi.end(),
-                   [](const auto* a, const auto* b) { return (*a)[1] < (*b)[1]; });
-  for (const std::vector<double>* rp : by_phi) {
-    const std::vector<double>& r = *rp;
+  for (const std::vector<double>& r : rows) {
     const auto key = std::make_tuple(r[3], r[4], r[5], r[2]);  // spin, height, speed, beta
     auto it = best.find(key);
     if (it == best.end()) it = best.emplace(key, std::make_pair(0.0, std::nan(""))).first;
     const double range = r[6] == 1 ? r[8] : -1;
     if (range < 0) ++failures[key];
-    if (range > it->second.first) it->second = {range, r[1]};  // phi ascending: first maximum
+    auto& [best_range, best_phi] = it->second;
+    if (range > best_range || (range == best_range && range > 0 && r[1] < best_phi)) {
+      best_range = range;
+      best_phi = r[1];
+    }
   }
   const std::string best_path = BestPhiPath(out_path);
   AtomicFile f(best_path);
@@ -572,7 +612,14 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
 
   const std::string partial = o.out + ".partial";
   const OutputLock output_lock(o.out);  // before the partial file is looked at
-  std::vector<std::vector<double>> rows;
+  // Rows and their text by position in the shard (grid index = shard_k - 1 + position * shard_n),
+  // so the workers fill them without a lock and they end sorted by index.
+  std::vector<std::vector<double>> rows(static_cast<std::size_t>(shard_total));
+  std::vector<std::string> lines(static_cast<std::size_t>(shard_total));
+  auto position = [&](long idx) {
+    return static_cast<std::size_t>((idx - (shard_k - 1)) / shard_n);
+  };
+  long done_count = 0;
   bool have_partial = std::filesystem::exists(partial);
   if (have_partial && o.resume) {
     TruncateToLastNewline(partial);
@@ -601,10 +648,16 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
     std::set<long> done;
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
       const long idx = static_cast<long>(t.rows[i][0]);
+      if (idx < 0 || idx >= grid.size() || idx % shard_n != shard_k - 1) {
+        throw InputError(partial, t.row_lines[i],
+                         "index " + std::to_string(idx) + " is not a flight of this sweep");
+      }
       if (!done.insert(idx).second) {
         throw InputError(partial, t.row_lines[i], "index " + std::to_string(idx) + " twice");
       }
-      rows.push_back(t.rows[i]);
+      rows[position(idx)] = t.rows[i];
+      lines[position(idx)] = RowText(t.rows[i]);
+      ++done_count;
     }
     todo.erase(std::remove_if(todo.begin(), todo.end(), [&](long i) { return done.count(i) > 0; }),
                todo.end());
@@ -632,21 +685,19 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
       o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::atomic<long> next{0};
   std::mutex mu;
-  long done_count = static_cast<long>(rows.size());
   Progress progress(shard_total, o.progress, err);
   g_interrupted = false;
   auto old_handler = std::signal(SIGINT, OnSigint);
   std::exception_ptr worker_error;
   auto worker = [&]() {
-    std::string buffer;
-    std::vector<std::vector<double>> local;
+    std::string buffer;  // rows finished since the last flush, as text
+    long pending = 0;
     auto flush = [&]() {
       std::lock_guard<std::mutex> lock(mu);
       pf << buffer << std::flush;
-      for (auto& r : local) rows.push_back(std::move(r));
-      done_count += static_cast<long>(local.size());
+      done_count += pending;
       buffer.clear();
-      local.clear();
+      pending = 0;
       progress.Update(done_count);
     };
     auto take = [&](long* start, long* end) {
@@ -657,9 +708,13 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
       *end = std::min<long>(*start + chunk, static_cast<long>(todo.size()));
       return true;
     };
-    auto emit = [&](long, std::vector<double>&& row) {
-      buffer += RowText(row);
-      local.push_back(std::move(row));
+    auto emit = [&](long j, std::vector<double>&& row) {
+      const std::size_t pos = position(todo[j]);
+      std::string& line = lines[pos];
+      AppendRowText(row, &line);
+      buffer += line;
+      rows[pos] = std::move(row);
+      ++pending;
     };
     try {
       FlyPositions(setup, todo, take, emit, [&](long) { flush(); });
@@ -682,7 +737,7 @@ int RunSweep(const SweepOptions& o, std::ostream& out, std::ostream& err) {
     return 1;
   }
   progress.Update(done_count, true);
-  Finish(o.out, meta, std::move(rows), out);
+  Finish(o.out, meta, std::move(rows), std::move(lines), out);
   std::filesystem::remove(partial);
   if (!o.plot_prefix.empty()) {
     for (const std::string& f : PlotSweep(o.out, o.plot_prefix, o.plot, err)) {
@@ -772,7 +827,7 @@ int RunMerge(const MergeOptions& o, std::ostream& out, std::ostream&) {
       meta.push_back(kv);
     }
   }
-  Finish(o.out, meta, std::move(rows), out);
+  Finish(o.out, meta, std::move(rows), {}, out);
   return 0;
 }
 

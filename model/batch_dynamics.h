@@ -24,7 +24,17 @@ enum LaneFailure : int { kLaneOk = 0, kBadVertical = 1, kBadParallel = 2 };
 template <int W>
 struct LaneConstants {
   Lanes<W> mass, radius, thickness, omega, c_d, c_m, e, rho, g;
+  // Per-lane products and reciprocals of the above, so that a right-hand side divides only by
+  // the state (a division or square root costs ten or more multiplications in the lanes).
+  Lanes<W> inv_mass, inv_e;
+  Lanes<W> lift;        // π²R²ρ/2 (MODEL.md §5, lift)
+  Lanes<W> drag;        // -ρ/2 (MODEL.md §5, drag)
+  Lanes<W> face, edge;  // πR², 2tR: frontal area = face |sin α| + edge |cos α|
+  Lanes<W> magnus;      // c_m ρ t R (MODEL.md §5, Magnus: ½ c_m ρ (2tR))
+  Lanes<W> alpha_rate;  // ρπ²R²/(2m) (MODEL.md §6, eq. 2.45)
+  Lanes<W> phi_rate;    // π³R³ρ/(16 L), L = ½ m R² ω (MODEL.md §3, §6 eq. 2.46)
   DISC_LANES_INLINE void Set(int i, const ModelConstants<double>& k) {
+    constexpr double kPi2 = kPi * kPi;
     mass[i] = k.mass;
     radius[i] = k.radius;
     thickness[i] = k.thickness;
@@ -34,6 +44,17 @@ struct LaneConstants {
     e[i] = k.e;
     rho[i] = k.rho;
     g[i] = k.g;
+    const double R = k.radius;
+    inv_mass[i] = 1.0 / k.mass;
+    inv_e[i] = 1.0 / k.e;
+    lift[i] = (kPi2 / 2.0) * R * R * k.rho;
+    drag[i] = -0.5 * k.rho;
+    face[i] = kPi * R * R;
+    edge[i] = 2.0 * k.thickness * R;
+    magnus[i] = 0.5 * k.c_m * k.rho * (2.0 * k.thickness * R);
+    alpha_rate[i] = k.rho * kPi2 * R * R / (2.0 * k.mass);
+    const double Lmom = 0.5 * k.mass * R * R * k.omega;  // MODEL.md §3
+    phi_rate[i] = kPi2 * kPi * R * R * R * k.rho / (16.0 * Lmom);
   }
 };
 
@@ -56,9 +77,21 @@ struct ThesisLaneRhs {
     const LaneMask<W> vertical = ~Greater(H, 1e-12 * V);
     // A broken lane computes with V = H = 1 (finite) and is flagged.
     const L Vs = Select(vertical, L(1.0), V), Hs = Select(vertical, L(1.0), H);
-    const L iV = 1.0 / Vs, iH = 1.0 / Hs;
-    const L ra = 1.0 / Sqrt(s[0] * s[0] + s[1] * s[1]);
-    const L rp = 1.0 / Sqrt(s[2] * s[2] + s[3] * s[3]);
+    const L na = Sqrt(s[0] * s[0] + s[1] * s[1]), np = Sqrt(s[2] * s[2] + s[3] * s[3]);
+    // The atan2 revision's |(vx, vy)| (1 where it is 0: atan2(±0, ±0) is ±0 or ±π).
+    LaneMask<W> rb_pos;
+    L rb(1.0);
+    if (atan2_revision) {
+      const L rb2 = vx * vx + vy * vy;
+      rb_pos = Greater(rb2, L(0.0));
+      rb = Select(rb_pos, Sqrt(rb2), L(1.0));
+    }
+    // 1/V, 1/H, 1/|(s, c)| of both angles (and 1/rb) from one division.
+    const L vh = Vs * Hs, ap = na * np;
+    const L r = 1.0 / (vh * ap * rb);
+    const L vhr = vh * r, apr = ap * r * rb;
+    const L iV = Hs * apr, iH = Vs * apr;
+    const L ra = np * vhr * rb, rp = na * vhr * rb;
     const L sa = s[0] * ra, ca = s[1] * ra, sp = s[2] * rp, cp = s[3] * rp;
     // MODEL.md §4, saved revision (eqs. 2.17-2.19 as coded).
     const L casp = ca * sp, cacp = ca * cp;
@@ -68,45 +101,36 @@ struct ThesisLaneRhs {
     L lx = sx, ly = sy, lz = sz;
     if (atan2_revision) {
       // MODEL.md §4, earlier revision: b = atan2(vy, vx), g = atan2(vz, vx).
-      const L rb2 = vx * vx + vy * vy;
-      const LaneMask<W> rb_pos = Greater(rb2, L(0.0));
-      const L irb = 1.0 / Select(rb_pos, Sqrt(rb2), L(1.0));
-      L cb = vx * irb;
+      const L irb = vh * ap * r;
+      const L cb = Select(rb_pos, vx * irb, CopySign(1.0, vx));
       const L sb = vy * irb;
-      for (int i = 0; i < W; ++i) {  // atan2(±0, ±0) is ±0 or ±π
-        if (!rb_pos[i]) cb[i] = std::signbit(vx[i]) ? -1.0 : 1.0;
-      }
       const L cg = vx * iH, sg = vz * iH;
       lx = cb * cg * sa + sb * cacp + cb * sg * casp;
       ly = sb * cg * sa - cb * cacp + sb * sg * casp;
       lz = sg * sa - cg * casp;
     }
-    // MODEL.md §5, lift: Q = |v × L|^2 as the Solve result spells it.
+    // MODEL.md §5, lift: Q = |v × L|^2 as the Solve result spells it; the thesis's
+    // v²/sqrt(v² Q) as V/sqrt(Q).
     const L Q = lx * lx * (vy * vy + vz * vz) + ly * ly * h2 + lz * lz * (vx * vx + vy * vy) -
                 2.0 * lx * lz * vx * vz - 2.0 * ly * vy * (lx * vx + lz * vz);
     const LaneMask<W> parallel = ~Greater(Q, L(0.0));
     const L Qs = Select(parallel, L(1.0), Q);
-    const L R = k.radius, rho = k.rho, m = k.mass;
     const L s2a = 2.0 * sa * ca;
-    const L kl = (kPi2 / 2.0) * R * R * rho;
-    const L c = kl * s2a * v2 / Sqrt(v2 * Qs);
+    const L c = k.lift * s2a * V / Sqrt(Qs);
     const L vl = vx * lx + vy * ly + vz * lz;
     // MODEL.md §5, drag with induced drag and frontal area.
-    const L c_eff = k.c_d + kPi2 * sa * sa / k.e;
-    const L area = kPi * R * R * Abs(sa) + 2.0 * k.thickness * R * Abs(ca);
-    const L kd = -0.5 * rho * c_eff * area * V;
+    const L c_eff = k.c_d + kPi2 * sa * sa * k.inv_e;
+    const L area = k.face * Abs(sa) + k.edge * Abs(ca);
+    const L kd = k.drag * c_eff * area * V;
     // MODEL.md §5, Magnus: saved lx, lz and the stale mu_y, in both revisions.
     const L muy = (vy * sa - Hs * cacp) * iV;
-    const L km = 0.5 * k.c_m * rho * (2.0 * k.thickness * R) * V;
-    const L im = 1.0 / m;
+    const L km = k.magnus * V;
     const L ax = c * (vx * vl - lx * v2) + kd * vx + km * (muy * vz - sz * vy);
     const L ay = c * (vy * vl - ly * v2) + kd * vy + km * (sz * vx - sx * vz);
     const L az = c * (vz * vl - lz * v2) + kd * vz + km * (sx * vy - muy * vx);
-    // MODEL.md §6 (eqs. 2.45-2.46).
-    const L Lmom = 0.5 * m * R * R * k.omega;  // MODEL.md §3
-    const L dalpha =
-        k.g * H / Select(vertical, L(1.0), v2) * cp - rho * kPi2 * R * R * V / (2.0 * m) * s2a;
-    const L dphi = -(kPi2 * kPi * R * R * R * rho * v2 / (16.0 * Lmom)) * s2a;
+    // MODEL.md §6 (eqs. 2.45-2.46); g H / v² as g H (1/V)².
+    const L dalpha = k.g * H * iV * iV * cp - k.alpha_rate * V * s2a;
+    const L dphi = -k.phi_rate * v2 * s2a;
     d[0] = ca * dalpha;
     d[1] = -sa * dalpha;
     d[2] = cp * dphi;
@@ -114,12 +138,15 @@ struct ThesisLaneRhs {
     d[4] = vx;
     d[5] = vy;
     d[6] = vz;
-    d[7] = ax * im;
-    d[8] = ay * im - k.g;
-    d[9] = az * im;
-    for (int i = 0; i < W; ++i) {
-      if (bad[i] == kLaneOk && vertical[i]) bad[i] = kBadVertical;
-      if (bad[i] == kLaneOk && parallel[i]) bad[i] = kBadParallel;
+    d[7] = ax * k.inv_mass;
+    d[8] = ay * k.inv_mass - k.g;
+    d[9] = az * k.inv_mass;
+    // Flags in the lanes' rare broken case only: one test of all lanes per evaluation.
+    if (Any(vertical | parallel)) {
+      for (int i = 0; i < W; ++i) {
+        if (bad[i] == kLaneOk && vertical[i]) bad[i] = kBadVertical;
+        if (bad[i] == kLaneOk && parallel[i]) bad[i] = kBadParallel;
+      }
     }
   }
 };
@@ -136,32 +163,30 @@ struct VectorLaneRhs {
     constexpr double kPi2 = kPi * kPi;
     const L &vx = s[3], &vy = s[4], &vz = s[5];
     const L &nx = s[6], &ny = s[7], &nz = s[8];
-    const L inn = 1.0 / Sqrt(nx * nx + ny * ny + nz * nz);
-    const L hx = nx * inn, hy = ny * inn, hz = nz * inn;
     const L v2 = vx * vx + vy * vy + vz * vz;
     // At V = 0 the aerodynamics vanish: compute with V = 1 and zero them.
     const LaneMask<W> moving = Greater(v2, L(0.0));
     const L V = Select(moving, Sqrt(v2), L(1.0));
-    const L iV = 1.0 / V;
+    const L nn = Sqrt(nx * nx + ny * ny + nz * nz);
+    const L r = 1.0 / (nn * V);  // 1/|n| and 1/V from one division
+    const L inn = V * r, iV = nn * r;
+    const L hx = nx * inn, hy = ny * inn, hz = nz * inn;
     const L ux = vx * iV, uy = vy * iV, uz = vz * iV;
     const L sa = hx * ux + hy * uy + hz * uz;
     const L px = hx - sa * ux, py = hy - sa * uy, pz = hz - sa * uz;
     const L p2 = px * px + py * py + pz * pz;
     const L ca = Select(Greater(p2, L(0.0)), Sqrt(p2), L(0.0));
-    const L R = k.radius, rho = k.rho, m = k.mass;
-    const L kl = -kPi2 * R * R * rho * v2 * sa;  // lift without dividing by |n_perp|
-    const L c_eff = k.c_d + kPi2 * sa * sa / k.e;
-    const L area = kPi * R * R * Abs(sa) + 2.0 * k.thickness * R * ca;
-    const L kd = -0.5 * rho * c_eff * area * V;
-    const L km = 0.5 * k.c_m * rho * (2.0 * k.thickness * R) * V;
-    const L im = Select(moving, 1.0 / m, L(0.0));
+    const L kl = -2.0 * k.lift * v2 * sa;  // lift without dividing by |n_perp|
+    const L c_eff = k.c_d + kPi2 * sa * sa * k.inv_e;
+    const L area = k.face * Abs(sa) + k.edge * ca;
+    const L kd = k.drag * c_eff * area * V;
+    const L km = k.magnus * V;
+    const L im = Select(moving, k.inv_mass, L(0.0));
     const L ax = (kl * px + kd * vx + km * (hy * vz - hz * vy)) * im;
     const L ay = (kl * py + kd * vy + km * (hz * vx - hx * vz)) * im;
     const L az = (kl * pz + kd * vz + km * (hx * vy - hy * vx)) * im;
-    const L Lmom = 0.5 * m * R * R * k.omega;
     // τ/|L| = (π³R³ρ/16) V² sin2α (n × û)/|L|, with the stored n (|n| conserved).
-    const L kn =
-        Select(moving, (kPi2 * kPi / 16.0) * R * R * R * rho * v2 * 2.0 * sa * ca / Lmom, L(0.0));
+    const L kn = Select(moving, 2.0 * k.phi_rate * v2 * sa * ca, L(0.0));
     d[0] = vx;
     d[1] = vy;
     d[2] = vz;

@@ -21,26 +21,43 @@ constexpr int kW = 8;
 using L = Lanes<kW>;
 
 // Step-size factors need a few digits only; std::pow per lane and step would cost more than the
-// lane's share of a right-hand side. log2 and exp2 from the bits, relative error below 1e-6.
-double FastLog2(double x) {  // x > 0, finite, normal
-  std::uint64_t b;
-  std::memcpy(&b, &x, sizeof b);
-  const int e = static_cast<int>((b >> 52) & 0x7ff) - 1023;
-  b = (b & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL;  // mantissa m in [1, 2)
-  double m;
-  std::memcpy(&m, &b, sizeof m);
-  const double t = (m - 1) / (m + 1), t2 = t * t;  // log m = 2 atanh t, |t| <= 1/3
-  const double p = t * (2.0 + t2 * (2.0 / 3 + t2 * (2.0 / 5 + t2 * (2.0 / 7 + t2 * (2.0 / 9)))));
+// lane's share of a right-hand side. log2 and exp2 from the bits, relative error below 1e-6, on
+// all lanes at once (integer and floating-point lane operations only, so they vectorise).
+DISC_LANES_INLINE L FastLog2(const L& x) {  // every lane > 0, finite, normal
+  std::uint64_t b[kW], mb[kW], eb[kW];
+  std::memcpy(b, x.v, sizeof b);
+  for (int i = 0; i < kW; ++i) {
+    mb[i] = (b[i] & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL;  // mantissa m in [1, 2)
+    eb[i] = (b[i] >> 52) | 0x4330000000000000ULL;                    // 2^52 + biased exponent
+  }
+  L m, e;
+  std::memcpy(m.v, mb, sizeof mb);
+  std::memcpy(e.v, eb, sizeof eb);
+  e = e - (4503599627370496.0 + 1023.0);          // the exponent, exactly
+  const L t = (m - 1.0) / (m + 1.0), t2 = t * t;  // log m = 2 atanh t, |t| <= 1/3
+  const L p = t * (2.0 + t2 * (2.0 / 3 + t2 * (2.0 / 5 + t2 * (2.0 / 7 + t2 * (2.0 / 9)))));
   return e + p * (1.0 / 0.69314718055994530942);
 }
-double FastExp2(double y) {  // |y| < 1000
-  const double n = std::floor(y);
-  const double f = (y - n) * 0.69314718055994530942;  // e^f, f in [0, ln 2)
-  const double p =
-      1 + f * (1 + f * (0.5 + f * (1.0 / 6 + f * (1.0 / 24 + f * (1.0 / 120 + f * (1.0 / 720))))));
-  const std::uint64_t b = static_cast<std::uint64_t>(static_cast<long>(n) + 1023) << 52;
-  double s;
-  std::memcpy(&s, &b, sizeof s);
+DISC_LANES_INLINE L FastExp2(const L& y) {  // every lane |y| < 1000
+  // floor(y) by the 1.5 2^52 rounding trick: the sum's low bits hold the integer.
+  constexpr double kMagic = 6755399441055744.0;
+  constexpr std::uint64_t kMagicBits = 0x4338000000000000ULL;
+  const L t = y + kMagic;
+  L n = t - kMagic;  // y rounded to nearest
+  const LaneMask<kW> above = Greater(n, y);
+  std::uint64_t tb[kW], sb[kW];
+  std::memcpy(tb, t.v, sizeof tb);
+  for (int i = 0; i < kW; ++i) {
+    const std::uint64_t fl = tb[i] - kMagicBits - (above.m[i] ? 1 : 0);  // floor(y), two's compl.
+    sb[i] = (fl + 1023) << 52;                                           // 2^floor(y)
+  }
+  n = Select(above, n - 1.0, n);
+  const L f = (y - n) * 0.69314718055994530942;  // e^f, f in [0, ln 2)
+  const L p =
+      1.0 +
+      f * (1.0 + f * (0.5 + f * (1.0 / 6 + f * (1.0 / 24 + f * (1.0 / 120 + f * (1.0 / 720))))));
+  L s;
+  std::memcpy(s.v, sb, sizeof sb);
   return p * s;
 }
 
@@ -51,35 +68,34 @@ template <int N>
 struct Stages {
   L y[N], k1[N], k2[N], k3[N], k4[N], k5[N], k6[N], k7[N], ynew[N], tmp[N];
   L h, en;
+  L err_old;                 // previous accepted error norm (PI control), >= 1e-4
+  L fac_accept, fac_reject;  // h divides by these after an accepted or a rejected step
+  LaneMask<kW> finite;       // every component of ynew finite
 };
 
 // One Dormand-Prince step of every lane with its own h (idle lanes step h = 0): k2..k7, ynew and
-// the lane's error norm en. Forced inline so it is compiled for the caller's instruction set.
+// the lane's error norm en. Forced inline so it is compiled for the caller's instruction set. The
+// six stages run in one loop, so the right-hand side is inlined once: seven inlined copies of it
+// made a loop body larger than the instruction cache.
 template <typename Rhs, int N>
 DISC_LANES_INLINE void Step(const Rhs& f, Stages<N>& s, double rtol, double atol, int* bad) {
+  // Rows: stages 2..7 (a72 = 0 is skipped, so every stage adds its terms as model/rk.h does).
+  static constexpr double kA[6][6] = {{a21, 0, 0, 0, 0, 0},         {a31, a32, 0, 0, 0, 0},
+                                      {a41, a42, a43, 0, 0, 0},     {a51, a52, a53, a54, 0, 0},
+                                      {a61, a62, a63, a64, a65, 0}, {a71, 0, a73, a74, a75, a76}};
+  L* const k[7] = {s.k1, s.k2, s.k3, s.k4, s.k5, s.k6, s.k7};
   const L& h = s.h;
-  for (int c = 0; c < N; ++c) s.tmp[c] = s.y[c] + h * (a21 * s.k1[c]);
-  f(s.tmp, s.k2, bad);
-  for (int c = 0; c < N; ++c) s.tmp[c] = s.y[c] + h * (a31 * s.k1[c] + a32 * s.k2[c]);
-  f(s.tmp, s.k3, bad);
-  for (int c = 0; c < N; ++c) {
-    s.tmp[c] = s.y[c] + h * (a41 * s.k1[c] + a42 * s.k2[c] + a43 * s.k3[c]);
+  for (int stage = 0; stage < 6; ++stage) {
+    L* const out = stage == 5 ? s.ynew : s.tmp;
+    for (int c = 0; c < N; ++c) {
+      L acc = kA[stage][0] * k[0][c];
+      for (int j = 1; j <= stage; ++j) {
+        if (kA[stage][j] != 0) acc += kA[stage][j] * k[j][c];
+      }
+      out[c] = s.y[c] + h * acc;
+    }
+    f(out, k[stage + 1], bad);
   }
-  f(s.tmp, s.k4, bad);
-  for (int c = 0; c < N; ++c) {
-    s.tmp[c] = s.y[c] + h * (a51 * s.k1[c] + a52 * s.k2[c] + a53 * s.k3[c] + a54 * s.k4[c]);
-  }
-  f(s.tmp, s.k5, bad);
-  for (int c = 0; c < N; ++c) {
-    s.tmp[c] = s.y[c] +
-               h * (a61 * s.k1[c] + a62 * s.k2[c] + a63 * s.k3[c] + a64 * s.k4[c] + a65 * s.k5[c]);
-  }
-  f(s.tmp, s.k6, bad);
-  for (int c = 0; c < N; ++c) {
-    s.ynew[c] = s.y[c] +
-                h * (a71 * s.k1[c] + a73 * s.k3[c] + a74 * s.k4[c] + a75 * s.k5[c] + a76 * s.k6[c]);
-  }
-  f(s.ynew, s.k7, bad);
   L sum(0.0);
   for (int c = 0; c < N; ++c) {
     const L err = h * (e1 * s.k1[c] + e3 * s.k3[c] + e4 * s.k4[c] + e5 * s.k5[c] + e6 * s.k6[c] +
@@ -89,6 +105,23 @@ DISC_LANES_INLINE void Step(const Rhs& f, Stages<N>& s, double rtol, double atol
     sum += q * q;
   }
   s.en = Sqrt(sum * (1.0 / N));
+}
+
+// The step-size factors of every lane from its error norm (Hairer's dopri5, as model/rk.h): PI
+// control (beta = 0.04) after an accepted step, en^(1/5 - 0.75 beta) after a rejected one; a
+// non-finite norm counts as 1e10 (a rejected step: shrink).
+template <int N>
+DISC_LANES_INLINE void StepFactors(Stages<N>& s) {
+  const L big(1.79769313486231570815e308);
+  const L en = Select(LessEqual(Abs(s.en), big), s.en, L(1e10));
+  const L lg = FastLog2(Max(en, L(1e-10)));
+  const L rej = FastExp2(0.17 * lg) / 0.9;
+  s.fac_reject = Select(Greater(rej, L(5.0)), L(5.0), rej);
+  const L acc = FastExp2(0.17 * lg - 0.04 * FastLog2(s.err_old)) / 0.9;
+  s.fac_accept = Select(Greater(L(0.1), acc), L(0.1), Select(Greater(acc, L(5.0)), L(5.0), acc));
+  LaneMask<kW> finite = LessEqual(Abs(s.ynew[0]), big);
+  for (int c = 1; c < N; ++c) finite = finite & LessEqual(Abs(s.ynew[c]), big);
+  s.finite = finite;
 }
 
 // Accepted lanes move to ynew, with k7 as their next k1 (FSAL).
@@ -104,7 +137,7 @@ DISC_LANES_INLINE void Advance(Stages<N>& s, const LaneMask<kW>& accepted) {
 struct Lane {
   bool active = false;
   long tag = 0;
-  double t = 0, h = 0, t_end = 0, err_old = 1e-4;
+  double t = 0, h = 0, t_end = 0;
   bool last_rejected = false;
   double azimuth = 0;
   FlightResult result;
@@ -147,6 +180,7 @@ class Batch {
         s_.y[8][i] = 1.0;  // n = z
       }
       s_.h[i] = 0.0;
+      s_.err_old[i] = 1e-4;
     }
   }
 
@@ -244,6 +278,7 @@ class Batch {
       s_.h[i] = l.h;
     }
     Step(f_, s_, opt_.rtol, opt_.atol, bad_);
+    StepFactors(s_);
     if (stats_) stats_->lane_evals += 6 * kW;
     LaneMask<kW> accepted;
     for (int i = 0; i < kW; ++i) {
@@ -296,6 +331,7 @@ class Batch {
     for (int c = 0; c < N; ++c) s_.y[c][i] = y[c];
     bad_[i] = kLaneOk;
     rejected_[i] = 0;
+    s_.err_old[i] = 1e-4;
     fresh_[i] = true;
     l.active = true;
     return true;
@@ -311,15 +347,13 @@ class Batch {
     if (!(en <= 1.0)) {
       ++rejected_[i];
       if (stats_) ++stats_->rejected;
-      l.h = h / std::min(5.0, FastExp2(0.17 * FastLog2(en)) / 0.9);
+      l.h = h / s_.fac_reject[i];
       l.last_rejected = true;
       return false;
     }
-    for (int c = 0; c < N; ++c) {
-      if (!std::isfinite(s_.ynew[c][i])) {
-        Fail(i, "non-finite state at t = " + std::to_string(l.t + h) + " s");
-        return false;
-      }
+    if (!s_.finite[i]) {
+      Fail(i, "non-finite state at t = " + std::to_string(l.t + h) + " s");
+      return false;
     }
     ++l.result.steps;
     const double t0 = l.t, t1 = l.t + h;
@@ -355,12 +389,10 @@ class Batch {
       }
     }
     l.t = t1;
-    // PI step control (Hairer's dopri5: beta = 0.04), as model/rk.h.
-    double fac = FastExp2(0.17 * FastLog2(std::max(en, 1e-10)) - 0.04 * FastLog2(l.err_old));
-    fac = std::clamp(fac / 0.9, 0.1, 5.0);
-    double hn = h / fac;
+    // PI step control (Hairer's dopri5: beta = 0.04), as model/rk.h; factor from StepFactors.
+    double hn = h / s_.fac_accept[i];
     if (l.last_rejected) hn = std::min(hn, h);
-    l.err_old = std::max(en, 1e-4);
+    s_.err_old[i] = std::max(en, 1e-4);
     l.last_rejected = false;
     l.h = hn;
     if (!(l.t < l.t_end)) {

@@ -93,6 +93,12 @@ DISC_LANES_INLINE LaneMask<W> operator|(const LaneMask<W>& a, const LaneMask<W>&
   return r;
 }
 template <int W>
+DISC_LANES_INLINE LaneMask<W> operator&(const LaneMask<W>& a, const LaneMask<W>& b) {
+  LaneMask<W> r;
+  for (int i = 0; i < W; ++i) r.m[i] = a.m[i] & b.m[i];
+  return r;
+}
+template <int W>
 DISC_LANES_INLINE LaneMask<W> operator~(const LaneMask<W>& a) {
   LaneMask<W> r;
   for (int i = 0; i < W; ++i) r.m[i] = ~a.m[i];
@@ -107,6 +113,14 @@ DISC_LANES_INLINE Lanes<W> Select(const LaneMask<W>& mask, const Lanes<W>& a, co
   return r;
 }
 
+// True when any lane of the mask is set.
+template <int W>
+DISC_LANES_INLINE bool Any(const LaneMask<W>& a) {
+  std::int64_t r = 0;
+  for (int i = 0; i < W; ++i) r |= a.m[i];
+  return r != 0;
+}
+
 // Correctly rounded square root (a vector sqrt where math-errno is off, as in batch_simulate.cc).
 template <int W>
 DISC_LANES_INLINE Lanes<W> Sqrt(const Lanes<W>& a) {
@@ -118,6 +132,13 @@ template <int W>
 DISC_LANES_INLINE Lanes<W> Abs(const Lanes<W>& a) {
   Lanes<W> r;
   for (int i = 0; i < W; ++i) r.v[i] = std::fabs(a.v[i]);
+  return r;
+}
+// |mag| with the sign of each lane of `sign` (std::copysign).
+template <int W>
+DISC_LANES_INLINE Lanes<W> CopySign(double mag, const Lanes<W>& sign) {
+  Lanes<W> r;
+  for (int i = 0; i < W; ++i) r.v[i] = std::copysign(mag, sign.v[i]);
   return r;
 }
 template <int W>

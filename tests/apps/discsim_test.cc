@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <sstream>
 
 #include "apps/common/coefficients_json.h"
@@ -94,6 +95,60 @@ TEST(RunSweep, BestPhiFollowsTheThesisRule) {
   EXPECT_EQ(b.rows[0][b.Column("best_phi0_deg")], 120);
   EXPECT_NEAR(b.rows[0][b.Column("max_range_m")], 12.769, 1e-3);
   EXPECT_FALSE(std::filesystem::exists(o.out + ".partial"));
+}
+
+// A resumed sweep places the partial file's rows by index among the new ones: the file equals an
+// uninterrupted run's, and a row that is no flight of the sweep is refused.
+TEST(RunSweep, ResumePlacesKeptRowsByIndexAndRefusesForeignOnes) {
+  const auto dir = testing::TempDir();
+  SweepOptions o;
+  o.setup.preset = "ruellia-notebook";
+  o.phi_deg = "90:250:20";  // 9 x 2 = 18 flights
+  o.beta_deg = "0,30";
+  o.shard = "2/3";
+  o.progress = false;
+  o.out = (dir / "full.csv").string();
+  std::ostringstream out, err;
+  ASSERT_EQ(RunSweep(o, out, err), 0) << err.str();
+  std::ifstream in(o.out);
+  std::vector<std::string> head, rows;
+  for (std::string line; std::getline(in, line);) {
+    const bool header = line[0] == '#' || line.rfind("index,", 0) == 0;
+    (header ? head : rows).push_back(line);
+  }
+  ASSERT_EQ(rows.size(), 6u);  // indices 1, 4, ..., 16 of 18
+  auto write_partial = [&](const std::string& out_path, const std::vector<std::string>& kept) {
+    std::ofstream f(out_path + ".partial");
+    for (const std::string& l : head) f << l << "\n";
+    for (const std::string& l : kept) f << l << "\n";
+  };
+  SweepOptions r = o;
+  r.resume = true;
+  r.out = (dir / "resumed.csv").string();
+  write_partial(r.out, {rows[4], rows[1]});  // out of order, as workers finish
+  ASSERT_EQ(RunSweep(r, out, err), 0) << err.str();
+  std::ifstream a(o.out), b(r.out);
+  std::string la, lb;
+  int compared = 0;
+  while (std::getline(a, la) && std::getline(b, lb)) {
+    if (la.rfind("# command", 0) == 0 || la.rfind("# version", 0) == 0) continue;
+    EXPECT_EQ(la, lb);
+    ++compared;
+  }
+  EXPECT_GT(compared, 6);
+  // Index 2 belongs to shard 3/3, not to this one.
+  r.out = (dir / "foreign.csv").string();
+  std::string foreign = rows[0];
+  foreign.replace(0, foreign.find(','), "2");
+  write_partial(r.out, {foreign});
+  try {
+    RunSweep(r, out, err);
+    ADD_FAILURE() << "a row of another shard was resumed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("index 2 is not a flight of this sweep"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace
