@@ -330,13 +330,13 @@ class FitProblem {
     BuildColumns();
   }
 
-  ceres::Solver::Summary Solve() {
+  ceres::Solver::Summary Solve(double function_tolerance) {
     ceres::Solver::Options so;
     so.minimizer_type = ceres::TRUST_REGION;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     so.linear_solver_type = tracks_.size() <= 3 ? ceres::DENSE_QR : ceres::SPARSE_NORMAL_CHOLESKY;
     so.max_num_iterations = o_.max_iterations;
-    so.function_tolerance = 1e-10;
+    so.function_tolerance = function_tolerance;
     so.parameter_tolerance = 1e-10;
     so.gradient_tolerance = 1e-14;
     so.num_threads = o_.num_threads;
@@ -633,14 +633,26 @@ double LossWeight(LossKind kind, double r, double k) {
   return 1.0;
 }
 
+// Relative cost change at which a solve stops: for the fits that give the results, and for the
+// pre-fits whose costs only decide between starts, spin senses and orientation setups (and the
+// formulation check, whose coefficient difference enters a standard error in quadrature). At a
+// relative 1e-7 of a cost of m sigma^2 / 2 the cost is off by 5e-8 m sigma^2: delta chi^2 =
+// 2 delta cost / sigma^2 to 0.01 for a 360-coordinate track, and the coefficients to
+// sqrt(1e-7 m) standard errors, 0.04 for a joint fit of 50 such tracks. The solves' linear tails
+// (slowly determined directions) then stop about 10 iterations (measured: 60 -> 50 for the
+// spin-sense trials of bench_fitting's 3-D tracks) earlier than at 1e-10.
+constexpr double kFunctionTolerance = 1e-10, kPrefitFunctionTolerance = 1e-7;
+
 // Solves once (the robust loss is exact in the residuals, RobustFactor), then records each
 // point's robust-loss weight rho'(s) at the solution (its square root in *sqrt_w), and the sum of
 // squared residual coordinates and their count over the inliers (weight >= 0.5; all points
-// without a loss), from which the residual variance is estimated (Outcome).
+// without a loss), from which the residual variance is estimated (Outcome). It stops at
+// a relative cost change of function_tolerance (above).
 Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
                  const std::vector<TrackSetup>& setup, const std::array<bool, 3>& free,
                  std::unique_ptr<FitProblem>* keep,
-                 std::vector<std::vector<double>>* sqrt_w = nullptr) {
+                 std::vector<std::vector<double>>* sqrt_w = nullptr,
+                 double function_tolerance = kFunctionTolerance) {
   const auto t0 = std::chrono::steady_clock::now();
   Outcome out;
   std::vector<std::vector<double>> local;
@@ -656,7 +668,7 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
     }
   }
   auto fp = std::make_unique<FitProblem>(tracks, o, p, setup, free);
-  out.summary = fp->Solve();
+  out.summary = fp->Solve(function_tolerance);
   const double sigma_ref = SigmaReference(tracks);
   const Coefficients coef{p->c_d, p->c_m, p->e};
   for (std::size_t i = 0; i < tracks.size() && std::isfinite(out.summary.final_cost); ++i) {
@@ -895,8 +907,9 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
   std::vector<BallisticEstimate>& ball = res.ball;
   setup.resize(nt);
   ball.resize(nt);
-  // Per-track setup and ballistic estimates.
-  for (std::size_t i = 0; i < nt; ++i) {
+  // Per-track setup and ballistic estimates, the tracks on o.num_threads threads (each writes
+  // its own slots).
+  ParallelFor(nt, o.num_threads, [&](std::size_t i) {
     setup[i].orientation_fitted = o.orientation == OrientationMode::kFit ||
                                   (o.orientation == OrientationMode::kAuto && tracks[i].has_z);
     setup[i].spin_fitted = o.fit_spin;
@@ -911,7 +924,7 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
     setup[i].loss_scale_m = LossScale(o, tracks[i], ball[i]);
     setup[i].cauchy = o.loss == LossKind::kCauchy;
     SetLaunchBounds(tracks[i], ball[i], &setup[i]);
-  }
+  });
   // Pooled ballistic estimate (medians over the tracks) and the start values taken from it.
   PoolBallistic(o, &res);
   if (o.ballistic_start && o.fit_c_d &&
@@ -934,6 +947,7 @@ FitState BallisticStarts(const std::vector<Track>& tracks, const FitOptions& o) 
   res.spin_notes.assign(nt, std::string());
   res.start_notes.assign(nt, std::string());
   res.phi_override.assign(nt, std::nan(""));
+  res.alone.assign(nt, {});
   return res;
 }
 
@@ -981,30 +995,45 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
   // round whose best start leaves residuals within 1.5 times the tracking noise (the minimum the
   // data allow is found). Deterministic: the same starts in the same rounds, the best by cost
   // (ties: the earlier start).
+  // Several tracks (a joint fit) run on o.num_threads threads, one track per thread (each writes
+  // only its own slots), each track's starts then one at a time: the result does not depend on
+  // the thread count. A single track runs its starts o.num_threads at a time instead.
   const double kDecisive = 9.0;
-  for (std::size_t i = 0; i < nt; ++i) {
-    if (o.phi0_given) continue;
+  const bool across = nt > 1 && o.num_threads > 1;
+  FitOptions oi = o;
+  if (across) oi.num_threads = 1;
+  // One track, with the options `ot` its solves run with (oi: the stage's, or one thread).
+  const auto one_track = [&](std::size_t i, const FitOptions& ot) {
+    if (ot.phi0_given) return;
     // A 2-D track starts from its fit held in the camera plane: in kAuto to decide, with the
     // orientation fitted (kFit) as the start of that fit (from the default attitude the fit of a
     // tilted seed often needs the whole multi-start).
-    const bool auto_2d = o.orientation == OrientationMode::kAuto && !tracks[i].has_z;
+    const bool auto_2d = ot.orientation == OrientationMode::kAuto && !tracks[i].has_z;
     const bool decide = !tracks[i].has_z && (auto_2d || setup[i].orientation_fitted);
-    if (!setup[i].orientation_fitted && !decide) continue;
+    if (!setup[i].orientation_fitted && !decide) return;
     const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
     auto prefit = [&](const TrackSetup& su, double alpha, double phi,
                       const std::array<double, 6>& x0, Params* q) {
-      q->c_d = su.orientation_fitted ? StartCd(res, o, alpha) : p.c_d;
-      q->c_m = StartCm(res, o, su.sense);
+      q->c_d = su.orientation_fitted ? StartCd(res, ot, alpha) : p.c_d;
+      q->c_m = StartCm(res, ot, su.sense);
       q->e = res.start.e;
       q->x0 = {x0};
       q->orient = {{alpha, phi}};
       q->spin = {p.spin[i]};
-      const Outcome out = RunSolve({tracks[i]}, o, q, {su}, {free[0], free[1], false}, nullptr);
-      return std::isfinite(out.summary.final_cost) ? out.summary.final_cost : HUGE_VAL;
+      const Outcome out = RunSolve({tracks[i]}, ot, q, {su}, {free[0], free[1], false}, nullptr,
+                                   nullptr, kPrefitFunctionTolerance);
+      return std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE
+                 ? out.summary.final_cost
+                 : HUGE_VAL;
+    };
+    // The fit the track ends with, for DecideSpinSense (the same problem: one track, e held).
+    const auto keep = [&](SpinSense sense, const Params& q, double cost) {
+      if (std::isfinite(cost))
+        res.alone[i][sense == SpinSense::kBackspin ? 0 : 1] = {true, q, cost};
     };
     Params best;
     double cost0 = HUGE_VAL;
-    const double alpha_fit = o.alpha0_rad == 0.0 ? 0.1 * kDegToRad : o.alpha0_rad;
+    const double alpha_fit = ot.alpha0_rad == 0.0 ? 0.1 * kDegToRad : ot.alpha0_rad;
     if (decide) {
       // Held in the camera plane, each sense that is to be tried.
       TrackSetup held = setup[i];
@@ -1013,32 +1042,33 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       double ch = HUGE_VAL;
       std::vector<SpinSense> senses;
       for (SpinSense s : {SpinSense::kBackspin, SpinSense::kTopspin}) {
-        if (o.spin_sense == SpinSense::kBoth || s == setup[i].sense) senses.push_back(s);
+        if (ot.spin_sense == SpinSense::kBoth || s == setup[i].sense) senses.push_back(s);
       }
       std::vector<Params> qs(senses.size());
       std::vector<double> cs(senses.size(), HUGE_VAL);
-      ParallelFor(senses.size(), o.num_threads, [&](std::size_t k) {
+      ParallelFor(senses.size(), ot.num_threads, [&](std::size_t k) {
         TrackSetup su = held;
         su.sense = senses[k];
-        cs[k] = prefit(su, o.alpha0_rad, StartPhi(o, senses[k]), p.x0[i], &qs[k]);
+        cs[k] = prefit(su, ot.alpha0_rad, StartPhi(ot, senses[k]), p.x0[i], &qs[k]);
       });
       for (std::size_t k = 0; k < senses.size(); ++k) {
         if (cs[k] < ch) ch = cs[k], qh = qs[k];
       }
-      if (!std::isfinite(ch)) continue;
+      if (!std::isfinite(ch)) return;
       TrackSetup fitted = setup[i];
       fitted.orientation_fitted = true;
       // From the held fit's state and attitude (its phi0 tells the sense).
       const double c = prefit(fitted, alpha_fit, qh.orient[0][1], qh.x0[0], &best);
       const double s2 = 2.0 * std::min(c, ch) / std::max(m - 8.0, 1.0);
       const double dchi2 = 2.0 * (ch - c) / std::max(s2, 1e-300);
-      const double sigma_held = RobustSigma(tracks[i], o, qh);
+      const double sigma_held = RobustSigma(tracks[i], ot, qh);
       if (auto_2d && !(dchi2 > kDecisive)) {
         start_notes[i] = "orientation held in the camera plane (residuals " +
                          FormatSig(sigma_held, 3) + " m, tracking noise " +
                          FormatSig(ball[i].noise_m, 3) + " m): fitting it lowered chi^2 by only " +
                          FormatSig(dchi2, 3);
-        continue;
+        for (std::size_t k = 0; k < senses.size(); ++k) keep(senses[k], qs[k], cs[k]);
+        return;
       }
       setup[i].orientation_fitted = true;
       start_notes[i] =
@@ -1053,8 +1083,11 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
     } else {
       cost0 = prefit(setup[i], p.orient[i][0], p.orient[i][1], p.x0[i], &best);
     }
-    const double sigma0 = RobustSigma(tracks[i], o, best);
-    if (!(ball[i].noise_m > 0) || sigma0 <= 2.0 * ball[i].noise_m) continue;
+    const double sigma0 = RobustSigma(tracks[i], ot, best);
+    if (!(ball[i].noise_m > 0) || sigma0 <= 2.0 * ball[i].noise_m) {
+      keep(setup[i].sense, best, cost0);
+      return;
+    }
     double best_cost = cost0;
     const std::array<double, 2> from = p.orient[i];
     std::vector<double> phis;
@@ -1078,13 +1111,13 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
     // Done when the best start's residuals are within 1.5 x the tracking noise (a robust scale:
     // outliers do not count).
     const double enough_m = 1.5 * ball[i].noise_m;
-    const std::size_t round = static_cast<std::size_t>(std::max(1, o.num_threads));
+    const std::size_t round = static_cast<std::size_t>(std::max(1, ot.num_threads));
     bool done = false;
     for (std::size_t first = 0; first < starts.size() && !done; first += round) {
       const std::size_t n = std::min(round, starts.size() - first);
       std::vector<Params> qs(n);
       std::vector<double> cs(n, HUGE_VAL);
-      ParallelFor(n, o.num_threads, [&](std::size_t k) {
+      ParallelFor(n, ot.num_threads, [&](std::size_t k) {
         cs[k] = prefit(setup[i], starts[first + k][0], starts[first + k][1], res.p.x0[i], &qs[k]);
       });
       bool better = false;
@@ -1095,7 +1128,7 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
           improved = better = true;
         }
       }
-      done = better && RobustSigma(tracks[i], o, best) <= enough_m;
+      done = better && RobustSigma(tracks[i], ot, best) <= enough_m;
     }
     if (improved) {
       start_notes[i] +=
@@ -1109,7 +1142,9 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       p.x0[i] = best.x0[0];
       p.orient[i] = best.orient[0];
     }
-  }
+    keep(setup[i].sense, best, best_cost);  // the best start's fit (the first when none was better)
+  };
+  ParallelFor(nt, across ? o.num_threads : 1, [&](std::size_t i) { one_track(i, oi); });
 }
 
 void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitState* state) {
@@ -1133,29 +1168,50 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     std::vector<int> pick(nt, -1);
     std::array<bool, 3> pre = free;
     pre[2] = false;  // e held, as in stage 1 below
-    for (std::size_t i = 0; i < nt; ++i) {
+    // Several tracks: one track per thread (each writes only its own slots), its two senses one
+    // after the other; a single track: the two senses at once on two threads.
+    const bool across = nt > 1 && o.num_threads > 1;
+    FitOptions oi = o;
+    if (across) oi.num_threads = 1;
+    ParallelFor(nt, across ? o.num_threads : 1, [&](std::size_t i) {
       std::vector<Track> one = {tracks[i]};
-      // The two senses at once on two threads (each its own problem; results in their slots).
-      ParallelFor(2, o.num_threads, [&](std::size_t sk) {
+      ParallelFor(2, oi.num_threads, [&](std::size_t sk) {
         const int s = static_cast<int>(sk);
+        if (res.alone[i][s].valid) {  // fitted already, by the orientation stage
+          ok[i][s] = true;
+          cost[i][s] = res.alone[i][s].cost;
+          best[i][s] = res.alone[i][s].q;
+          return;
+        }
         std::vector<TrackSetup> su = {setup[i]};
         su[0].sense = s == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
         Params q;
-        q.c_m = StartCm(res, o, su[0].sense);
-        q.e = res.start.e;
-        q.x0.resize(1);
-        q.orient.resize(1);
-        q.spin.resize(1);
-        InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
-        const bool override = !std::isnan(phi_override[i]);
-        if (override) q.orient[0] = p.orient[i];
-        if (s == 1 && (o.phi0_given || override)) {
-          // A given phi0 is the backspin-side start; the opposite sense is -n = n(-alpha, phi +
-          // pi).
+        const FitState::AloneFit& other = res.alone[i][1 - s];
+        if (other.valid && su[0].orientation_fitted) {
+          // From the other sense's fit with the normal reversed, -n = n(-alpha, phi + pi): the
+          // same spin vector and so the same Magnus push at the start; the fit then shows what
+          // the other precession does. Measured on bench_fitting's 3-D tracks: about 85 ms a
+          // trial against 120 ms from the cold start below.
+          q = other.q;
           q.orient[0] = {-q.orient[0][0], q.orient[0][1] + kPi};
+        } else {
+          q.c_m = StartCm(res, o, su[0].sense);
+          q.e = res.start.e;
+          q.x0.resize(1);
+          q.orient.resize(1);
+          q.spin.resize(1);
+          InitTrackParams(tracks[i], ball[i], o, su[0], &q.x0[0], &q.orient[0], &q.spin[0]);
+          const bool override = !std::isnan(phi_override[i]);
+          if (override) q.orient[0] = p.orient[i];
+          if (s == 1 && (o.phi0_given || override)) {
+            // A given phi0 is the backspin-side start; the opposite sense is -n = n(-alpha, phi
+            // + pi).
+            q.orient[0] = {-q.orient[0][0], q.orient[0][1] + kPi};
+          }
+          q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
         }
-        q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
-        const Outcome out = RunSolve(one, o, &q, su, pre, nullptr);
+        const Outcome out =
+            RunSolve(one, oi, &q, su, pre, nullptr, nullptr, kPrefitFunctionTolerance);
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;
@@ -1178,7 +1234,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         pick[i] = 0;
         sense_notes[i] = "both senses failed alone";
       }
-    }
+    });
     std::vector<std::size_t> undecided;
     for (std::size_t i = 0; i < nt; ++i) {
       if (pick[i] < 0) undecided.push_back(i);
@@ -1200,7 +1256,8 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           cm += best[i][k].c_m / nt;
         }
         q.c_m = cm;
-        const Outcome out = RunSolve(tracks, o, &q, su, pre, nullptr);
+        const Outcome out =
+            RunSolve(tracks, o, &q, su, pre, nullptr, nullptr, kPrefitFunctionTolerance);
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
@@ -1770,7 +1827,8 @@ void FormulationCheck(const std::vector<Track>& tracks, const FitOptions& o,
   fit_internal::Params q = state.p;
   Outcome out;
   try {
-    out = RunSolve(tracks, alt, &q, state.setup, state.free, nullptr);
+    out = RunSolve(tracks, alt, &q, state.setup, state.free, nullptr, nullptr,
+                   kPrefitFunctionTolerance);
   } catch (const Error& e) {
     r->notes.push_back(std::string("formulation check with ") + FormulationName(alt.formulation) +
                        " failed: " + e.what());

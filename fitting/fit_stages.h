@@ -81,6 +81,15 @@ struct FitState {
   std::array<std::string, 3> fix_reason;          // why a coefficient was dropped
   std::vector<std::string> sense_notes, spin_notes, start_notes;  // per track
   std::vector<double> phi_override;  // per track: phi0 chosen by the multi-start, or NaN
+  // Per track and spin sense (0 backspin, 1 topspin): the track's fit alone with e held that
+  // OrientationMultiStart ended with, for the track's final orientation setup. DecideSpinSense
+  // takes it as that sense's trial instead of fitting the same problem again.
+  struct AloneFit {
+    bool valid = false;
+    Params q;  // one track's parameters
+    double cost = 0;
+  };
+  std::vector<std::array<AloneFit, 2>> alone;
   bool c_m_at_bound = false;         // the last full solve left a fitted C_M at its bound 0
   std::vector<std::string> notes;
   // Over the solves that count (stage 1 and the full fits), not the per-track pre-fits.
