@@ -90,7 +90,7 @@ struct FitState {
     double cost = 0;
   };
   std::vector<std::array<AloneFit, 2>> alone;
-  bool c_m_at_bound = false;         // the last full solve left a fitted C_M at its bound 0
+  bool c_m_at_bound = false;  // the last full solve left a fitted C_M at its bound 0
   std::vector<std::string> notes;
   // Over the solves that count (stage 1 and the full fits), not the per-track pre-fits.
   double solve_time_s = 0;
