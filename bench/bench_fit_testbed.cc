@@ -4,7 +4,9 @@
 // the coverage tally per flag set (bed cases plus `replicas` replicas each of the tilted and the
 // outlier groups). With a path, the real seed track too (its truth unknown: no coverage).
 // Usage: bench_fit_testbed [replicas=20] [real_track.csv|-] [threads=every core]
-// (threads: FitOptions::num_threads, as discfit's --threads, whose default is every core)
+//                          [more_replicas=0]
+// (threads: FitOptions::num_threads, as discfit's --threads, whose default is every core;
+// more_replicas: replicas of the coaster and thesis groups too; the coaster fits take longest)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -121,13 +123,14 @@ int main(int argc, char** argv) {
   const std::string real = argc > 2 && std::string(argv[2]) != "-" ? argv[2] : "";
   g_threads = argc > 3 ? std::max(1, std::atoi(argv[3]))
                        : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int more_replicas = argc > 4 ? std::max(0, std::atoi(argv[4])) : 0;
   std::printf(
-      "bench_fit_testbed: issue 10 test bed, %d replicas each of tilted and outliers; %d "
-      "thread(s) per fit; one single-track fit per line, target <= 1 s\n"
+      "bench_fit_testbed: issue 10 test bed, %d replicas each of tilted and outliers, %d each "
+      "of coaster and thesis; %d thread(s) per fit; one single-track fit per line, target <= 1 s\n"
       "columns: case, flag set, wall time, iterations, converged, C_D, C_M, e (value [95 %% "
       "interval] reliable, truth in/OUT), rms, inlier rms, down-weighted points, model follows, "
       "alpha0 and phi0 (deg)\n",
-      replicas, g_threads);
+      replicas, more_replicas, g_threads);
   std::vector<TestbedCase> bed = disc::MakeTestbed();
   const std::size_t n_bed = bed.size();
   for (TestbedCase& c : disc::MakeTestbedReplicas(disc::TestbedGroup::kTilted, replicas, 5001)) {
@@ -135,6 +138,16 @@ int main(int argc, char** argv) {
     bed.push_back(std::move(c));
   }
   for (TestbedCase& c : disc::MakeTestbedReplicas(disc::TestbedGroup::kOutliers, replicas, 6001)) {
+    c.name = "rep-" + c.name;
+    bed.push_back(std::move(c));
+  }
+  for (TestbedCase& c :
+       disc::MakeTestbedReplicas(disc::TestbedGroup::kCoaster, more_replicas, 7001)) {
+    c.name = "rep-" + c.name;
+    bed.push_back(std::move(c));
+  }
+  for (TestbedCase& c :
+       disc::MakeTestbedReplicas(disc::TestbedGroup::kThesis, more_replicas, 8001)) {
     c.name = "rep-" + c.name;
     bed.push_back(std::move(c));
   }

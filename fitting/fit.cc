@@ -633,15 +633,21 @@ double LossWeight(LossKind kind, double r, double k) {
   return 1.0;
 }
 
-// Relative cost change at which a solve stops: for the fits that give the results, and for the
-// pre-fits whose costs only decide between starts, spin senses and orientation setups (and the
-// formulation check, whose coefficient difference enters a standard error in quadrature). At a
-// relative 1e-7 of a cost of m sigma^2 / 2 the cost is off by 5e-8 m sigma^2: delta chi^2 =
-// 2 delta cost / sigma^2 to 0.01 for a 360-coordinate track, and the coefficients to
-// sqrt(1e-7 m) standard errors, 0.04 for a joint fit of 50 such tracks. The solves' linear tails
-// (slowly determined directions) then stop about 10 iterations (measured: 60 -> 50 for the
-// spin-sense trials of bench_fitting's 3-D tracks) earlier than at 1e-10.
-constexpr double kFunctionTolerance = 1e-10, kPrefitFunctionTolerance = 1e-7;
+// Relative cost change at which a solve stops: the fits that give the results stop at 1e-10.
+// The pre-fits, whose costs only decide between starts, spin senses and orientation setups, stop
+// once an iteration changes chi^2 = 2 cost / sigma^2 by less than about 0.01: at a cost of
+// m sigma^2 / 2 for m residual coordinates that is a relative change of 0.01 / m (between 1e-10
+// and 1e-5). Their linear tails (slowly determined directions, and a trust region that shrinks
+// while the model overpredicts the decrease) otherwise take dozens of iterations more: 90 -> 49
+// for a coaster track's spin-sense trial, 67 -> 53 for its orientation pre-fit. The formulation
+// check, whose coefficient difference enters a standard error in quadrature, stops at 1e-7 (the
+// coefficients to sqrt(1e-7 m) standard errors, 0.04 for a joint fit of 50 seed tracks).
+constexpr double kFunctionTolerance = 1e-10, kCheckFunctionTolerance = 1e-7;
+double PrefitTolerance(const std::vector<Track>& tracks) {
+  double m = 0;
+  for (const Track& t : tracks) m += (t.has_z ? 3.0 : 2.0) * static_cast<double>(t.t_s.size());
+  return std::clamp(0.01 / std::max(m, 1.0), kFunctionTolerance, 1e-5);
+}
 
 // Solves once (the robust loss is exact in the residuals, RobustFactor), then records each
 // point's robust-loss weight rho'(s) at the solution (its square root in *sqrt_w), and the sum of
@@ -1021,7 +1027,7 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       q->orient = {{alpha, phi}};
       q->spin = {p.spin[i]};
       const Outcome out = RunSolve({tracks[i]}, ot, q, {su}, {free[0], free[1], false}, nullptr,
-                                   nullptr, kPrefitFunctionTolerance);
+                                   nullptr, PrefitTolerance({tracks[i]}));
       return std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE
                  ? out.summary.final_cost
                  : HUGE_VAL;
@@ -1210,12 +1216,12 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           }
           q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
         }
-        const Outcome out =
-            RunSolve(one, oi, &q, su, pre, nullptr, nullptr, kPrefitFunctionTolerance);
+        const Outcome out = RunSolve(one, oi, &q, su, pre, nullptr, nullptr, PrefitTolerance(one));
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;
         best[i][s] = q;
+        if (ok[i][s]) res.alone[i][s] = {true, q, cost[i][s]};
       });
       const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
       if (ok[i][0] && ok[i][1]) {
@@ -1239,25 +1245,33 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     for (std::size_t i = 0; i < nt; ++i) {
       if (pick[i] < 0) undecided.push_back(i);
     }
-    if (!undecided.empty()) {
+    if (nt == 1 && !undecided.empty()) {
+      // One track: the joint fits below would be its two fits alone again.
+      pick[0] = 0;
+      sense_notes[0] +=
+          ": the data cannot tell the spin sense (delta chi^2 < 9); kept backspin, the usual sense "
+          "of a launched seed";
+    } else if (!undecided.empty()) {
       double jcost[2] = {0, 0};
       bool jok[2] = {false, false};
       ParallelFor(2, o.num_threads, [&](std::size_t sk) {
         const int s = static_cast<int>(sk);
         std::vector<TrackSetup> su = setup;
         Params q = p;
-        double cm = 0;
+        double cd = 0, cm = 0;  // from the means of the tracks' fits alone
         for (std::size_t i = 0; i < nt; ++i) {
           const int k = pick[i] >= 0 ? pick[i] : s;
           su[i].sense = k == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
           q.x0[i] = best[i][k].x0[0];
           q.orient[i] = best[i][k].orient[0];
           q.spin[i] = best[i][k].spin[0];
+          cd += best[i][k].c_d / nt;
           cm += best[i][k].c_m / nt;
         }
+        if (free[0]) q.c_d = cd;
         q.c_m = cm;
         const Outcome out =
-            RunSolve(tracks, o, &q, su, pre, nullptr, nullptr, kPrefitFunctionTolerance);
+            RunSolve(tracks, o, &q, su, pre, nullptr, nullptr, PrefitTolerance(tracks));
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
@@ -1301,6 +1315,19 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     }
     PoolBallistic(o, &res);  // the ballistic k_M of each track now counts along its chosen sense
     ResetCoefficients(&res, o);
+  }
+  // One track: the next solve (e held, or the full fit) starts from the track's fit alone along
+  // its sense, the same problem as ProbeE's stage 1, which otherwise repeats the descent from the
+  // ballistic start (80 iterations for a coaster track).
+  if (nt == 1) {
+    const FitState::AloneFit& a = res.alone[0][setup[0].sense == SpinSense::kBackspin ? 0 : 1];
+    if (a.valid) {
+      p.x0[0] = a.q.x0[0];
+      p.orient[0] = a.q.orient[0];
+      p.spin[0] = a.q.spin[0];
+      if (free[0]) p.c_d = a.q.c_d;
+      if (free[1]) p.c_m = a.q.c_m;
+    }
   }
 }
 
@@ -1810,9 +1837,10 @@ namespace {
 // follows to the noise is often followed as well by another with other coefficients: the data
 // cannot tell which physics holds, and an interval of one formulation alone would be
 // confidently wrong for the other. So when a fitted orientation leaves the plane (|alpha0| > 1
-// degree), the final fit is repeated with the other formulation (thesis-atan2 for vector, vector
-// for the thesis forms), warm-started, and each coefficient's standard error includes the
-// difference in quadrature: sqrt(se^2 + delta^2), noted in the coefficient's note.
+// degree), the final fit is repeated with each of the other two formulations, warm-started, and
+// each coefficient's standard error includes the largest difference in quadrature:
+// sqrt(se^2 + delta^2), noted in the coefficient's note. (With thesis-atan2 alone as the check
+// of a vector fit, e's intervals held the truth for 40 of 53 thesis-made replica tracks.)
 void FormulationCheck(const std::vector<Track>& tracks, const FitOptions& o,
                       const fit_internal::FitState& state, FitResult* r) {
   bool tilted = false;
@@ -1821,45 +1849,69 @@ void FormulationCheck(const std::vector<Track>& tracks, const FitOptions& o,
                         std::abs(r->tracks[i].alpha0_rad) > 1.0 * kDegToRad);
   }
   if (!tilted) return;
-  FitOptions alt = o;
-  alt.formulation =
-      o.formulation == Formulation::kVector ? Formulation::kThesisAtan2 : Formulation::kVector;
-  fit_internal::Params q = state.p;
-  Outcome out;
-  try {
-    out = RunSolve(tracks, alt, &q, state.setup, state.free, nullptr, nullptr,
-                   kPrefitFunctionTolerance);
-  } catch (const Error& e) {
-    r->notes.push_back(std::string("formulation check with ") + FormulationName(alt.formulation) +
-                       " failed: " + e.what());
-    return;
+  std::vector<Formulation> alts;
+  for (Formulation f : {Formulation::kVector, Formulation::kThesisAtan2, Formulation::kThesis}) {
+    if (f != o.formulation) alts.push_back(f);
   }
-  if (out.summary.termination_type == ceres::FAILURE || !std::isfinite(out.summary.final_cost)) {
-    r->notes.push_back(std::string("formulation check with ") + FormulationName(alt.formulation) +
-                       " failed: " + out.summary.message);
-    return;
+  std::vector<fit_internal::Params> qs(alts.size(), state.p);
+  std::vector<double> chi2(alts.size(), 0.0);
+  std::vector<std::string> failed(alts.size());
+  ParallelFor(alts.size(), o.num_threads, [&](std::size_t k) {
+    FitOptions alt = o;
+    alt.formulation = alts[k];
+    try {
+      const Outcome out = RunSolve(tracks, alt, &qs[k], state.setup, state.free, nullptr, nullptr,
+                                   kCheckFunctionTolerance);
+      if (out.summary.termination_type == ceres::FAILURE ||
+          !std::isfinite(out.summary.final_cost)) {
+        failed[k] = out.summary.message;
+      }
+      chi2[k] = 2.0 * out.summary.final_cost;
+    } catch (const Error& e) {
+      failed[k] = e.what();
+    }
+  });
+  std::string gives;  // "thesis-atan2 gives C_D 0.45, ...; thesis gives ..."
+  for (std::size_t k = 0; k < alts.size(); ++k) {
+    if (!failed[k].empty()) {
+      r->notes.push_back(std::string("formulation check with ") + FormulationName(alts[k]) +
+                         " failed: " + failed[k]);
+    }
   }
   CoefficientEstimate* ce[3] = {&r->c_d, &r->c_m, &r->e};
-  std::string diffs;
+  std::vector<std::string> per_alt(alts.size());
   for (int c = 0; c < 3; ++c) {
     CoefficientEstimate& e = *ce[c];
     if (!e.fitted || !e.identifiable || e.std_error < 0) continue;
-    const double delta = *q.coef(c) - e.value;
+    // The largest difference from the other formulations: the data were made by some physics
+    // that none of the three need be, and their spread is the measure of the model-form error.
+    double delta = 0;
+    std::string values;
+    for (std::size_t k = 0; k < alts.size(); ++k) {
+      if (!failed[k].empty()) continue;
+      const double d = *qs[k].coef(c) - e.value;
+      if (std::abs(d) > std::abs(delta)) delta = d;
+      values += (values.empty() ? "" : ", ") + FormulationName(alts[k]) + " " +
+                FormatSig(*qs[k].coef(c), 4);
+      per_alt[k] += (per_alt[k].empty() ? "" : ", ") + e.name + " " + FormatSig(*qs[k].coef(c), 4);
+    }
+    if (values.empty()) continue;
     e.std_error = std::hypot(e.std_error, delta);
     SetBoundedInterval(&e, c == 2);
-    const std::string what = std::string("the ") + FormulationName(alt.formulation) +
-                             " formulation gives " + FormatSig(*q.coef(c), 4) +
-                             "; the standard error includes the difference " + FormatSig(delta, 3) +
-                             " (model form, MODEL.md §14.3)";
-    e.note += (e.note.empty() ? "" : "; ") + what;
-    diffs += (diffs.empty() ? "" : ", ") + e.name + " " + FormatSig(*q.coef(c), 4);
+    e.note += (e.note.empty() ? "" : "; ") + std::string("the other formulations give ") + values +
+              "; the standard error includes the largest difference " + FormatSig(delta, 3) +
+              " (model form, MODEL.md §14.3)";
   }
-  if (!diffs.empty()) {
-    r->notes.push_back(std::string("the disc flew tilted, where the formulations differ: ") +
-                       FormulationName(alt.formulation) + " gives " + diffs + " (chi^2 " +
-                       FormatSig(2.0 * out.summary.final_cost, 4) + " against " +
-                       FormatSig(2.0 * r->final_cost, 4) +
-                       "); standard errors and intervals include the difference");
+  for (std::size_t k = 0; k < alts.size(); ++k) {
+    if (per_alt[k].empty()) continue;
+    gives += (gives.empty() ? "" : "; ") + FormulationName(alts[k]) + " gives " + per_alt[k] +
+             " (chi^2 " + FormatSig(chi2[k], 4) + ")";
+  }
+  if (!gives.empty()) {
+    r->notes.push_back("the disc flew tilted, where the formulations differ: " + gives +
+                       " against chi^2 " + FormatSig(2.0 * r->final_cost, 4) + " with " +
+                       FormulationName(o.formulation) +
+                       "; standard errors and intervals include the largest difference");
   }
 }
 

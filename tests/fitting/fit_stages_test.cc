@@ -152,7 +152,14 @@ TEST(FitStages, SpinSenseStageOnATopspinTrackPicksTopspinOrSaysItCannotTell) {
   }
   // The pooled ballistic k_M is this track's (re-estimated along its sense).
   EXPECT_EQ(s.ballistic.k_m_per_m, s.ball[0].k_m_per_m);
-  EXPECT_EQ(s.p.c_m, std::clamp(s.start.c_m, 1e-3, 10.0));  // C_M starts inside its bound
+  // One track: the next stage starts from the track's fit alone along the chosen sense (the same
+  // problem as ProbeE's stage 1), with C_M inside its bound.
+  const FitState::AloneFit& a = s.alone[0][s.setup[0].sense == SpinSense::kBackspin ? 0 : 1];
+  ASSERT_TRUE(a.valid);
+  EXPECT_EQ(s.p.c_m, a.q.c_m);
+  EXPECT_EQ(s.p.c_d, a.q.c_d);
+  EXPECT_EQ(s.p.x0[0], a.q.x0[0]);
+  EXPECT_GE(s.p.c_m, 0.0);
 }
 
 TEST(FitStages, SpinSenseStageDoesNothingForAGivenSense) {
