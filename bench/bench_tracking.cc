@@ -30,6 +30,12 @@
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
+// Centroids (`--centroids`), measured 2026-12-17: 2-D RMS error / Cramer-Rao bound, with the model
+// fit (tracking/centroid.h) and, in brackets, the aperture centroid it replaced:
+//   render defaults 0.0054 px / 0.0050 (0.0091); dark on a backlit gradient 0.0098 / 0.0092
+//   (0.0156); dim, textured 0.0139 / 0.0133 (0.0230); dimmer still 0.0312 / 0.0280 (0.0694);
+//   dark 3 px seed, textured 0.0173 / 0.0168 (0.0279): 1.03-1.11x the bound (1.66-2.48x);
+//   RMS(error/sigma_px) per axis 0.92-0.99 (0.87-1.12).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -184,14 +190,17 @@ void CentroidScene(const std::string& name, disc::SyntheticCameraOptions cam,
   o.scale_m_per_px = scale;
   o.origin_px = {20, 130};
   const disc::TrackingResult r = disc::TrackVideo(src, o);
-  double e2 = 0, c2 = 0, s2 = 0;
+  double e2 = 0, c2 = 0, s2 = 0, z2 = 0;
   long n = 0, nc = 0;
   for (const disc::VideoTrack& t : r.tracks) {
     for (const disc::PixelTrackPoint& p : t.points) {
       if (p.det.quality != 0) continue;
       const disc::SeedTruth& tr = at.at(p.frame);
-      e2 += std::pow(p.det.x_px - tr.centroid_x_px, 2) + std::pow(p.det.y_px - tr.centroid_y_px, 2);
+      const double err2 =
+          std::pow(p.det.x_px - tr.centroid_x_px, 2) + std::pow(p.det.y_px - tr.centroid_y_px, 2);
+      e2 += err2;
       s2 += p.det.sigma_px * p.det.sigma_px;
+      z2 += 0.5 * err2 / (p.det.sigma_px * p.det.sigma_px);  // per axis
       ++n;
       if (p.frame % 3 == 0) {
         const disc::PositionBound b = disc::PositionCramerRao(cam, seed, p.frame);
@@ -208,7 +217,8 @@ void CentroidScene(const std::string& name, disc::SyntheticCameraOptions cam,
   std::cout << "  " << name << " (contrast/noise " << contrast << "): " << n
             << " points, centroid RMS " << rms << " px (2-D), Cramer-Rao bound " << crb
             << " px, RMS/bound " << rms / crb << "; sigma_px " << std::sqrt(s2 / n)
-            << " vs measured per-axis " << rms / std::sqrt(2.0) << "\n";
+            << " vs measured per-axis " << rms / std::sqrt(2.0) << ", RMS(error/sigma_px) per axis "
+            << std::sqrt(z2 / n) << "\n";
 }
 
 void CentroidSection() {

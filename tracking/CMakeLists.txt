@@ -3,6 +3,7 @@ add_library(disc_tracking
   background.cc
   burst.cc
   calibration.cc
+  centroid.cc
   cine_source.cc
   detector.cc
   ffmpeg_source.cc

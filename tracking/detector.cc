@@ -9,6 +9,7 @@
 #include "core/robust.h"
 #include "core/units.h"
 #include "tracking/background.h"
+#include "tracking/centroid.h"
 
 namespace disc {
 namespace {
@@ -88,7 +89,7 @@ bool RefineCentre(const cv::Mat& d, const cv::Mat& G, const cv::Mat& other, cons
         smax = std::max(smax, dp[i] - (beta(0) + beta(1) * dx + beta(2) * dy));
       }
     }
-    if (!(smax > 0)) return ok;
+    if (!(smax > 0)) break;
     core_g.clear();
     std::vector<double> core_bg;
     for (int j = 0; j < patch.height; ++j) {
@@ -129,10 +130,10 @@ bool RefineCentre(const cv::Mat& d, const cv::Mat& G, const cv::Mat& other, cons
         t1[0] += ik, t1[1] += dy * ik, t1[2] += dy * dy * ik;
       }
     }
-    if (!(W > 0)) return ok;
+    if (!(W > 0)) break;
     const double mx = Wx / W, my = Wy / W;
     const double step = std::hypot(mx, my);
-    if (!(step < ap.a)) return ok;  // ran off: keep the previous estimate
+    if (!(step < ap.a)) break;  // ran off: keep the previous estimate
     // Variance at the new centre (first order): the pixel noise through the weights,
     // noise x sum (x - c)^2 / K^2 / W^2, plus the plane's slope error (variance noise / ring
     // moment), which shifts the centre by slope x sum (x - c)^2 / K / W.
@@ -439,8 +440,27 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
           if (l != 0 && l != c) other.at<unsigned char>(y - patch.y, x - patch.x) = 1;
         }
       }
+      // The model fit (centroid.h) from the moment centroid; the aperture centroid where it
+      // fails (its weights leave a third to a half of the blob's position information unused,
+      // issue 14: 1.7-2.5x the Cramer-Rao bound, where the fit comes within 1.03-1.11x).
+      DiscStart start;
+      start.x_px = det.x_px;
+      start.y_px = det.y_px;
+      start.semi_major_px = std::max(det.semi_major_px, 1.0);
+      start.semi_minor_px = std::max(det.semi_minor_px, 1.0);
+      start.angle_rad = ang * kDegToRad;
+      start.reach_px = grow + ap.ring;
+      start.noise_var = ap.noise_var;
+      const DiscCentre fit = patch.area() > 0
+                                 ? FitDiscCentre({dp, G, other, patch}, start, 20,
+                                                 std::max(1.0, 0.5 * start.semi_minor_px))
+                                 : DiscCentre();
       double x = det.x_px, y = det.y_px, sx2 = 0, sy2 = 0;
-      if (patch.area() > 0 && RefineCentre(dp, G, other, patch, ap, &x, &y, &sx2, &sy2)) {
+      if (fit.ok) {
+        det.x_px = fit.x_px;
+        det.y_px = fit.y_px;
+        det.sigma_px = std::sqrt(0.5 * (fit.var_x + fit.var_y));
+      } else if (patch.area() > 0 && RefineCentre(dp, G, other, patch, ap, &x, &y, &sx2, &sy2)) {
         det.x_px = x;
         det.y_px = y;
         det.sigma_px = std::sqrt(0.5 * (sx2 + sy2));

@@ -39,8 +39,8 @@ enum DetectionQuality : int {
 };
 
 struct Detection {
-  // Centroid, OpenCV image coordinates: the coverage-weighted centre of the blob in an elliptical
-  // aperture centred on it, over a plane fitted to the local background (see DetectIn).
+  // Centroid, OpenCV image coordinates: the centre of a blob image fitted to the pixels, over a
+  // plane fitted to the local background (see DetectIn).
   double x_px = 0, y_px = 0;
   double sigma_px = 0;   // standard deviation of x_px and of y_px (RMS of the two) from the noise
   double area_px = 0;    // pixels above threshold
@@ -64,13 +64,17 @@ class Detector {
   // edge are flagged `touches_window`; the caller may retry with a larger window.
   //
   // Centroid: components of the thresholded frame find the blobs; the position is then measured
-  // free of the threshold. An elliptical aperture (the blob's moment ellipse grown by 1 px) is
-  // centred on the current estimate; a plane fitted to the ring around it (3 px wide,
-  // outliers clipped) is the local background left over by the median background; each pixel's
-  // weight is its coverage by the seed, signal / (seed level - background), so that an opaque
-  // seed over an uneven background is not pulled towards its brighter-contrast side. Up to
-  // four passes, re-centred each time. sigma_px propagates the pixel noise (frame and median
-  // background) and the plane's slope error through that estimator (first order).
+  // free of the threshold, by a least-squares fit of an opaque blob image to the window's pixels
+  // (tracking/centroid.h: an ellipse of fitted size, shape and edge blur over the median
+  // background plus a fitted plane, started from the blob's moment centroid); sigma_px is that
+  // fit's standard error from the pixel noise (frame and median background). Where the fit does
+  // not converge to a seed-like blob, the aperture centroid: an elliptical aperture (the blob's
+  // moment ellipse grown by 1 px) centred on the current estimate; a plane fitted to the ring
+  // around it (3 px wide, outliers clipped) is the local background left over by the median
+  // background; each pixel's weight is its coverage by the seed, signal / (seed level -
+  // background), so that an opaque seed over an uneven background is not pulled towards its
+  // brighter-contrast side. Up to four passes, re-centred each time. sigma_px then propagates
+  // the pixel noise and the plane's slope error through that estimator (first order).
   std::vector<Detection> DetectIn(const cv::Mat& frame, const cv::Rect& window) const;
 
   // Full-frame acquisition on a grid of step `acquire_stride`: windows around clusters of

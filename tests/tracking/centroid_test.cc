@@ -59,6 +59,7 @@ struct Measured {
   double crb_px = 0;       // RMS over frames of the 2-D bound sqrt(crb_x^2 + crb_y^2)
   double sigma_px = 0;     // RMS of the estimated per-axis sigma_px
   double axis_rms_px = 0;  // measured per-axis scatter: rms_px / sqrt(2)
+  double z_rms = 0;        // RMS over points and axes of error / sigma_px
 };
 
 Measured Measure(const Scene& s) {
@@ -77,7 +78,7 @@ Measured Measure(const Scene& s) {
   Measured m;
   EXPECT_EQ(r.tracks.size(), 1u) << s.name;
   if (r.tracks.empty()) return m;
-  double e2 = 0, s2 = 0, c2 = 0;
+  double e2 = 0, s2 = 0, c2 = 0, z2 = 0;
   int nc = 0;
   for (const PixelTrackPoint& p : r.tracks[0].points) {
     if (p.det.quality != 0) continue;  // edge: biased by design, flagged
@@ -87,6 +88,7 @@ Measured Measure(const Scene& s) {
     m.bias_x += dx;
     m.bias_y += dy;
     s2 += p.det.sigma_px * p.det.sigma_px;
+    z2 += 0.5 * (dx * dx + dy * dy) / (p.det.sigma_px * p.det.sigma_px);
     ++m.points;
     if (p.frame % 4 == 0) {
       const PositionBound b = PositionCramerRao(s.camera, s.seed, p.frame);
@@ -102,24 +104,41 @@ Measured Measure(const Scene& s) {
   m.bias_y /= n;
   m.sigma_px = std::sqrt(s2 / n);
   m.crb_px = std::sqrt(c2 / nc);
+  m.z_rms = std::sqrt(z2 / n);
   std::cout << s.name << ": " << m.points << " points, centroid RMS " << m.rms_px << " px (bias "
             << m.bias_x << ", " << m.bias_y << "), Cramer-Rao bound " << m.crb_px
             << " px, RMS/bound " << m.rms_px / m.crb_px << "; sigma_px " << m.sigma_px
-            << " vs measured per-axis scatter " << m.axis_rms_px << "\n";
+            << " vs measured per-axis scatter " << m.axis_rms_px << ", RMS(error/sigma_px) "
+            << m.z_rms << "\n";
   return m;
 }
 
 // The target: <= 0.025 px RMS (2-D) on uneven backgrounds with blur and noise at the
-// render defaults and darker. sigma_px: the RMS of the estimate within a factor 1.5 of the
-// measured per-axis scatter (about 50 points: the scatter itself is known to ~10 %; the
-// estimate is first order and leaves out the 8-bit rounding's correlation with the signal).
+// render defaults and darker. sigma_px: the RMS of the estimate, and the RMS of error / sigma_px,
+// within a factor 1.5 of the measured per-axis scatter and of 1 (about 50 points: the scatter
+// itself is known to ~10 %; the estimate leaves out the 8-bit rounding's correlation with the
+// signal and scales the model's mismatch roughly, see tracking/centroid.cc).
+void CheckSigma(const Measured& m) {
+  EXPECT_GT(m.sigma_px, m.axis_rms_px / 1.5);
+  EXPECT_LT(m.sigma_px, m.axis_rms_px * 1.5);
+  EXPECT_GT(m.z_rms, 1 / 1.5);
+  EXPECT_LT(m.z_rms, 1.5);
+}
+
 void Check(const Measured& m) {
   EXPECT_GE(m.points, 45);
   EXPECT_LE(m.rms_px, 0.025);
-  EXPECT_GE(m.rms_px, m.crb_px);  // no estimator beats the bound: a check of the bound itself
-  EXPECT_GT(m.sigma_px, m.axis_rms_px / 1.5);
-  EXPECT_LT(m.sigma_px, m.axis_rms_px * 1.5);
+  // No estimator beats the bound (a check of the bound itself), but the model fit comes within
+  // 5 % of it, and the RMS of ~50 points x 2 axes scatters by 1 / sqrt(2 x 100) = 7 % about
+  // its expectation: 0.8 is three of those below the bound.
+  EXPECT_GE(m.rms_px, 0.8 * m.crb_px);
+  CheckSigma(m);
 }
+
+// The centroid's efficiency: RMS error within `factor` of the Cramer-Rao bound (the model fit
+// measured 1.03-1.11x on the bench's scenes of 120 frames; the aperture centroid it replaced
+// 1.66-2.48x).
+void CheckNearBound(const Measured& m, double factor) { EXPECT_LE(m.rms_px, factor * m.crb_px); }
 
 TEST(Centroid, BrightSeedOnAGradientAtRenderDefaults) {
   Scene s = BaseScene("bright, gradient, render defaults", 11);
@@ -152,6 +171,36 @@ TEST(Centroid, DarkSmallTiltedSeedOnATexturedBackground) {
   s.seed.ny.assign(s.seed.t_s.size(), 0.3);
   s.seed.nz.assign(s.seed.t_s.size(), std::sqrt(1 - 0.25 - 0.09));
   Check(Measure(s));
+}
+
+// The bench's hardest feasible scene (bench_tracking --centroids): a dark 3 px seed over a
+// strongly textured backlit gradient, contrast/noise 30, bound 0.017 px. The aperture centroid
+// gave 0.028 px (1.66x the bound) there. 1.3: the fit's 1.03x on the bench plus three sampling
+// deviations of the RMS of 60 points (7 % each, see Check).
+TEST(Centroid, DarkThreePixelSeedOnATexturedBackgroundNearTheBound) {
+  Scene s = BaseScene("dark 3 px seed, textured", 16);
+  s.camera.background = 0.6, s.camera.disc_level = 0.15;
+  s.camera.texture = 0.08;
+  s.camera.gradient_x = 8e-4, s.camera.gradient_y = -1e-4;
+  s.camera.noise_sigma = 0.015;
+  s.seed.radius_m = 6e-4;
+  const Measured m = Measure(s);
+  Check(m);
+  CheckNearBound(m, 1.3);
+}
+
+// Below the target's reach: contrast/noise 12 on a textured background, where the bound itself
+// (0.028 px) is above 0.025 px. The estimate stays near the bound (the aperture centroid: 2.48x
+// on the bench's scene); 1.4: the fit's 1.11x there plus three sampling deviations.
+TEST(Centroid, DimmerSeedOnATexturedBackgroundNearTheBound) {
+  Scene s = BaseScene("dimmer bright seed, textured", 17);
+  s.camera.background = 0.1, s.camera.disc_level = 0.22;
+  s.camera.texture = 0.03;
+  const Measured m = Measure(s);
+  EXPECT_GE(m.points, 45);
+  EXPECT_GE(m.rms_px, 0.8 * m.crb_px);
+  CheckNearBound(m, 1.4);
+  CheckSigma(m);
 }
 
 TEST(Centroid, BrightSeedBlurredOverAWholeFrame) {
