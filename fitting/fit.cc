@@ -649,6 +649,17 @@ double PrefitTolerance(const std::vector<Track>& tracks) {
   return std::clamp(0.01 / std::max(m, 1.0), kFunctionTolerance, 1e-5);
 }
 
+// The options of a pre-fit: the integrator at rtol 1e-7 and atol 1e-9 m when the fit's own are
+// tighter. Its global error then stays near a micrometre over a flight of metres, about 2 % of a
+// seed track's 50 um noise (a chi^2 change of order 0.1, alike for the fits it compares), and the
+// Dormand-Prince steps drop by (10)^(1/5) ~ 1.6 from the default 1e-8.
+FitOptions PrefitOptions(const FitOptions& o) {
+  FitOptions p = o;
+  p.rtol = std::max(o.rtol, 1e-7);
+  p.atol = std::max(o.atol, 1e-9);
+  return p;
+}
+
 // Solves once (the robust loss is exact in the residuals, RobustFactor), then records each
 // point's robust-loss weight rho'(s) at the solution (its square root in *sqrt_w), and the sum of
 // squared residual coordinates and their count over the inliers (weight >= 0.5; all points
@@ -1026,8 +1037,9 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       q->x0 = {x0};
       q->orient = {{alpha, phi}};
       q->spin = {p.spin[i]};
-      const Outcome out = RunSolve({tracks[i]}, ot, q, {su}, {free[0], free[1], false}, nullptr,
-                                   nullptr, PrefitTolerance({tracks[i]}));
+      const Outcome out =
+          RunSolve({tracks[i]}, PrefitOptions(ot), q, {su}, {free[0], free[1], false}, nullptr,
+                   nullptr, PrefitTolerance({tracks[i]}));
       return std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE
                  ? out.summary.final_cost
                  : HUGE_VAL;
@@ -1216,7 +1228,8 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           }
           q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
         }
-        const Outcome out = RunSolve(one, oi, &q, su, pre, nullptr, nullptr, PrefitTolerance(one));
+        const Outcome out =
+            RunSolve(one, PrefitOptions(oi), &q, su, pre, nullptr, nullptr, PrefitTolerance(one));
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;
@@ -1270,8 +1283,8 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         }
         if (free[0]) q.c_d = cd;
         q.c_m = cm;
-        const Outcome out =
-            RunSolve(tracks, o, &q, su, pre, nullptr, nullptr, PrefitTolerance(tracks));
+        const Outcome out = RunSolve(tracks, PrefitOptions(o), &q, su, pre, nullptr, nullptr,
+                                     PrefitTolerance(tracks));
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
@@ -1860,8 +1873,8 @@ void FormulationCheck(const std::vector<Track>& tracks, const FitOptions& o,
     FitOptions alt = o;
     alt.formulation = alts[k];
     try {
-      const Outcome out = RunSolve(tracks, alt, &qs[k], state.setup, state.free, nullptr, nullptr,
-                                   kCheckFunctionTolerance);
+      const Outcome out = RunSolve(tracks, PrefitOptions(alt), &qs[k], state.setup, state.free,
+                                   nullptr, nullptr, kCheckFunctionTolerance);
       if (out.summary.termination_type == ceres::FAILURE ||
           !std::isfinite(out.summary.final_cost)) {
         failed[k] = out.summary.message;
