@@ -753,10 +753,20 @@ double BallisticCoefficient(double k_per_m, const FitOptions& o) {
 namespace {
 
 // The 95 % interval of a coefficient bounded below by 0 (C_D, C_M, e) from its value and standard
-// error: that of the logarithm (delta method), so that it stays inside the bounds; e's upper end
-// (upper_one) at most 1. Equal to value +- 1.96 stderr to first order in the relative error.
+// error (delta method), so that it stays inside the bounds: for C_D and C_M that of the logarithm;
+// for e (upper_one) the envelope of the intervals of log e and of 1/e (in which the induced drag
+// pi^2 sin^2(alpha) / e is linear): the lower end of the first, the upper end of the second, at
+// most 1. On the test bed (bench_fit_testbed 10 - 2 16, 222 reliable fits of e) the log interval
+// held the truth in 204, the 1/e one in 209 (better below the truth, worse near e = 1), the
+// envelope in 213. Equal to value +- 1.96 stderr to first order in the relative error.
 void SetBoundedInterval(CoefficientEstimate* e, bool upper_one) {
   constexpr double kZ = 1.959963984540054;
+  if (upper_one && e->value > 0) {
+    const double k = 1.0 / e->value, sk = e->std_error / (e->value * e->value);
+    e->ci95_low = e->value * std::exp(-kZ * e->std_error / e->value);
+    e->ci95_high = k - kZ * sk > 1.0 ? 1.0 / (k - kZ * sk) : 1.0;
+    return;
+  }
   if (e->value > 0) {
     const double rel = e->std_error / e->value;
     e->ci95_low = e->value * std::exp(-kZ * rel);
