@@ -8,7 +8,8 @@
 //        on a second thread (the defaults); for raw and PNG also without the read-ahead thread.
 // Detection+linking is given per frame and as a share of the fast raw reader's decode time (the
 // issue's measure; target <= 25 %).
-//   bench_tracking [frames] [dir] [repeats]   (repeats: best of N for the raw and PNG figures)
+//   bench_tracking [frames] [dir] [repeats] [sections]   (repeats: best of N for the raw and PNG
+//   figures; sections: comma-separated subset of raw,ffv1,png,bursts,centroids, default all)
 // The burst and centroid (issue 14) sections run last; `bench_tracking --centroids` runs the
 // centroid one alone.
 //
@@ -330,6 +331,11 @@ int main(int argc, char** argv) {
   const long frames = argc > 1 ? std::stol(argv[1]) : 1000;
   const fs::path dir = argc > 2 ? fs::path(argv[2]) : fs::temp_directory_path() / "bench_tracking";
   const int repeats = argc > 3 ? std::max(1, std::stoi(argv[3])) : 3;
+  // Sections to run (comma-separated; default all): raw, ffv1, png, bursts, centroids.
+  const std::string sections = argc > 4 ? argv[4] : "raw,ffv1,png,bursts,centroids";
+  auto wanted = [&](const std::string& name) {
+    return ("," + sections + ",").find("," + name + ",") != std::string::npos;
+  };
   fs::create_directories(dir);
   const double fps = 2000, t_end = frames / fps;
   // Three seeds crossing the frame at different times and speeds.
@@ -385,12 +391,17 @@ int main(int argc, char** argv) {
   std::cout << "  decode only: raw packets (the fast raw reader) " << 1e3 * raw_packets
             << " ms/frame (" << 1 / raw_packets << " frames/s); raw through FFmpeg to BGR "
             << 1e3 * raw_bgr << " ms/frame\n";
-  const double ffv1 = DecodeCv(videos[1]);
-  std::cout << "  decode only: ffv1 " << 1e3 * ffv1 << " ms/frame (" << 1 / ffv1 << " frames/s)\n";
-  double png_dec = 1e9;
-  for (int k = 0; k < repeats; ++k) png_dec = std::min(png_dec, DecodeSource(png));
-  std::cout << "  decode only: png sequence " << 1e3 * png_dec << " ms/frame (" << 1 / png_dec
-            << " frames/s)\n";
+  if (wanted("ffv1")) {
+    const double ffv1 = DecodeCv(videos[1]);
+    std::cout << "  decode only: ffv1 " << 1e3 * ffv1 << " ms/frame (" << 1 / ffv1
+              << " frames/s)\n";
+  }
+  if (wanted("png")) {
+    double png_dec = 1e9;
+    for (int k = 0; k < repeats; ++k) png_dec = std::min(png_dec, DecodeSource(png));
+    std::cout << "  decode only: png sequence " << 1e3 * png_dec << " ms/frame (" << 1 / png_dec
+              << " frames/s)\n";
+  }
 
   struct Input {
     const char* name;
@@ -399,6 +410,7 @@ int main(int argc, char** argv) {
   };
   for (const Input& in : {Input{"raw", videos[0], repeats}, Input{"ffv1", videos[1], 1},
                           Input{"png", png, repeats}}) {
+    if (!wanted(in.name)) continue;
     const char* names[] = {" old path: ", " new path: ", " new path without read-ahead: "};
     for (int variant : {0, 1, 2}) {
       if (variant == 2 && in.repeats == 1) continue;  // ffv1: one slow run each is enough
@@ -411,7 +423,7 @@ int main(int argc, char** argv) {
                 << " tracks starting at frames " << Starts(r.starts) << "\n";
     }
   }
-  BenchBursts(dir, frames);
-  CentroidSection();
+  if (wanted("bursts")) BenchBursts(dir, frames);
+  if (wanted("centroids")) CentroidSection();
   return 0;
 }

@@ -211,26 +211,92 @@ Detector::Detector(const cv::Mat& background, const DetectorOptions& options,
       t16[i] = static_cast<unsigned short>(std::clamp(t, 0.0, 65535.0));
     }
   }
+  const int chunks = (region_.width + kChunk - 1) / kChunk;
+  chunk_thr_.create(gh, chunks, CV_32S);
+  for (int j = 0; j < gh; ++j) {
+    const unsigned short* t16 = row_thr16_.ptr<unsigned short>(j);
+    for (int c = 0; c < chunks; ++c) {
+      const int i0 = c * kChunk, i1 = std::min(region_.width, i0 + kChunk);
+      int loose = t16[i0];
+      for (int i = i0; i < i1; ++i)
+        loose = bright ? std::min<int>(loose, t16[i]) : std::max<int>(loose, t16[i]);
+      chunk_thr_.at<int>(j, c) = loose;
+    }
+  }
 }
 
-bool Detector::AcquireRows(const cv::Mat& frame, cv::Mat* hits) const {
+namespace {
+// Largest (kMax) or least value of n pixels C values apart; n == kChunk is the common case, a
+// loop of fixed length that the compiler turns into a few vector max/min instructions.
+template <typename T, int C, bool kMax>
+int ChunkExtreme(const T* p, int n) {
+  T m = p[0];
+  auto take = [&m](T v) { m = kMax ? (v > m ? v : m) : (v < m ? v : m); };
+  if (n == Detector::kChunk) {
+    for (int i = 0; i < Detector::kChunk; ++i) take(p[C * i]);
+  } else {
+    for (int i = 0; i < n; ++i) take(p[C * i]);
+  }
+  return m;
+}
+}  // namespace
+
+template <typename T, int C>
+void Detector::ScanRows(const cv::Mat& frame, const std::vector<cv::Rect>& exclude,
+                        std::vector<cv::Point>* hits) const {
+  const int s = options_.acquire_stride;
+  const bool bright = options_.polarity == Polarity::kBright;
+  const cv::Mat& thr = sizeof(T) == 1 ? row_thr8_ : row_thr16_;
+  const int w = region_.width, chunks = chunk_thr_.cols;
+  // The excluded windows crossing a grid row, as pixel ranges [x0, x1) of the region.
+  std::vector<std::pair<int, int>> skip;
+  for (int j = 0; j < thr.rows; ++j) {
+    const int y = region_.y + j * s;
+    const T* row = frame.ptr<T>(y) + C * region_.x + (C == 3 ? 1 : 0);  // grey BGR: channel 1
+    const T* t = thr.ptr<T>(j);
+    const int* loose = chunk_thr_.ptr<int>(j);
+    bool row_skip_known = false;
+    for (int c = 0; c < chunks; ++c) {
+      const int i0 = c * kChunk, i1 = std::min(w, i0 + kChunk);
+      // The chunk's extreme value first: one vectorised pass, no branch per pixel.
+      const int m = bright ? ChunkExtreme<T, C, true>(row + C * i0, i1 - i0)
+                           : ChunkExtreme<T, C, false>(row + C * i0, i1 - i0);
+      if (bright ? m <= loose[c] : m >= loose[c]) continue;
+      if (!row_skip_known) {  // rare: only rows with a candidate pixel look at the windows
+        row_skip_known = true;
+        skip.clear();
+        for (const cv::Rect& r : exclude) {
+          // The grid rows the window covers, as the pre-issue-12 scan cleared them.
+          const int j0 = std::max(0, (r.y - region_.y + s - 1) / s);
+          const int j1 = (r.y + r.height - region_.y + s - 1) / s;
+          if (j < j0 || j >= j1) continue;
+          skip.emplace_back(std::max(0, r.x - region_.x), std::min(w, r.x + r.width - region_.x));
+        }
+      }
+      for (int i = i0; i < i1; ++i) {
+        const T v = row[C * i];
+        if (!(bright ? v > t[i] : v < t[i])) continue;
+        bool excluded = false;
+        for (const auto& [x0, x1] : skip) excluded = excluded || (i >= x0 && i < x1);
+        if (!excluded) hits->emplace_back(i, j);
+      }
+    }
+  }
+}
+
+bool Detector::AcquireRows(const cv::Mat& frame, const std::vector<cv::Rect>& exclude,
+                           std::vector<cv::Point>* hits) const {
   const int depth = frame.depth(), ch = frame.channels();
   if (options_.scalar_acquisition || (depth != CV_8U && depth != CV_16U)) return false;
   if (ch != 1 && !(ch == 3 && options_.grey_bgr)) return false;
-  const int s = options_.acquire_stride;
-  const int gh = row_thr8_.rows;
-  // A header over every s-th row of the region: no copy.
-  cv::Mat rows(gh, region_.width, frame.type(),
-               const_cast<unsigned char*>(frame.ptr(region_.y) + region_.x * frame.elemSize()),
-               frame.step * static_cast<std::size_t>(s));
-  cv::Mat grey;
-  if (ch == 3) {
-    cv::extractChannel(rows, grey, 1);  // grey video: the channels are equal
-  } else {
-    grey = rows;
-  }
-  const cv::Mat& thr = depth == CV_8U ? row_thr8_ : row_thr16_;
-  cv::compare(grey, thr, *hits, options_.polarity == Polarity::kBright ? cv::CMP_GT : cv::CMP_LT);
+  if (depth == CV_8U && ch == 1)
+    ScanRows<unsigned char, 1>(frame, exclude, hits);
+  else if (depth == CV_8U)
+    ScanRows<unsigned char, 3>(frame, exclude, hits);
+  else if (ch == 1)
+    ScanRows<unsigned short, 1>(frame, exclude, hits);
+  else
+    ScanRows<unsigned short, 3>(frame, exclude, hits);
   return true;
 }
 
@@ -276,19 +342,12 @@ void Detector::AcquireGrid(const cv::Mat& frame, cv::Mat* hits,
 std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
                                         const std::vector<cv::Rect>& exclude) const {
   const int s = options_.acquire_stride;
-  cv::Mat hits;
-  int sx = s;  // grid step in x of `hits` (the row kernel tests every pixel of a row)
-  if (AcquireRows(frame, &hits)) {
+  std::vector<cv::Point> pts;  // above-threshold grid points outside `exclude`, raster order
+  int sx = s;  // grid step in x of the points (the row kernel tests every pixel of a row)
+  if (AcquireRows(frame, exclude, &pts)) {
     sx = 1;
-    for (const cv::Rect& r : exclude) {
-      const int i0 = std::max(0, r.x - region_.x);
-      const int j0 = std::max(0, (r.y - region_.y + s - 1) / s);
-      const int i1 = std::min(hits.cols, r.x + r.width - region_.x);
-      const int j1 = std::min(hits.rows, (r.y + r.height - region_.y + s - 1) / s);
-      if (i1 > i0 && j1 > j0) hits(cv::Rect(i0, j0, i1 - i0, j1 - j0)).setTo(0);
-    }
   } else {
-    hits.create(grid_lo_.size(), CV_8U);  // every grid point is written
+    cv::Mat hits(grid_lo_.size(), CV_8U);  // every grid point is written
     const int depth = frame.depth(), ch = frame.channels();
     if (depth == CV_8U && ch == 1)
       AcquireGrid<unsigned char, 1>(frame, &hits, exclude);
@@ -300,12 +359,11 @@ std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
       AcquireGrid<unsigned short, 3>(frame, &hits, exclude);
     else
       throw TrackingOptionError("Detector: unsupported frame type");
+    if (cv::countNonZero(hits) > 0) cv::findNonZero(hits, pts);
   }
   std::vector<cv::Rect> windows;
-  if (cv::countNonZero(hits) == 0) return windows;
+  if (pts.empty()) return windows;
   // Few points in general (new seeds, noise): cluster them directly instead of labelling the grid.
-  std::vector<cv::Point> pts;
-  cv::findNonZero(hits, pts);
   const int pad = s + options_.margin_px + 3;
   std::vector<cv::Rect> boxes;  // in grid units, grown by one grid step for the clustering
   for (const cv::Point& p : pts) {

@@ -57,6 +57,8 @@ std::vector<Detection> Unknown(const std::vector<Detection>& dets,
 
 class Detector {
  public:
+  static constexpr int kChunk = 32;  // pixels per chunk of the acquisition's row test
+
   // `background` is CV_32FC1 of the frame size; `region` restricts all searches (the ROI).
   Detector(const cv::Mat& background, const DetectorOptions& options, const cv::Rect& region);
 
@@ -96,8 +98,15 @@ class Detector {
  private:
   template <typename T, int C>
   void AcquireGrid(const cv::Mat& frame, cv::Mat* hits, const std::vector<cv::Rect>& exclude) const;
-  // Grey frames: every acquire_stride-th row compared whole against row_thr_ (hits gh x width).
-  bool AcquireRows(const cv::Mat& frame, cv::Mat* hits) const;
+  // Grey frames (and grey BGR): every acquire_stride-th row tested against row_thr8_/16_ in
+  // chunks of kChunk pixels; a chunk whose extreme value does not pass the chunk's loosest
+  // threshold (chunk_thr_) is skipped without a per-pixel test. Appends the hits outside
+  // `exclude` as (pixel x, grid row) in raster order; false when the frame type has no row kernel.
+  bool AcquireRows(const cv::Mat& frame, const std::vector<cv::Rect>& exclude,
+                   std::vector<cv::Point>* hits) const;
+  template <typename T, int C>
+  void ScanRows(const cv::Mat& frame, const std::vector<cv::Rect>& exclude,
+                std::vector<cv::Point>* hits) const;
 
   cv::Mat background_;
   // Per grid point: integer thresholds (bright: v > hi, dark: v < lo) in grey levels.
@@ -105,6 +114,9 @@ class Detector {
   // Per pixel of every acquire_stride-th region row: the threshold of the polarity, clamped to
   // the pixel range (bright: hit when v > thr; dark: v < thr), 8 and 16 bit.
   cv::Mat row_thr8_, row_thr16_;
+  // Per grid row and chunk of kChunk pixels: the loosest threshold of the chunk (bright: the
+  // least, dark: the greatest), clamped as row_thr16_.
+  cv::Mat chunk_thr_;  // CV_32S
   DetectorOptions options_;
   cv::Rect region_;
 };

@@ -152,6 +152,13 @@ class FfmpegGreySource : public FrameSource {
     d_.codec.reset(avcodec_alloc_context3(codec));
     if (!d_.codec || !d_.frame || !d_.packet) throw VideoError(info_.path, "out of memory");
     int rc = avcodec_parameters_to_context(d_.codec.get(), st->codecpar);
+    // Slices decode on every core (thread_count 0: one thread per core). FFV1 parallelises only
+    // over the slices of a frame (level 3 files, ffmpeg -slices N), not across frames, whose
+    // context state carries over from the previous one unless every frame is a key frame.
+    // Frame threading is left off: it delays every frame by the thread count and reports a
+    // corrupt frame later than the one that failed.
+    d_.codec->thread_count = 0;
+    d_.codec->thread_type = FF_THREAD_SLICE;
     if (rc >= 0) rc = avcodec_open2(d_.codec.get(), codec, nullptr);
     if (rc < 0) throw VideoError(info_.path, "cannot open the decoder: " + AvError(rc));
   }

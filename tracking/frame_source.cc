@@ -173,6 +173,16 @@ class ImageSequenceSource : public FrameSource {
 
   void Rewind() override { position_ = 0; }
 
+  bool RandomAccess() const override { return true; }
+  void ReadAt(long index, cv::Mat* frame) const override {
+    if (index < 0 || index >= static_cast<long>(files_.size())) {
+      throw InvalidArgument("ImageSequenceSource::ReadAt: frame " + std::to_string(index) +
+                            " outside the sequence of " + std::to_string(files_.size()));
+    }
+    *frame = Load(static_cast<std::size_t>(index));
+    CheckFrameAt(*frame, index);
+  }
+
  private:
   cv::Mat Load(std::size_t i) const {
     cv::Mat m = cv::imread(files_[i], cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
@@ -204,15 +214,19 @@ std::vector<std::string> PatternFiles(const std::string& pattern) {
 
 }  // namespace
 
-void FrameSource::CheckFrame(const cv::Mat& frame) const {
+void FrameSource::ReadAt(long, cv::Mat*) const {
+  throw InvalidArgument("FrameSource::ReadAt: " + info_.path + " has no random access");
+}
+
+void FrameSource::CheckFrameAt(const cv::Mat& frame, long index) const {
   if (frame.size() != info_.size) {
-    throw VideoError(info_.path, "frame " + std::to_string(position_) + " is " +
+    throw VideoError(info_.path, "frame " + std::to_string(index) + " is " +
                                      SizeText(frame.size()) + " but frame 0 is " +
                                      SizeText(info_.size) + " (frames of different sizes)");
   }
   if (frame.depth() != info_.depth || frame.channels() != info_.channels) {
-    throw VideoError(info_.path, "frame " + std::to_string(position_) +
-                                     " has a different pixel type from frame 0");
+    throw VideoError(info_.path,
+                     "frame " + std::to_string(index) + " has a different pixel type from frame 0");
   }
 }
 
@@ -248,6 +262,17 @@ std::unique_ptr<FrameSource> FrameSource::Open(const std::string& path, bool raw
 
 FrameReadAhead::FrameReadAhead(FrameSource& source, long count, std::size_t depth)
     : source_(source), depth_(std::max<std::size_t>(1, depth)) {
+  const long total = source.info().frame_count;
+  const long threads =
+      std::min<long>(static_cast<long>(depth_), std::thread::hardware_concurrency());
+  if (source.RandomAccess() && total >= 0 && threads > 1) {
+    next_ = source.position();
+    end_ = count < 0 ? total : std::min(total, next_ + count);
+    // Each worker's first frame is fixed here: next_ moves on as soon as frames are handed out.
+    for (long first = next_; first < next_ + threads; ++first)
+      workers_.emplace_back([this, first, threads] { RunAt(first, threads); });
+    return;
+  }
   thread_ = std::thread([this, count] { Run(count); });
 }
 
@@ -257,7 +282,36 @@ FrameReadAhead::~FrameReadAhead() {
     stop_ = true;
   }
   changed_.notify_all();
-  thread_.join();
+  if (thread_.joinable()) thread_.join();
+  for (std::thread& t : workers_) t.join();
+}
+
+void FrameReadAhead::RunAt(long first, long step) {
+  for (long i = first; i < end_; i += step) {
+    {
+      // At most depth_ frames beyond the one the consumer waits for.
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return stop_ || i - next_ < static_cast<long>(depth_); });
+      if (stop_ || (error_at_ >= 0 && i > error_at_)) return;
+    }
+    cv::Mat frame;
+    try {
+      source_.ReadAt(i, &frame);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (error_at_ < 0 || i < error_at_) {
+        error_at_ = i;
+        error_ = std::current_exception();
+      }
+      changed_.notify_all();
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ready_.emplace(i, std::move(frame));
+    }
+    changed_.notify_all();
+  }
 }
 
 void FrameReadAhead::Run(long count) {
@@ -285,6 +339,18 @@ void FrameReadAhead::Run(long count) {
 
 bool FrameReadAhead::Read(cv::Mat* frame) {
   std::unique_lock<std::mutex> lock(mutex_);
+  if (!workers_.empty()) {
+    if (next_ >= end_) return false;
+    changed_.wait(lock, [this] { return ready_.count(next_) > 0 || error_at_ == next_; });
+    const auto it = ready_.find(next_);
+    if (it == ready_.end()) std::rethrow_exception(error_);
+    *frame = std::move(it->second);
+    ready_.erase(it);
+    ++next_;
+    lock.unlock();
+    changed_.notify_all();
+    return true;
+  }
   changed_.wait(lock, [this] { return !queue_.empty() || done_; });
   if (queue_.empty()) {
     if (error_) std::rethrow_exception(error_);

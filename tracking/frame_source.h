@@ -9,6 +9,7 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <opencv2/core.hpp>
@@ -61,20 +62,30 @@ class FrameSource {
   virtual bool Skip() = 0;
   // Starts again at frame 0.
   virtual void Rewind() = 0;
+  // Sources whose frames decode independently of each other (image sequences) read frame
+  // `index` without moving the position, from several threads at once; false: the source can
+  // only be read in order (videos). ReadAt throws as Read does, and InvalidArgument when the
+  // source has no random access.
+  virtual bool RandomAccess() const { return false; }
+  virtual void ReadAt(long index, cv::Mat* frame) const;
 
   long position() const { return position_; }  // index of the next frame to be read
   const FrameSourceInfo& info() const { return info_; }
 
  protected:
-  void CheckFrame(const cv::Mat& frame) const;  // size/type against info_
+  void CheckFrame(const cv::Mat& frame) const { CheckFrameAt(frame, position_); }
+  void CheckFrameAt(const cv::Mat& frame, long index) const;  // size/type against info_
   FrameSourceInfo info_;
   long position_ = 0;
 };
 
 // Frames of a source read ahead on a second thread into a bounded queue, so that decoding
-// (FFmpeg, PNG) runs on one core while the caller works on earlier frames on the other. Starts at
-// the source's position and reads at most `count` frames (-1: to the end); the source must not be
-// used otherwise until this object is destroyed (which stops and joins the thread).
+// (FFmpeg, PNG) runs on one core while the caller works on earlier frames on the other. A source
+// with random access (an image sequence) is decoded on min(depth, cores) threads at once, each
+// taking every n-th frame; the frames still come out in order. Starts at the source's position
+// and reads at most `count` frames (-1: to the end); the source must not be used otherwise until
+// this object is destroyed (which stops and joins the threads), and its position is then
+// unspecified.
 class FrameReadAhead {
  public:
   FrameReadAhead(FrameSource& source, long count, std::size_t depth = 4);
@@ -88,6 +99,7 @@ class FrameReadAhead {
 
  private:
   void Run(long count);
+  void RunAt(long first, long step);  // random access: frames first, first + step, ... < end_
 
   FrameSource& source_;
   const std::size_t depth_;
@@ -97,6 +109,11 @@ class FrameReadAhead {
   bool done_ = false, stop_ = false;
   std::exception_ptr error_;
   std::thread thread_;
+  // Random access: decoded frames by index, the next index to hand out, the end of the range,
+  // and the first index whose read failed (error_ is its exception).
+  std::map<long, cv::Mat> ready_;
+  long next_ = 0, end_ = 0, error_at_ = -1;
+  std::vector<std::thread> workers_;
 };
 
 }  // namespace disc

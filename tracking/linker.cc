@@ -1,25 +1,46 @@
 #include "tracking/linker.h"
 
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <tuple>
 
 #include "core/error.h"
-#include "core/robust.h"
 
 namespace disc {
 namespace {
 
-// Least-squares polynomial (degree 0..2) through (s_i, v_i); returns its value at s. A
-// degenerate set (too few distinct s) predicts the last value.
-double PolyPredict(const std::vector<double>& s, const std::vector<double>& v, int degree,
-                   double at) {
-  try {
-    return FitPolynomial(s, v, degree, 0.0, {0, 4}).Value(at);
-  } catch (const InvalidArgument&) {
-    return v.back();
+// Least-squares polynomials (degree 1 or 2) through (s_i, x_i) and (s_i, y_i), their values at
+// `at`. The arithmetic of FitPolynomial(s, v, degree, 0, {0, 4}).Value(at) (core/robust.h: times
+// scaled by their span, column-pivoting QR, Horner), with one decomposition for both
+// coordinates; a degenerate set (too few distinct s) predicts the last point.
+cv::Point2d PolyPredict(const std::vector<double>& s, const std::vector<double>& x,
+                        const std::vector<double>& y, int degree, double at) {
+  const std::size_t n = s.size();
+  const cv::Point2d last(x.back(), y.back());
+  if (n < static_cast<std::size_t>(degree) + 1) return last;
+  double span = 0;
+  for (double si : s) span = std::max(span, std::abs(si));
+  if (!(span > 0)) span = 1;
+  Eigen::MatrixXd a(n, degree + 1);
+  Eigen::VectorXd bx(n), by(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double si = s[i] / span;
+    double p = 1;
+    for (int k = 0; k <= degree; ++k, p *= si) a(static_cast<Eigen::Index>(i), k) = p;
+    bx[static_cast<Eigen::Index>(i)] = x[i];
+    by[static_cast<Eigen::Index>(i)] = y[i];
   }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+  if (qr.rank() < degree + 1) return last;
+  const Eigen::VectorXd cx = qr.solve(bx), cy = qr.solve(by);
+  auto value = [&](const Eigen::VectorXd& cs) {
+    double sum = 0;
+    for (int k = degree; k >= 0; --k) sum = sum * at + cs[k] / std::pow(span, k);
+    return sum;
+  };
+  return {value(cx), value(cy)};
 }
 
 }  // namespace
@@ -55,12 +76,19 @@ Linker::Linker(const LinkerOptions& options, const cv::Rect& region)
 bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) const {
   const auto& pts = t.track.points;
   if (pts.empty()) return false;
+  if (t.pred_frame == frame && t.pred_points == pts.size()) {
+    *p = t.pred_p;
+    *gate = t.pred_gate;
+    return true;
+  }
+  t.pred_frame = frame;
+  t.pred_points = pts.size();
   const long gap = frame - t.last_frame;  // >= 1
   const std::size_t n =
       std::min<std::size_t>(pts.size(), static_cast<std::size_t>(options_.history));
   if (n == 1) {  // unknown velocity: anywhere within the largest step
-    *p = {pts.back().det.x_px, pts.back().det.y_px};
-    *gate = options_.max_step_px * static_cast<double>(gap);
+    *p = t.pred_p = {pts.back().det.x_px, pts.back().det.y_px};
+    *gate = t.pred_gate = options_.max_step_px * static_cast<double>(gap);
     return true;
   }
   std::vector<double> s, x, y;
@@ -71,12 +99,14 @@ bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) co
   }
   const int degree = n >= 3 ? 2 : 1;  // constant acceleration once three points are known
   const double at = static_cast<double>(gap);
-  *p = {PolyPredict(s, x, degree, at), PolyPredict(s, y, degree, at)};
+  *p = PolyPredict(s, x, y, degree, at);
   // The gate grows with the extrapolation distance; with two points the acceleration is unknown.
   const double g = options_.gate_px * (degree == 1 ? 2.0 : 1.0);
   *gate = g * (1.0 + 0.5 * static_cast<double>(gap - 1)) +
           (degree == 1 ? 0.1 * options_.max_step_px * at : 0.0);
   *gate = std::min(*gate, 2.0 * options_.max_step_px);
+  t.pred_p = *p;
+  t.pred_gate = *gate;
   return true;
 }
 

@@ -55,6 +55,12 @@ class Linker {
   struct Live {
     PixelTrack track;
     long last_frame = 0;
+    // The last prediction (SearchWindows, Update and its end test ask for the same frame with
+    // the same points): valid for pred_frame while the track holds pred_points points.
+    mutable long pred_frame = -1;
+    mutable std::size_t pred_points = 0;
+    mutable cv::Point2d pred_p;
+    mutable double pred_gate = 0;
   };
   // Prediction for `frame`; false if the track has no point. *gate is the gate radius.
   bool Predict(const Live& t, long frame, cv::Point2d* p, double* gate) const;

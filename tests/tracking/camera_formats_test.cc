@@ -399,3 +399,53 @@ TEST(HighDepthVideo, Ffv1AndRawSixteenBitGreyKeepEveryBit) {
 
 }  // namespace
 }  // namespace disc
+
+namespace disc {
+namespace {
+
+// Issue 12: an image sequence is read ahead on several threads (one per core, each taking every
+// n-th file); the frames still come out in order, a range starting mid-sequence ends where it
+// should, and a corrupt file is reported after every frame before it was handed out.
+TEST(FrameReadAhead, ImageSequenceOnSeveralThreadsKeepsTheOrderAndTheFirstError) {
+  TempDir dir;
+  const std::vector<cv::Mat> frames = RandomFrames(40, CV_8UC1, {64, 48}, 12);
+  char name[32];
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    std::snprintf(name, sizeof name, "f_%05zu.png", i);
+    ASSERT_TRUE(cv::imwrite((dir / name).string(), frames[i]));
+  }
+  const std::string pattern = (dir / "f_%05d.png").string();
+  {
+    auto src = FrameSource::Open(pattern);
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE(src->Skip());
+    FrameReadAhead ahead(*src, 10, 4);
+    cv::Mat f;
+    for (int i = 5; i < 15; ++i) {
+      ASSERT_TRUE(ahead.Read(&f)) << i;
+      EXPECT_EQ(cv::norm(f, frames[static_cast<std::size_t>(i)], cv::NORM_INF), 0) << i;
+    }
+    EXPECT_FALSE(ahead.Read(&f));
+  }
+  {
+    std::FILE* bad = std::fopen((dir / "f_00023.png").string().c_str(), "wb");
+    ASSERT_NE(bad, nullptr);
+    std::fputs("not a png", bad);
+    std::fclose(bad);
+    auto src = FrameSource::Open(pattern);
+    FrameReadAhead ahead(*src, -1, 4);
+    cv::Mat f;
+    for (int i = 0; i < 23; ++i) {
+      ASSERT_TRUE(ahead.Read(&f)) << i;
+      EXPECT_EQ(cv::norm(f, frames[static_cast<std::size_t>(i)], cv::NORM_INF), 0) << i;
+    }
+    try {
+      ahead.Read(&f);
+      ADD_FAILURE() << "the corrupt frame 23 was not reported";
+    } catch (const VideoError& e) {
+      EXPECT_NE(std::string(e.what()).find("f_00023.png"), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace disc
