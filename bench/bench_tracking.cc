@@ -28,6 +28,19 @@
 // they should be. Seed 3 (from (0.02, 0.01) m at 0.6, 1.6 m/s) leaves through the top edge at
 // frame 136 and comes back into view at frame 518 (the renderer's truth); after 380 frames out of
 // view its return is a new track. (Issue 14's "the bench video's three seeds give four tracks".)
+// Measured 2026-12-17 (issue 12 part 2), `bench_tracking 1000 /tmp/ts_bt 3 raw,ffv1,png,bursts`
+// at load 1.3-3.0, this build and the previous commit (8a90ee0) run back to back, best of 3:
+//   raw  detection+linking 0.063-0.074 ms/frame = 80-83 % of the raw reader (0.076-0.093 ms);
+//        before 0.076 ms = 85 % (0.090); end to end 2880-3320 frames/s, before 2930
+//   ffv1 (decode 9.1-15.0 ms/frame, following the load) end to end 32-37 frames/s, before 30-56
+//        in runs at lower load: decode-bound, and the background scan decodes every frame once
+//        more (8.6-17 s of the 18-30 s); OpenCV already decodes on 2 threads (cpu/wall 1.23 on
+//        this file, 1.7 on a 4-slice level-3 file made by the ffmpeg CLI)
+//   png  (decode 4.1-4.9 ms/frame) end to end 332 frames/s (pass 428), before 182-211
+// Per frame of the new path, timers in TrackVideo at load ~3 (tracks of 1 seed on most
+// frames): 68.5 -> 59 us; search windows 2.3 -> 0.1, linking 4.4 -> 1.7, acquisition 10 -> 4.7
+// (one 1024x512 scan 80 -> 36 us), detection in the windows 52 us unchanged, of which the
+// centroid refinement 34, connected components 10, grey conversion and threshold 3.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.

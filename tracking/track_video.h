@@ -44,9 +44,8 @@ struct TrackingOptions {
   int acquire_stride = 2;           // grid step of that search (px); seeds must span this many rows
   bool scalar_acquisition = false;  // the pre-issue-12 scan kernel (benchmark reference only)
   // Frames decoded ahead on a second thread, an image sequence on one thread per core
-  // (frame_source.h FrameReadAhead), queue depth; 0: the
-  // source is read on the calling thread (always for raw packets, which cost less to read than
-  // the hand-over between threads).
+  // (frame_source.h FrameReadAhead), queue depth; 0: the source is read on the calling thread
+  // (always for raw packets, which cost less to read than the hand-over between threads).
   int read_ahead = 4;
   // Linking.
   double gate_px = 4, max_step_px = 40;
