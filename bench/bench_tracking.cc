@@ -8,7 +8,8 @@
 //        on a second thread (the defaults); for raw and PNG also without the read-ahead thread.
 // Detection+linking is given per frame and as a share of the fast raw reader's decode time (the
 // issue's measure; target <= 25 %).
-//   bench_tracking [frames] [dir] [repeats]   (repeats: best of N for the raw and PNG figures)
+//   bench_tracking [frames] [dir] [repeats] [sections]   (repeats: best of N for the raw and PNG
+//   figures; sections: comma-separated subset of raw,ffv1,png,bursts,centroids, default all)
 // The burst and centroid (issue 14) sections run last; `bench_tracking --centroids` runs the
 // centroid one alone.
 //
@@ -27,6 +28,19 @@
 // they should be. Seed 3 (from (0.02, 0.01) m at 0.6, 1.6 m/s) leaves through the top edge at
 // frame 136 and comes back into view at frame 518 (the renderer's truth); after 380 frames out of
 // view its return is a new track. (Issue 14's "the bench video's three seeds give four tracks".)
+// Measured 2026-12-17 (issue 12 part 2), `bench_tracking 1000 /tmp/ts_bt 3 raw,ffv1,png,bursts`
+// at load 1.3-3.0, this build and the previous commit (8a90ee0) run back to back, best of 3:
+//   raw  detection+linking 0.063-0.074 ms/frame = 80-83 % of the raw reader (0.076-0.093 ms);
+//        before 0.076 ms = 85 % (0.090); end to end 2880-3320 frames/s, before 2930
+//   ffv1 (decode 9.1-15.0 ms/frame, following the load) end to end 32-37 frames/s, before 30-56
+//        in runs at lower load: decode-bound, and the background scan decodes every frame once
+//        more (8.6-17 s of the 18-30 s); OpenCV already decodes on 2 threads (cpu/wall 1.23 on
+//        this file, 1.7 on a 4-slice level-3 file made by the ffmpeg CLI)
+//   png  (decode 4.1-4.9 ms/frame) end to end 332 frames/s (pass 428), before 182-211
+// Per frame of the new path, timers in TrackVideo at load ~3 (tracks of 1 seed on most
+// frames): 68.5 -> 59 us; search windows 2.3 -> 0.1, linking 4.4 -> 1.7, acquisition 10 -> 4.7
+// (one 1024x512 scan 80 -> 36 us), detection in the windows 52 us unchanged, of which the
+// centroid refinement 34, connected components 10, grey conversion and threshold 3.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
@@ -340,6 +354,11 @@ int main(int argc, char** argv) {
   const long frames = argc > 1 ? std::stol(argv[1]) : 1000;
   const fs::path dir = argc > 2 ? fs::path(argv[2]) : fs::temp_directory_path() / "bench_tracking";
   const int repeats = argc > 3 ? std::max(1, std::stoi(argv[3])) : 3;
+  // Sections to run (comma-separated; default all): raw, ffv1, png, bursts, centroids.
+  const std::string sections = argc > 4 ? argv[4] : "raw,ffv1,png,bursts,centroids";
+  auto wanted = [&](const std::string& name) {
+    return ("," + sections + ",").find("," + name + ",") != std::string::npos;
+  };
   fs::create_directories(dir);
   const double fps = 2000, t_end = frames / fps;
   // Three seeds crossing the frame at different times and speeds.
@@ -395,12 +414,17 @@ int main(int argc, char** argv) {
   std::cout << "  decode only: raw packets (the fast raw reader) " << 1e3 * raw_packets
             << " ms/frame (" << 1 / raw_packets << " frames/s); raw through FFmpeg to BGR "
             << 1e3 * raw_bgr << " ms/frame\n";
-  const double ffv1 = DecodeCv(videos[1]);
-  std::cout << "  decode only: ffv1 " << 1e3 * ffv1 << " ms/frame (" << 1 / ffv1 << " frames/s)\n";
-  double png_dec = 1e9;
-  for (int k = 0; k < repeats; ++k) png_dec = std::min(png_dec, DecodeSource(png));
-  std::cout << "  decode only: png sequence " << 1e3 * png_dec << " ms/frame (" << 1 / png_dec
-            << " frames/s)\n";
+  if (wanted("ffv1")) {
+    const double ffv1 = DecodeCv(videos[1]);
+    std::cout << "  decode only: ffv1 " << 1e3 * ffv1 << " ms/frame (" << 1 / ffv1
+              << " frames/s)\n";
+  }
+  if (wanted("png")) {
+    double png_dec = 1e9;
+    for (int k = 0; k < repeats; ++k) png_dec = std::min(png_dec, DecodeSource(png));
+    std::cout << "  decode only: png sequence " << 1e3 * png_dec << " ms/frame (" << 1 / png_dec
+              << " frames/s)\n";
+  }
 
   struct Input {
     const char* name;
@@ -409,6 +433,7 @@ int main(int argc, char** argv) {
   };
   for (const Input& in : {Input{"raw", videos[0], repeats}, Input{"ffv1", videos[1], 1},
                           Input{"png", png, repeats}}) {
+    if (!wanted(in.name)) continue;
     const char* names[] = {" old path: ", " new path: ", " new path without read-ahead: "};
     for (int variant : {0, 1, 2}) {
       if (variant == 2 && in.repeats == 1) continue;  // ffv1: one slow run each is enough
@@ -421,7 +446,7 @@ int main(int argc, char** argv) {
                 << " tracks starting at frames " << Starts(r.starts) << "\n";
     }
   }
-  BenchBursts(dir, frames);
-  CentroidSection();
+  if (wanted("bursts")) BenchBursts(dir, frames);
+  if (wanted("centroids")) CentroidSection();
   return 0;
 }
