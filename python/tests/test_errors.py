@@ -78,10 +78,12 @@ def test_missing_video_is_value_error(tmp_path):
 
 def test_unconverged_fit_is_runtime_error():
     with pytest.raises(RuntimeError, match="did not converge"):
-        # The ballistic start can converge in one iteration: start from the preset instead.
+        # The ballistic start can converge in one iteration: start far from the optimum instead
+        # (C_D 1, as discfit's test; the stages before the final fit now hand it their optimum,
+        # so from the preset's C_D 0.301 one iteration each converged).
         # Plain least squares: each reweighting round of the robust loss runs another iteration.
         discflight.fit(sample("seed_backspin_2d.csv"), max_iterations=1, ballistic_start=False,
-                       loss="none")
+                       cd=1.0, loss="none")
 
 
 def test_write_track_round_trips(tmp_path):
