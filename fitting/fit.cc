@@ -643,10 +643,15 @@ double LossWeight(LossKind kind, double r, double k) {
 // check, whose coefficient difference enters a standard error in quadrature, stops at 1e-7 (the
 // coefficients to sqrt(1e-7 m) standard errors, 0.04 for a joint fit of 50 seed tracks).
 constexpr double kFunctionTolerance = 1e-10, kCheckFunctionTolerance = 1e-7;
-double PrefitTolerance(const std::vector<Track>& tracks) {
+double PrefitTolerance(double coordinates) {
+  return std::clamp(0.01 / std::max(coordinates, 1.0), kFunctionTolerance, 1e-5);
+}
+
+// Residual coordinates of the tracks (2 per point in the camera plane, 3 in 3-D).
+double Coordinates(const std::vector<Track>& tracks) {
   double m = 0;
   for (const Track& t : tracks) m += (t.has_z ? 3.0 : 2.0) * static_cast<double>(t.t_s.size());
-  return std::clamp(0.01 / std::max(m, 1.0), kFunctionTolerance, 1e-5);
+  return m;
 }
 
 // The options of a pre-fit: the integrator at rtol 1e-7 and atol 1e-9 m when the fit's own are
@@ -1047,9 +1052,8 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       q->x0 = {x0};
       q->orient = {{alpha, phi}};
       q->spin = {p.spin[i]};
-      const Outcome out =
-          RunSolve({tracks[i]}, PrefitOptions(ot), q, {su}, {free[0], free[1], false}, nullptr,
-                   nullptr, PrefitTolerance({tracks[i]}));
+      const Outcome out = RunSolve({tracks[i]}, PrefitOptions(ot), q, {su},
+                                   {free[0], free[1], false}, nullptr, nullptr, PrefitTolerance(m));
       return std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE
                  ? out.summary.final_cost
                  : HUGE_VAL;
@@ -1203,18 +1207,22 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     if (across) oi.num_threads = 1;
     ParallelFor(nt, across ? o.num_threads : 1, [&](std::size_t i) {
       std::vector<Track> one = {tracks[i]};
+      const double m = Coordinates(one);
+      // The orientation stage's fits, as they were before the trials: the two senses may run at
+      // once, and neither starts from what the other writes.
+      const std::array<FitState::AloneFit, 2> cached = res.alone[i];
       ParallelFor(2, oi.num_threads, [&](std::size_t sk) {
         const int s = static_cast<int>(sk);
-        if (res.alone[i][s].valid) {  // fitted already, by the orientation stage
+        if (cached[s].valid) {  // fitted already, by the orientation stage
           ok[i][s] = true;
-          cost[i][s] = res.alone[i][s].cost;
-          best[i][s] = res.alone[i][s].q;
+          cost[i][s] = cached[s].cost;
+          best[i][s] = cached[s].q;
           return;
         }
         std::vector<TrackSetup> su = {setup[i]};
         su[0].sense = s == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
         Params q;
-        const FitState::AloneFit& other = res.alone[i][1 - s];
+        const FitState::AloneFit& other = cached[1 - s];
         if (other.valid && su[0].orientation_fitted) {
           // From the other sense's fit with the normal reversed, -n = n(-alpha, phi + pi): the
           // same spin vector and so the same Magnus push at the start; the fit then shows what
@@ -1239,14 +1247,15 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
         }
         const Outcome out =
-            RunSolve(one, PrefitOptions(oi), &q, su, pre, nullptr, nullptr, PrefitTolerance(one));
+            RunSolve(one, PrefitOptions(oi), &q, su, pre, nullptr, nullptr, PrefitTolerance(m));
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;
         best[i][s] = q;
-        if (ok[i][s]) res.alone[i][s] = {true, q, cost[i][s]};
       });
-      const double m = (tracks[i].has_z ? 3.0 : 2.0) * tracks[i].t_s.size();
+      for (int s = 0; s < 2; ++s) {
+        if (ok[i][s]) res.alone[i][s] = {true, best[i][s], cost[i][s]};
+      }
       if (ok[i][0] && ok[i][1]) {
         const double s2 = 2.0 * std::min(cost[i][0], cost[i][1]) / std::max(m - 10.0, 1.0);
         const double dchi2 = 2.0 * std::abs(cost[i][0] - cost[i][1]) / std::max(s2, 1e-300);
@@ -1294,13 +1303,12 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         if (free[0]) q.c_d = cd;
         q.c_m = cm;
         const Outcome out = RunSolve(tracks, PrefitOptions(o), &q, su, pre, nullptr, nullptr,
-                                     PrefitTolerance(tracks));
+                                     PrefitTolerance(Coordinates(tracks)));
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
       });
-      double m = 0;
-      for (const Track& t : tracks) m += (t.has_z ? 3.0 : 2.0) * t.t_s.size();
+      const double m = Coordinates(tracks);
       int s_pick = 0;
       std::string how;
       if (jok[0] && jok[1]) {
