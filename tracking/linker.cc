@@ -1,46 +1,26 @@
 #include "tracking/linker.h"
 
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <tuple>
 
 #include "core/error.h"
+#include "core/robust.h"
 
 namespace disc {
 namespace {
 
 // Least-squares polynomials (degree 1 or 2) through (s_i, x_i) and (s_i, y_i), their values at
-// `at`. The arithmetic of FitPolynomial(s, v, degree, 0, {0, 4}).Value(at) (core/robust.h: times
-// scaled by their span, column-pivoting QR, Horner), with one decomposition for both
-// coordinates; a degenerate set (too few distinct s) predicts the last point.
+// `at`; a degenerate set (too few distinct s) predicts the last point.
 cv::Point2d PolyPredict(const std::vector<double>& s, const std::vector<double>& x,
                         const std::vector<double>& y, int degree, double at) {
-  const std::size_t n = s.size();
-  const cv::Point2d last(x.back(), y.back());
-  if (n < static_cast<std::size_t>(degree) + 1) return last;
-  double span = 0;
-  for (double si : s) span = std::max(span, std::abs(si));
-  if (!(span > 0)) span = 1;
-  Eigen::MatrixXd a(n, degree + 1);
-  Eigen::VectorXd bx(n), by(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double si = s[i] / span;
-    double p = 1;
-    for (int k = 0; k <= degree; ++k, p *= si) a(static_cast<Eigen::Index>(i), k) = p;
-    bx[static_cast<Eigen::Index>(i)] = x[i];
-    by[static_cast<Eigen::Index>(i)] = y[i];
+  try {
+    return {FitPolynomial(s, x, degree, 0.0, {0, 4}).Value(at),
+            FitPolynomial(s, y, degree, 0.0, {0, 4}).Value(at)};
+  } catch (const InvalidArgument&) {
+    return {x.back(), y.back()};
   }
-  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
-  if (qr.rank() < degree + 1) return last;
-  const Eigen::VectorXd cx = qr.solve(bx), cy = qr.solve(by);
-  auto value = [&](const Eigen::VectorXd& cs) {
-    double sum = 0;
-    for (int k = degree; k >= 0; --k) sum = sum * at + cs[k] / std::pow(span, k);
-    return sum;
-  };
-  return {value(cx), value(cy)};
 }
 
 }  // namespace
