@@ -137,10 +137,19 @@ class PointMassProblem {
 
 // Levenberg-Marquardt on the column-scaled Jacobian (Marquardt's diagonal damping). Returns
 // false when the cost is not finite.
+//
+// Converged when an accepted step lowers chi^2 = cost / sigma^2, sigma^2 = cost / (m - p), by at
+// most 1e-6 (the parameters then sit within about 1e-3 standard errors of the optimum), or when
+// a step's cost differs from the current one only at the level of the integration's rounding
+// (1e-9 relative; the point-mass integration's rounding measured about 1e-11): a smaller change
+// cannot be told apart. Before, the test was a 1e-12 relative change of the cost, below that
+// rounding, and a fit ended in up to 12 rejected steps with growing damping; a track took 9-28
+// iterations, each 11 integrations, where 4-8 reach the same estimate.
 bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations) {
   Eigen::VectorXd res = prob->Residuals(*p);
   double cost = res.squaredNorm();
   if (!std::isfinite(cost)) return false;
+  const double dof = std::max<double>(1.0, static_cast<double>(res.size()) - p->size());
   double lambda = 1e-4;
   for (int it = 0; it < max_iterations; ++it) {
     const Eigen::MatrixXd jac = prob->Jacobian(*p, res);
@@ -161,13 +170,16 @@ bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations) {
       const Eigen::VectorXd res_q = prob->Residuals(q);
       const double cost_q = res_q.squaredNorm();
       if (std::isfinite(cost_q) && cost_q <= cost) {
-        converged = cost - cost_q <= 1e-12 * cost ||
+        converged = (cost - cost_q) * dof <= 1e-6 * cost_q || cost - cost_q <= 1e-9 * cost ||
                     step_s.norm() <= 1e-10 * (1.0 + (p->cwiseProduct(col)).norm());
         *p = q;
         res = res_q;
         cost = cost_q;
         lambda = std::max(lambda / 10, 1e-12);
         accepted = true;
+      } else if (std::isfinite(cost_q) && cost_q - cost <= 1e-9 * cost) {
+        converged = true;  // a rise at the rounding level: at the optimum
+        break;
       } else {
         lambda *= 10;
       }
@@ -323,6 +335,8 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
     b.note = "no start velocity from the polynomial fit (is the track moving?)";
     return b;
   }
+  b.r0_polynomial = r0;
+  b.v0_polynomial = v0;
 
   PointMassProblem prob(t_s, r_m, dims, options);
   Eigen::VectorXd p = Eigen::VectorXd::Zero(prob.NumParams());

@@ -34,6 +34,10 @@ struct BallisticEstimate {
   double k_d_per_m = 0, k_m_per_m = 0;
   double k_d_stderr_per_m = -1, k_m_stderr_per_m = -1;                         // < 0: not available
   Eigen::Vector3d r0 = Eigen::Vector3d::Zero(), v0 = Eigen::Vector3d::Zero();  // at t_s[0]
+  // r0 and v0 of the robust cubic over the first 50 ms (at least 12 points) that starts the
+  // point-mass fit: what the track itself shows at launch, whatever the model. They differ from
+  // r0, v0 when the constant-k point mass does not follow the track (model_follows false).
+  Eigen::Vector3d r0_polynomial = Eigen::Vector3d::Zero(), v0_polynomial = Eigen::Vector3d::Zero();
   double launch_speed_m_s = 0, launch_angle_deg = 0;  // |v0| and its elevation above +x
   double mean_speed_m_s = 0;                          // over the fitted points
   // Unit axis m of the Magnus push (z_hat in 2-D); the push is along m x v. In 3-D, (m, k_M)

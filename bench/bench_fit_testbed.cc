@@ -16,6 +16,7 @@
 #include <map>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "apps/common/track_csv.h"
@@ -37,6 +38,7 @@ struct Tally {
 struct Worst {
   double seconds = 0;
   std::string what;
+  std::vector<std::pair<std::string, double>> stages;  // its stage times (FitResult)
 };
 
 std::string Coef(const CoefficientEstimate& c, double truth, bool have_truth) {
@@ -167,8 +169,8 @@ int main(int argc, char** argv) {
       if (!r.converged) ++nonconverged;
       time_sum[fs.name] += s;
       time_max[fs.name] = std::max(time_max[fs.name], s);
-      if (s > worst.seconds) worst = {s, c.name + " [" + fs.name + "]"};
-      if (cpu > worst_cpu.seconds) worst_cpu = {cpu, c.name + " [" + fs.name + "]"};
+      if (s > worst.seconds) worst = {s, c.name + " [" + fs.name + "]", r.stage_time_s};
+      if (cpu > worst_cpu.seconds) worst_cpu = {cpu, c.name + " [" + fs.name + "]", {}};
       const disc::Coefficients& t = c.spec.model.coef;
       Count(r.c_d, t.c_d, &tally[fs.name]["C_D"]);
       Count(r.c_m, t.c_m, &tally[fs.name]["C_M"]);
@@ -205,8 +207,8 @@ int main(int argc, char** argv) {
                {"defaults", o}, {"loss huber", h}, {"orientation fit", f}}) {
         double cpu = 0;
         const double s = FitAndPrint("real-seed", t, opt, name, nullptr, true, nullptr, &cpu);
-        if (s > worst.seconds) worst = {s, "real-seed [" + name + "]"};
-        if (cpu > worst_cpu.seconds) worst_cpu = {cpu, "real-seed [" + name + "]"};
+        if (s > worst.seconds) worst = {s, "real-seed [" + name + "]", {}};
+        if (cpu > worst_cpu.seconds) worst_cpu = {cpu, "real-seed [" + name + "]", {}};
       }
     }
   }
@@ -217,6 +219,11 @@ int main(int argc, char** argv) {
   }
   std::printf("worst single-track fit: %.3f s (%s), target <= 1 s: %s\n", worst.seconds,
               worst.what.c_str(), worst.seconds <= 1.0 ? "ok" : "SLOW");
+  if (!worst.stages.empty()) {
+    std::printf("  its stages (wall s):");
+    for (const auto& [stage, sec] : worst.stages) std::printf("  %s %.3f", stage.c_str(), sec);
+    std::printf("\n");
+  }
   std::printf("worst single-track fit CPU time: %.3f s (%s), target <= 1 s: %s\n",
               worst_cpu.seconds, worst_cpu.what.c_str(), worst_cpu.seconds <= 1.0 ? "ok" : "SLOW");
   auto print_tally = [](const std::string& label, const std::map<std::string, Tally>& m) {

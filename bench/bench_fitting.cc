@@ -1,7 +1,8 @@
 // Wall time of discfit's shooting fit (issue 3): one track and a 50-track joint fit, with exact
 // Jacobians (automatic differentiation through the Dormand-Prince integrator) and with central
 // finite differences for comparison. Targets on the project machine: one track < 50 ms,
-// 50 tracks < 5 s. Usage: bench_fitting [repeats=5] [threads=1] [rtol=1e-8] [atol=1e-10]
+// 50 tracks < 5 s (issue 3), 50 tracks 3-D <= 1 s on 2 threads (issue 12). Usage: bench_fitting
+// [repeats=5] [threads=1] [rtol=1e-8] [atol=1e-10]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -64,6 +65,9 @@ void Report(const char* what, const Timing& t, double target_s) {
       r.e.identifiable ? (std::to_string(r.e.value) + "±" + std::to_string(r.e.std_error)).c_str()
                        : "n/i",
       r.converged ? "converged" : "NOT CONVERGED", r.iterations);
+  std::printf("%-44s", "  stages (wall s, last run):");
+  for (const auto& [stage, sec] : r.stage_time_s) std::printf("  %s %.3f", stage.c_str(), sec);
+  std::printf("\n");
 }
 
 }  // namespace
@@ -92,7 +96,8 @@ int main(int argc, char** argv) {
     Report(("1 track 2-D, " + j).c_str(), Time(one2, o, repeats), 0.05);
     Report(("1 track 3-D (orientation fitted), " + j).c_str(), Time(one3, o, repeats), 0.05);
     Report(("50 tracks 2-D joint, " + j).c_str(), Time(fifty2, o, std::max(1, repeats / 2)), 5.0);
-    Report(("50 tracks 3-D joint, " + j).c_str(), Time(fifty3, o, std::max(1, repeats / 2)), 5.0);
+    // Issue 12: a 50-track joint 3-D fit in <= 1 s on 2 cores.
+    Report(("50 tracks 3-D joint, " + j).c_str(), Time(fifty3, o, std::max(1, repeats / 2)), 1.0);
   }
   return 0;
 }

@@ -905,11 +905,16 @@ void SetLaunchBounds(const Track& t, const BallisticEstimate& b, TrackSetup* su)
   for (const Eigen::Vector3d& r : t.r_m) extent = std::max(extent, (r - t.r_m.front()).norm());
   const double pos = 0.05 * extent + 10.0 * std::max(b.noise_m, 0.0) + 1e-3;
   const double vel = 0.25 * b.v0.norm() + 0.5;
+  // Around both the point-mass fit's launch and the polynomial one (what the track shows at
+  // launch): when the point mass does not follow the track its v0 can be far off. Measured on
+  // the coaster replica rep-coaster-22 (flat and banked, whose lift the point mass cannot
+  // follow): ballistic vz0 -1.10 m/s, true +0.22; the bound around the ballistic value alone
+  // held the fit at vz0 = 0.17 with 3.5 mm residuals for 1 mm noise.
   for (int d = 0; d < 3; ++d) {
-    su->lower[d] = b.r0[d] - pos;
-    su->upper[d] = b.r0[d] + pos;
-    su->lower[3 + d] = b.v0[d] - vel;
-    su->upper[3 + d] = b.v0[d] + vel;
+    su->lower[d] = std::min(b.r0[d], b.r0_polynomial[d]) - pos;
+    su->upper[d] = std::max(b.r0[d], b.r0_polynomial[d]) + pos;
+    su->lower[3 + d] = std::min(b.v0[d], b.v0_polynomial[d]) - vel;
+    su->upper[3 + d] = std::max(b.v0[d], b.v0_polynomial[d]) + vel;
   }
   if (!t.has_z) su->lower[2] = su->upper[2] = su->lower[5] = su->upper[5] = 0.0;
   su->bounded = true;
@@ -1948,14 +1953,29 @@ void FormulationCheck(const std::vector<Track>& tracks, const FitOptions& o,
 
 FitResult FitOnce(const std::vector<Track>& tracks, const FitOptions& o) {
   // The stages of fitting/fit_stages.h, in the order of the procedure in fit.h.
+  std::vector<std::pair<std::string, double>> times;
+  auto t = std::chrono::steady_clock::now();
+  auto lap = [&](const char* stage) {
+    const auto now = std::chrono::steady_clock::now();
+    times.emplace_back(stage, std::chrono::duration<double>(now - t).count());
+    t = now;
+  };
   fit_internal::FitState state = fit_internal::BallisticStarts(tracks, o);
+  lap("ballistic starts");
   fit_internal::OrientationMultiStart(tracks, o, &state);
+  lap("orientation");
   fit_internal::DecideSpinSense(tracks, o, &state);
+  lap("spin sense");
   fit_internal::ProbeE(tracks, o, &state);
+  lap("e probe");
   const fit_internal::FinalFit final_fit = fit_internal::SolveIdentifiable(tracks, o, &state);
+  lap("full fit");
   FitResult r = fit_internal::AssembleResult(tracks, o, state, final_fit);
   r.c_m_at_bound = state.c_m_at_bound;
+  lap("assemble");
   FormulationCheck(tracks, o, state, &r);
+  lap("formulation check");
+  r.stage_time_s = std::move(times);
   return r;
 }
 

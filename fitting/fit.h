@@ -37,6 +37,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ballistic/ballistic.h"
@@ -214,6 +215,8 @@ struct FitResult {
   Coefficients start;           // the start values actually used
   std::vector<std::string> notes;
   double solve_time_s = 0;
+  // Wall time of each stage of the procedure (fit_stages.h), in the order run; for benchmarks.
+  std::vector<std::pair<std::string, double>> stage_time_s;
   std::string jacobian;  // "autodiff" or "central differences"
 };
 
