@@ -7,7 +7,9 @@
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <type_traits>
 
+#include "ballistic/ballistic_internal.h"
 #include "core/error.h"
 #include "core/format.h"
 #include "core/robust.h"
@@ -20,120 +22,189 @@ constexpr std::size_t kMinPoints = 8;
 constexpr double kRejectSigma = 4.0;
 constexpr int kRejectRounds = 4;
 
-// The point-mass model of the header, integrated with fixed-step RK4 between the observation
-// times. Parameters: r0 (dims), v0 (dims), k_D and the Magnus vector w = k_M m (in 2-D its z
-// component, k_M itself). The push s |v| (w x v) is linear in w, where k_M and two angles of m
-// would make a curved valley (k_M against the tilt of m towards v) that stalls Gauss-Newton;
-// k_M = |w| and m = w / |w| are read off after the fit.
-class PointMassProblem {
- public:
-  PointMassProblem(const std::vector<double>& t, const std::vector<Eigen::Vector3d>& r, int dims,
-                   const BallisticOptions& o)
-      : t_(t), r_(r), dims_(dims), g_(o.g_m_s2), s_(o.spin_axis_sign) {
-    keep_.assign(t.size(), 1);
-  }
+}  // namespace
 
-  int NumParams() const { return dims_ == 3 ? 10 : 6; }
-  int KdIndex() const { return 2 * dims_; }
-  int WIndex() const { return 2 * dims_ + 1; }  // w (3-D) or k_M (2-D)
-  std::vector<char>& keep() { return keep_; }
-  std::size_t NumKept() const {
-    return static_cast<std::size_t>(std::count(keep_.begin(), keep_.end(), 1));
-  }
+namespace ballistic_internal {
 
-  Eigen::Vector3d MagnusVector(const Eigen::VectorXd& p) const {
-    if (dims_ == 2) return Eigen::Vector3d(0, 0, p[WIndex()]);
-    return p.segment<3>(WIndex());
+PointMassProblem::PointMassProblem(const std::vector<double>& t,
+                                   const std::vector<Eigen::Vector3d>& r, int dims,
+                                   const BallisticOptions& o)
+    : t_(t), r_(r), dims_(dims), g_(o.g_m_s2), s_(o.spin_axis_sign) {
+  keep_.assign(t.size(), 1);
+}
+
+std::size_t PointMassProblem::NumKept() const {
+  return static_cast<std::size_t>(std::count(keep_.begin(), keep_.end(), 1));
+}
+
+Eigen::Vector3d PointMassProblem::MagnusVector(const Eigen::VectorXd& p) const {
+  if (dims_ == 2) return Eigen::Vector3d(0, 0, p[WIndex()]);
+  return p.segment<3>(WIndex());
+}
+
+void PointMassProblem::Unpack(const Eigen::VectorXd& p, Eigen::Vector3d* r0,
+                              Eigen::Vector3d* v0) const {
+  r0->setZero();
+  v0->setZero();
+  for (int d = 0; d < dims_; ++d) {
+    (*r0)[d] = p[d];
+    (*v0)[d] = p[dims_ + d];
   }
-  void Unpack(const Eigen::VectorXd& p, Eigen::Vector3d* r0, Eigen::Vector3d* v0) const {
-    r0->setZero();
-    v0->setZero();
-    for (int d = 0; d < dims_; ++d) {
-      (*r0)[d] = p[d];
-      (*v0)[d] = p[dims_ + d];
+}
+
+namespace {
+
+// [x]_x: the matrix of y -> x cross y.
+Eigen::Matrix3d Skew(const Eigen::Vector3d& x) {
+  Eigen::Matrix3d m;
+  m << 0, -x.z(), x.y(), x.z(), 0, -x.x(), -x.y(), x.x(), 0;
+  return m;
+}
+
+}  // namespace
+
+// The one RK4 integration of the model. With kCols > 0 it also carries the forward sensitivities
+// S_r = dr/dq, S_v = dv/dq (3 x kCols) of q = (v0, k_D, w), the parameters after r0 (7 in 3-D, 4
+// in 2-D; in 2-D the z rows stay 0): a does not depend on r, so dr/dr0 = I and dv/dr0 = 0 at all
+// times and need not be carried. Differentiating the discrete map itself: each stage
+// v_k = v + c h a_{k-1} gives S_vk = S_v + c h J_{k-1}, with J_k = da/dv(v_k) S_vk + da/dq(v_k),
+// and the step's sums give S_r += h/6 (S_v + 2 S_v2 + 2 S_v3 + S_v4), S_v += h/6 (J1 + 2 J2 +
+// 2 J3 + J4). The step size h depends on p only through an integer step count, constant almost
+// everywhere, so this is the exact Jacobian of the positions Predict returns (to rounding). For
+// a = g - k_D |v| v + s |v| (w x v):
+//   da/dv   = -k_D (|v| I + v v^T / |v|) + s ((w x v) v^T / |v| + |v| [w]_x)   (0 at v = 0,
+//             where |v| v and |v| (w x v) are of second order),
+//   da/dk_D = -|v| v,  da/dw = -s |v| [v]_x  (2-D: the k_M column s |v| (z_hat x v)).
+template <int kCols>
+void PointMassProblem::Integrate(const Eigen::VectorXd& p, std::vector<Eigen::Vector3d>* pos,
+                                 std::vector<double>* speed, Eigen::MatrixXd* jac) const {
+  static_assert(kCols == 0 || kCols == 4 || kCols == 7, "sensitivities of q in 2-D or 3-D");
+  using Sens = Eigen::Matrix<double, 3, kCols>;
+  Eigen::Vector3d r, v;
+  Unpack(p, &r, &v);
+  const double k_d = p[KdIndex()];
+  const Eigen::Vector3d w = MagnusVector(p);
+  const Eigen::Vector3d g(0, -g_, 0);
+  auto accel = [&](const Eigen::Vector3d& vel) -> Eigen::Vector3d {
+    const double speed_v = vel.norm();
+    return g - k_d * speed_v * vel + s_ * speed_v * w.cross(vel);
+  };
+  const int kd = KdIndex() - dims_, wi = WIndex() - dims_;  // columns of k_D and w in q
+  const Eigen::Matrix3d w_cross = Skew(w);
+  // J = da/dv(vel) s_vel + da/dq(vel); generic, so that it is instantiated only where called
+  // (not for kCols = 0).
+  auto accel_sens = [&](const Eigen::Vector3d& vel, const auto& s_vel) {
+    using S = std::decay_t<decltype(s_vel)>;
+    const double speed_v = vel.norm();
+    S j = S::Zero();
+    if (speed_v > 0) {
+      const Eigen::RowVector3d u = vel.transpose() / speed_v;
+      const Eigen::Matrix3d a_v = -k_d * (speed_v * Eigen::Matrix3d::Identity() + vel * u) +
+                                  s_ * (w.cross(vel) * u + speed_v * w_cross);
+      j.noalias() = a_v * s_vel;
     }
+    j.col(kd) -= speed_v * vel;
+    if constexpr (kCols == 7) {
+      j.template middleCols<3>(wi) -= (s_ * speed_v) * Skew(vel);
+    } else if constexpr (kCols == 4) {
+      j.col(wi) += (s_ * speed_v) * Eigen::Vector3d::UnitZ().cross(vel);
+    }
+    return j;
+  };
+  Sens s_r = Sens::Zero(), s_v = Sens::Zero();
+  Eigen::Index row = 0;
+  auto store_rows = [&](std::size_t i) {
+    if (!keep_[i]) return;
+    jac->block(row, 0, dims_, dims_).setIdentity();
+    jac->block(row, dims_, dims_, kCols) = s_r.topRows(dims_);
+    row += dims_;
+  };
+  if constexpr (kCols > 0) {
+    for (int d = 0; d < dims_; ++d) s_v(d, d) = 1;  // dv0/dv0
+    jac->resize(dims_ * NumKept(), dims_ + kCols);
+    store_rows(0);
   }
-
-  // Positions and speeds at every observation time (kept or not).
-  void Predict(const Eigen::VectorXd& p, std::vector<Eigen::Vector3d>* pos,
-               std::vector<double>* speed) const {
-    Eigen::Vector3d r, v;
-    Unpack(p, &r, &v);
-    const double k_d = p[KdIndex()];
-    const Eigen::Vector3d w = MagnusVector(p);
-    const Eigen::Vector3d g(0, -g_, 0);
-    auto accel = [&](const Eigen::Vector3d& vel) -> Eigen::Vector3d {
-      const double speed_v = vel.norm();
-      return g - k_d * speed_v * vel + s_ * speed_v * w.cross(vel);
-    };
-    // Step: RK4's global error scales as (h / tau)^4 with tau the shortest time scale of the
-    // aerodynamic terms, 1/(k V) with V bounded by |v0| + g T over the track; gravity alone is a
-    // constant acceleration, which RK4 integrates exactly, so it sets no step (a V/g scale did,
-    // and made tracks with a wrong, slow clock take minutes). h <= tau / 100 and <= 1 ms puts the
-    // error below 1e-8 of the displacement, far below any tracking noise; at most 100 steps per
-    // observation interval bound the cost of absurd parameter values during the search.
-    const double span = t_.empty() ? 0.0 : t_.back() - t_.front();
-    const double v_scale = v.norm() + g_ * span;
-    const double rate = (std::abs(k_d) + w.norm()) * v_scale;
-    const double h_max = std::min(1e-3, 0.01 / std::max(rate, 1e-9));
-    pos->resize(t_.size());
-    if (speed) speed->resize(t_.size());
-    (*pos)[0] = r;
-    if (speed) (*speed)[0] = v.norm();
-    for (std::size_t i = 1; i < t_.size(); ++i) {
-      const double dt = t_[i] - t_[i - 1];
-      const int steps = std::clamp(static_cast<int>(std::ceil(dt / h_max)), 1, 100);
-      const double h = dt / steps;
-      for (int k = 0; k < steps; ++k) {
-        const Eigen::Vector3d a1 = accel(v);
-        const Eigen::Vector3d v2 = v + 0.5 * h * a1;
-        const Eigen::Vector3d a2 = accel(v2);
-        const Eigen::Vector3d v3 = v + 0.5 * h * a2;
-        const Eigen::Vector3d a3 = accel(v3);
-        const Eigen::Vector3d v4 = v + h * a3;
-        const Eigen::Vector3d a4 = accel(v4);
-        r += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-        v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+  // Step: RK4's global error scales as (h / tau)^4 with tau the shortest time scale of the
+  // aerodynamic terms, 1/(k V) with V bounded by |v0| + g T over the track; gravity alone is a
+  // constant acceleration, which RK4 integrates exactly, so it sets no step (a V/g scale did,
+  // and made tracks with a wrong, slow clock take minutes). h <= tau / 100 and <= 1 ms puts the
+  // error below 1e-8 of the displacement, far below any tracking noise; at most 100 steps per
+  // observation interval bound the cost of absurd parameter values during the search.
+  const double span = t_.empty() ? 0.0 : t_.back() - t_.front();
+  const double v_scale = v.norm() + g_ * span;
+  const double rate = (std::abs(k_d) + w.norm()) * v_scale;
+  const double h_max = std::min(1e-3, 0.01 / std::max(rate, 1e-9));
+  pos->resize(t_.size());
+  if (speed) speed->resize(t_.size());
+  (*pos)[0] = r;
+  if (speed) (*speed)[0] = v.norm();
+  for (std::size_t i = 1; i < t_.size(); ++i) {
+    const double dt = t_[i] - t_[i - 1];
+    const int steps = std::clamp(static_cast<int>(std::ceil(dt / h_max)), 1, 100);
+    const double h = dt / steps;
+    for (int k = 0; k < steps; ++k) {
+      const Eigen::Vector3d a1 = accel(v);
+      const Eigen::Vector3d v2 = v + 0.5 * h * a1;
+      const Eigen::Vector3d a2 = accel(v2);
+      const Eigen::Vector3d v3 = v + 0.5 * h * a2;
+      const Eigen::Vector3d a3 = accel(v3);
+      const Eigen::Vector3d v4 = v + h * a3;
+      const Eigen::Vector3d a4 = accel(v4);
+      if constexpr (kCols > 0) {
+        const Sens j1 = accel_sens(v, s_v);
+        const Sens s_v2 = s_v + (0.5 * h) * j1;
+        const Sens j2 = accel_sens(v2, s_v2);
+        const Sens s_v3 = s_v + (0.5 * h) * j2;
+        const Sens j3 = accel_sens(v3, s_v3);
+        const Sens s_v4 = s_v + h * j3;
+        const Sens j4 = accel_sens(v4, s_v4);
+        s_r += (h / 6.0) * (s_v + 2.0 * s_v2 + 2.0 * s_v3 + s_v4);
+        s_v += (h / 6.0) * (j1 + 2.0 * j2 + 2.0 * j3 + j4);
       }
-      (*pos)[i] = r;
-      if (speed) (*speed)[i] = v.norm();
+      r += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
+      v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
     }
+    (*pos)[i] = r;
+    if (speed) (*speed)[i] = v.norm();
+    if constexpr (kCols > 0) store_rows(i);
   }
+}
 
-  // Residuals (model - data) of the kept points, dims per point.
-  Eigen::VectorXd Residuals(const Eigen::VectorXd& p) const {
-    std::vector<Eigen::Vector3d> pos;
-    Predict(p, &pos, nullptr);
-    Eigen::VectorXd res(dims_ * NumKept());
-    Eigen::Index j = 0;
-    for (std::size_t i = 0; i < t_.size(); ++i) {
-      if (!keep_[i]) continue;
-      for (int d = 0; d < dims_; ++d) res[j++] = pos[i][d] - r_[i][d];
-    }
-    return res;
+void PointMassProblem::Predict(const Eigen::VectorXd& p, std::vector<Eigen::Vector3d>* pos,
+                               std::vector<double>* speed) const {
+  Integrate<0>(p, pos, speed, nullptr);
+}
+
+Eigen::VectorXd PointMassProblem::Residuals(const Eigen::VectorXd& p) const {
+  std::vector<Eigen::Vector3d> pos;
+  Predict(p, &pos, nullptr);
+  Eigen::VectorXd res(dims_ * NumKept());
+  Eigen::Index j = 0;
+  for (std::size_t i = 0; i < t_.size(); ++i) {
+    if (!keep_[i]) continue;
+    for (int d = 0; d < dims_; ++d) res[j++] = pos[i][d] - r_[i][d];
   }
+  return res;
+}
 
-  // Forward differences, steps sqrt(eps) of each parameter's typical size (1 m, 1 m/s; 0.1 1/m
-  // for k_D and w).
-  Eigen::MatrixXd Jacobian(const Eigen::VectorXd& p, const Eigen::VectorXd& res0) const {
-    Eigen::MatrixXd jac(res0.size(), p.size());
-    for (Eigen::Index j = 0; j < p.size(); ++j) {
-      const double scale = j >= KdIndex() ? 0.1 : 1.0;
-      const double h = 1.5e-8 * std::max(std::abs(p[j]), scale);
-      Eigen::VectorXd q = p;
-      q[j] += h;
-      jac.col(j) = (Residuals(q) - res0) / (q[j] - p[j]);
-    }
-    return jac;
+// One integration with sensitivities in place of NumParams() + 1 for forward differences (and
+// exact, where those carried sqrt(eps) errors).
+Eigen::MatrixXd PointMassProblem::Jacobian(const Eigen::VectorXd& p) const {
+  std::vector<Eigen::Vector3d> pos;
+  Eigen::MatrixXd jac;
+  if (dims_ == 3) {
+    Integrate<7>(p, &pos, nullptr, &jac);
+  } else {
+    Integrate<4>(p, &pos, nullptr, &jac);
   }
+  return jac;
+}
 
- private:
-  const std::vector<double>& t_;
-  const std::vector<Eigen::Vector3d>& r_;
-  int dims_;
-  double g_, s_;
-  std::vector<char> keep_;
-};
+}  // namespace ballistic_internal
+
+namespace {
+
+using ballistic_internal::PointMassProblem;
 
 // Levenberg-Marquardt on the column-scaled Jacobian (Marquardt's diagonal damping). Returns
 // false when the cost is not finite.
@@ -152,7 +223,7 @@ bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations) {
   const double dof = std::max<double>(1.0, static_cast<double>(res.size()) - p->size());
   double lambda = 1e-4;
   for (int it = 0; it < max_iterations; ++it) {
-    const Eigen::MatrixXd jac = prob->Jacobian(*p, res);
+    const Eigen::MatrixXd jac = prob->Jacobian(*p);
     Eigen::VectorXd col = jac.colwise().norm().transpose();
     for (Eigen::Index j = 0; j < col.size(); ++j) {
       if (!(col[j] > 0)) col[j] = 1;
@@ -414,7 +485,7 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
 
   // Standard errors: (J^T J)^-1 sigma^2 with sigma^2 = SSR / (m - p), column-scaled.
   if (m_obs > np) {
-    const Eigen::MatrixXd jac = prob.Jacobian(p, res);
+    const Eigen::MatrixXd jac = prob.Jacobian(p);
     const Eigen::VectorXd col = jac.colwise().norm().transpose();
     bool ok = (col.array() > 0).all();
     if (ok) {
