@@ -56,7 +56,10 @@ int main(int argc, char** argv) {
         std::printf("%-5s %10.4f %12.4f %12s %22s  %s\n", names[i], truth[i], c.value, "-", "-",
                     c.note.c_str());
       } else {
-        const double lo = c.value - 1.96 * c.std_error, hi = c.value + 1.96 * c.std_error;
+        // The fit file's own 95 % interval (log-scale, bounded for e); value +- 1.96 se only for
+        // a file without one.
+        const double lo = c.has_ci95 ? c.ci95_low : c.value - 1.96 * c.std_error;
+        const double hi = c.has_ci95 ? c.ci95_high : c.value + 1.96 * c.std_error;
         char interval[64];
         std::snprintf(interval, sizeof interval, "[%.4f, %.4f]", lo, hi);
         std::printf("%-5s %10.4f %12.4f %12.4f %22s  %s\n", names[i], truth[i], c.value,

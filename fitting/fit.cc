@@ -1251,8 +1251,12 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           }
           q.c_d = su[0].orientation_fitted ? StartCd(res, o, q.orient[0][0]) : p.c_d;
         }
-        const Outcome out =
-            RunSolve(one, PrefitOptions(oi), &q, su, pre, nullptr, nullptr, PrefitTolerance(m));
+        // Stops at 10 x a pre-fit's tolerance, an iteration's chi^2 change of about 0.1: the trial
+        // only decides at delta chi^2 > 9 between the senses, and the linear tail left undone
+        // is a few times the last change. Measured on bench_fitting's 50 3-D tracks: 1941 ->
+        // 1554 iterations over the 50 trials, their chi^2 higher by 0.02-0.08.
+        const Outcome out = RunSolve(one, PrefitOptions(oi), &q, su, pre, nullptr, nullptr,
+                                     10.0 * PrefitTolerance(m));
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;

@@ -30,11 +30,10 @@ echo "== 3. disctrack (the Matroska container cannot store 2000 frames/s: give -
 $B/disctrack "$OUT/video.mkv" --fps 2000 --scale 6e-4 --origin 40 600 --out "$OUT/tracks" \
     --mass 1.7e-6 --radius 0.00125 --thickness 0.00046
 
-echo "== 4. discfit (launch orientation fitted per track; Huber loss against tracking outliers"
-echo "   where two seeds' images touch)"
+echo "== 4. discfit with its defaults (orientation decided per track by the data, spin sense"
+echo "   tried both ways, outliers down-weighted at a scale from each track's tracking noise)"
 $B/discfit "$OUT"/tracks/track_*.csv --preset ruellia --spin-hz 1040 -o "$OUT/fit.json" \
-    --orientation fit --loss huber --loss-scale 1e-4 --residuals-dir "$OUT/residuals" \
-    --plot "$OUT/figures/fit"
+    --residuals-dir "$OUT/residuals" --plot "$OUT/figures/fit"
 
 echo "== 5. dispersal range from 1 m, V0 10 m/s, beta0 40 deg, backspin"
 LAUNCH=(--preset ruellia --model vector --height 1 --speed 10 --beta-deg 40 --phi-deg 270 --json)
