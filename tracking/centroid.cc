@@ -99,28 +99,36 @@ inline Cover PixelCover(double u, double v, double A, double B, double C, double
   // other (the midpoint rule).
   const bool along_x = std::fabs(o.ex) >= std::fabs(o.ey);
   const double g_exact = along_x ? o.ex : o.ey, g_rows = along_x ? o.ey : o.ex;
-  double c = 0, dc_de = 0, dc_dw = 0;
-  for (int b = 0; b < kRows; ++b) {
-    const double eb = e - g_rows * ((b + 0.5) / kRows - 0.5);
-    // The row's average of the step, t from t1 to t2 (its ends; t1 - t2 = g_exact / w).
-    const double t1 = (eb + 0.5 * g_exact) * inv_w, t2 = (eb - 0.5 * g_exact) * inv_w;
-    if (std::fabs(t1 - t2) < 1e-3) {  // e constant along the row
-      const double t = 0.5 * (t1 + t2);
+  // The row's average of the step, t from t1 to t2 (its ends; t1 - t2 = g_exact / w, the same
+  // for every row: one division per pixel).
+  const double dt = g_exact * inv_w;
+  if (std::fabs(dt) < 1e-3) {  // e constant along the rows
+    double c = 0, dc_de = 0, dc_dw = 0;
+    for (int b = 0; b < kRows; ++b) {
+      const double t = (e - g_rows * ((b + 0.5) / kRows - 0.5)) * inv_w;
       c += StepClamped(t);
       const double sl = std::fabs(t) < 1 ? StepSlope(t) : 0.0;
       dc_de += sl * inv_w;
       dc_dw -= sl * t * inv_w;
-      continue;
     }
-    const double p1 = StepIntegral(t1), p2 = StepIntegral(t2);
-    const double s1 = StepClamped(t1), s2 = StepClamped(t2);
-    c += (p1 - p2) / (t1 - t2);
-    dc_de += (s1 - s2) / g_exact;
-    dc_dw += ((p1 - p2) - (s1 * t1 - s2 * t2)) / g_exact;
+    o.c = c / kRows;
+    o.dc_de = dc_de / kRows;
+    o.dc_dw = dc_dw / kRows;
+    return o;
   }
-  o.c = c / kRows;
-  o.dc_de = dc_de / kRows;
-  o.dc_dw = dc_dw / kRows;
+  double sp = 0, ss = 0, sst = 0;  // over the rows: p1 - p2, s1 - s2, s1 t1 - s2 t2
+  for (int b = 0; b < kRows; ++b) {
+    const double eb = e - g_rows * ((b + 0.5) / kRows - 0.5);
+    const double t1 = (eb + 0.5 * g_exact) * inv_w, t2 = t1 - dt;
+    const double s1 = StepClamped(t1), s2 = StepClamped(t2);
+    sp += StepIntegral(t1) - StepIntegral(t2);
+    ss += s1 - s2;
+    sst += s1 * t1 - s2 * t2;
+  }
+  const double i_g = 1 / (g_exact * kRows);
+  o.c = sp * w * i_g;  // sp / dt / kRows
+  o.dc_de = ss * i_g;
+  o.dc_dw = (sp - sst) * i_g;
   return o;
 }
 
@@ -211,18 +219,26 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   }
   if (px.size() < 3 * kParams) return out;
   Vec q;
-  q << 0, 0, ct * ct / (a * a) + st * st / (b * b), ct * st * (1 / (a * a) - 1 / (b * b)),
-      st * st / (a * a) + ct * ct / (b * b), 0.2, 0, 0, 0, 0;
   Mat h, ht;
   Vec grad, gt;
-  Evaluate(px, q, &h, &grad, nullptr);
-  // The level and the plane enter the model linearly: their least-squares values for the start's
-  // outline in one step.
-  const Eigen::Matrix4d hl = h.bottomRightCorner<4, 4>();
-  const Eigen::Vector4d lin = hl.ldlt().solve(grad.tail<4>());
-  if (!lin.allFinite()) return out;
-  q.tail<4>() = lin;
-  double cost = Evaluate(px, q, &h, &grad, nullptr);
+  const DiscShape& warm = s.warm;
+  if (warm.valid) {
+    q << 0, 0, warm.form_a, warm.form_b, warm.form_c, std::max(warm.edge_px, kMinEdge), warm.level,
+        warm.plane0, warm.plane_x, warm.plane_y;
+  }
+  if (!warm.valid || !ValidShape(q)) {
+    q << 0, 0, ct * ct / (a * a) + st * st / (b * b), ct * st * (1 / (a * a) - 1 / (b * b)),
+        st * st / (a * a) + ct * ct / (b * b), 0.2, 0, 0, 0, 0;
+    Evaluate(px, q, &h, &grad, nullptr);
+    // The level and the plane enter the model linearly: their least-squares values for the
+    // start's outline in one step.
+    const Eigen::Matrix4d hl = h.bottomRightCorner<4, 4>();
+    const Eigen::Vector4d lin = hl.ldlt().solve(grad.tail<4>());
+    if (!lin.allFinite()) return out;
+    q.tail<4>() = lin;
+  }
+  double contrast = 0, contrast_t = 0;
+  double cost = Evaluate(px, q, &h, &grad, &contrast);
   double lambda = 1e-3;
   bool converged = false;
   int it = 0;
@@ -261,10 +277,11 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
       if (ValidShape(qt)) {
         // The trial point's derivatives with its cost: an accepted step (the rule) needs no
         // second pass over the pixels.
-        const double cost_t = Evaluate(px, qt, &ht, &gt, nullptr);
+        const double cost_t = Evaluate(px, qt, &ht, &gt, &contrast_t);
         if (cost_t <= cost) {
           q = qt;
           cost = cost_t;
+          contrast = contrast_t;
           h = ht;
           grad = gt;
           lambda = std::max(1e-7, lambda * 0.25);
@@ -282,8 +299,9 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
     if (!accepted && !converged) break;
   }
   if (!converged) return out;
-  double contrast = 0;
-  cost = Evaluate(px, q, nullptr, nullptr, &contrast);
+  // The contrast and the cost are those of the last point evaluated: the final step is below a
+  // quarter of the centre's standard error (a change of the cost far below its noise), and
+  // another pass over the pixels for it would cost a third of a warm-started fit.
   if (!(contrast > 0) || std::hypot(q[0], q[1]) > max_shift_px) return out;
   // The fitted outline's semi-axes (eigenvalues 1 / axis^2 of the quadratic form): a seed's,
   // not a smear over the fitted region or a point.
@@ -310,6 +328,15 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   out.var_y = cov(1, 1);
   out.edge_px = q[5];
   out.iterations = it;
+  out.shape.valid = true;
+  out.shape.form_a = q[2];
+  out.shape.form_b = q[3];
+  out.shape.form_c = q[4];
+  out.shape.edge_px = q[5];
+  out.shape.level = q[6];
+  out.shape.plane0 = q[7] + q[8] * q[0] + q[9] * q[1];
+  out.shape.plane_x = q[8];
+  out.shape.plane_y = q[9];
   return out;
 }
 

@@ -32,6 +32,17 @@ struct BlobPixels {
   cv::Rect rect;       // the pixels' absolute position in the frame
 };
 
+// The fitted model besides the centre, for a warm start of the next fit of the same seed.
+struct DiscShape {
+  bool valid = false;
+  // Outline: rho^2 = form_a u^2 + 2 form_b u v + form_c v^2 about the centre (u, v: image x, y
+  // offsets, px; rho = 1 on the outline).
+  double form_a = 0, form_b = 0, form_c = 0;
+  double edge_px = 0;                           // half-width of the edge step
+  double level = 0;                             // the seed's grey level (signed space)
+  double plane0 = 0, plane_x = 0, plane_y = 0;  // background plane about the fitted centre
+};
+
 // Where the fit starts, and the region it uses.
 struct DiscStart {
   double x_px = 0, y_px = 0;  // centre, absolute image coordinates
@@ -39,6 +50,11 @@ struct DiscStart {
   double semi_major_px = 1, semi_minor_px = 1, angle_rad = 0;
   double reach_px = 4;   // the fitted pixels: the outline grown by this much
   double noise_var = 1;  // variance of one pixel of `residual` (grey levels^2), > 0
+  // valid: the fit starts from this shape, level and plane (the same seed's fit on the previous
+  // frame) about (x_px, y_px) instead of the moment ellipse and a linear solve for the level and
+  // plane; the fitted pixels are still those of the moment ellipse above. A seed's shape changes
+  // little from frame to frame: 1-2 iterations instead of 2-4.
+  DiscShape warm;
 };
 
 struct DiscCentre {
@@ -50,6 +66,7 @@ struct DiscCentre {
   double edge_px = 0;  // fitted half-width of the edge step
   int iterations = 0;
   double chi2 = 0;  // residual sum of squares / (noise_var x degrees of freedom)
+  DiscShape shape;  // valid when ok
 };
 
 // The fit described above. Not ok (the caller keeps its own estimate) when fewer than 30 pixels

@@ -402,7 +402,8 @@ std::vector<cv::Rect> Detector::Acquire(const cv::Mat& frame,
   return windows;
 }
 
-std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& window_in) const {
+std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& window_in,
+                                          const Detection* hint) const {
   std::vector<Detection> out;
   const cv::Rect window = window_in & region_;
   if (window.width < 1 || window.height < 1) return out;
@@ -509,15 +510,24 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
       start.angle_rad = ang * kDegToRad;
       start.reach_px = grow + ap.ring;
       start.noise_var = ap.noise_var;
-      const DiscCentre fit = patch.area() > 0
-                                 ? FitDiscCentre({dp, G, other, patch}, start, 20,
-                                                 std::max(1.0, 0.5 * start.semi_minor_px))
-                                 : DiscCentre();
+      const BlobPixels blob{dp, G, other, patch};
+      const double max_shift = std::max(1.0, 0.5 * start.semi_minor_px);
+      DiscCentre fit;
+      auto near = [](double u, double v) { return std::fabs(u - v) <= 0.25 * std::max(u, v); };
+      if (patch.area() > 0 && hint && hint->shape.valid &&
+          near(det.semi_major_px, hint->semi_major_px) &&
+          near(det.semi_minor_px, hint->semi_minor_px)) {
+        start.warm = hint->shape;
+        fit = FitDiscCentre(blob, start, 20, max_shift);
+        start.warm.valid = false;
+      }
+      if (!fit.ok && patch.area() > 0) fit = FitDiscCentre(blob, start, 20, max_shift);
       double x = det.x_px, y = det.y_px, sx2 = 0, sy2 = 0;
       if (fit.ok) {
         det.x_px = fit.x_px;
         det.y_px = fit.y_px;
         det.sigma_px = std::sqrt(0.5 * (fit.var_x + fit.var_y));
+        det.shape = fit.shape;
       } else if (patch.area() > 0 && RefineCentre(dp, G, other, patch, ap, &x, &y, &sx2, &sy2)) {
         det.x_px = x;
         det.y_px = y;
@@ -581,20 +591,22 @@ std::vector<Detection> Detector::AcquireNew(const cv::Mat& frame,
 }
 
 std::vector<Detection> Detector::DetectFrame(const cv::Mat& frame,
-                                             const std::vector<cv::Rect>& windows,
-                                             bool acquire) const {
+                                             const std::vector<cv::Rect>& windows, bool acquire,
+                                             const std::vector<Detection>& hints) const {
   std::vector<Detection> dets;
-  for (const cv::Rect& w : windows) AddUnique(DetectGrowing(frame, w), &dets);
+  for (std::size_t i = 0; i < windows.size(); ++i)
+    AddUnique(DetectGrowing(frame, windows[i], hints.empty() ? nullptr : &hints.at(i)), &dets);
   if (acquire) {
     for (const cv::Rect& w : Acquire(frame, windows)) AddUnique(DetectGrowing(frame, w), &dets);
   }
   return dets;
 }
 
-std::vector<Detection> Detector::DetectGrowing(const cv::Mat& frame, cv::Rect window) const {
+std::vector<Detection> Detector::DetectGrowing(const cv::Mat& frame, cv::Rect window,
+                                               const Detection* hint) const {
   std::vector<Detection> dets;
   for (int attempt = 0; attempt < 4; ++attempt) {
-    dets = DetectIn(frame, window);
+    dets = DetectIn(frame, window, hint);
     bool touching = false;
     for (const Detection& d : dets) touching = touching || d.touches_window;
     if (!touching) break;

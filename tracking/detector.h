@@ -6,6 +6,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "tracking/centroid.h"
+
 namespace disc {
 
 enum class Polarity { kBright, kDark };
@@ -49,6 +51,7 @@ struct Detection {
   double angle_deg = 0;  // major axis, from image +x towards image +y (down), in [0, 180)
   int quality = 0;
   bool touches_window = false;  // blob reaches the search window's edge (window too small)
+  DiscShape shape;  // the centroid's model fit (valid when it converged): the next frame's start
 };
 
 // The detections of `dets` that are not within 1 px of one in `known` (the same blob found twice).
@@ -77,14 +80,20 @@ class Detector {
   // background), so that an opaque seed over an uneven background is not pulled towards its
   // brighter-contrast side. Up to four passes, re-centred each time. sigma_px then propagates
   // the pixel noise and the plane's slope error through that estimator (first order).
-  std::vector<Detection> DetectIn(const cv::Mat& frame, const cv::Rect& window) const;
+  //
+  // `hint`: the same track's detection on the previous frame; a blob in the window whose moment
+  // ellipse is that of the hint (semi-axes within 25 %) starts its model fit from the hint's
+  // fitted shape (DiscStart::warm), and from the moments again when that fit fails.
+  std::vector<Detection> DetectIn(const cv::Mat& frame, const cv::Rect& window,
+                                  const Detection* hint = nullptr) const;
 
   // Full-frame acquisition on a grid of step `acquire_stride`: windows around clusters of
   // above-threshold grid points, ignoring points inside `exclude` (windows of known tracks).
   std::vector<cv::Rect> Acquire(const cv::Mat& frame, const std::vector<cv::Rect>& exclude) const;
 
   // DetectIn, growing the window (up to three times) while a blob touches its edge.
-  std::vector<Detection> DetectGrowing(const cv::Mat& frame, cv::Rect window) const;
+  std::vector<Detection> DetectGrowing(const cv::Mat& frame, cv::Rect window,
+                                       const Detection* hint = nullptr) const;
 
   // Seeds outside the `exclude` windows: DetectGrowing in each acquisition window, without the
   // detections of `known` (found already through the windows of known tracks).
@@ -92,9 +101,10 @@ class Detector {
                                     const std::vector<Detection>& known) const;
 
   // One frame: DetectGrowing in each window, then (when `acquire`) the full-frame acquisition
-  // outside them; detections found twice through overlapping windows are kept once.
+  // outside them; detections found twice through overlapping windows are kept once. `hints`:
+  // empty, or one per window (DetectIn's hint; Linker::SearchWindows gives them).
   std::vector<Detection> DetectFrame(const cv::Mat& frame, const std::vector<cv::Rect>& windows,
-                                     bool acquire) const;
+                                     bool acquire, const std::vector<Detection>& hints = {}) const;
 
   const cv::Rect& region() const { return region_; }
   const DetectorOptions& options() const { return options_; }

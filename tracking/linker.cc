@@ -95,8 +95,9 @@ double Linker::BlobRadius(const Live& t) const {
   return pts.empty() ? 2.0 : std::max(2.0, pts.back().det.semi_major_px);
 }
 
-std::vector<cv::Rect> Linker::SearchWindows(long frame) const {
+std::vector<cv::Rect> Linker::SearchWindows(long frame, std::vector<Detection>* last) const {
   std::vector<cv::Rect> out;
+  if (last) last->clear();
   for (const Live& t : live_) {
     cv::Point2d p;
     double gate;
@@ -108,7 +109,10 @@ std::vector<cv::Rect> Linker::SearchWindows(long frame) const {
               y1 = static_cast<int>(std::ceil(p.y + half));
     cv::Rect r(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
     r &= region_;
-    if (r.area() > 0) out.push_back(r);
+    if (r.area() > 0) {
+      out.push_back(r);
+      if (last) last->push_back(t.track.points.back().det);
+    }
   }
   return out;
 }

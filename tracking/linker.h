@@ -39,7 +39,9 @@ class Linker {
   Linker(const LinkerOptions& options, const cv::Rect& region);
 
   // Search windows (one per live track) for `frame`: the prediction plus gate and blob size.
-  std::vector<cv::Rect> SearchWindows(long frame) const;
+  // With `last`: also each window's track's last detection, in the same order (the detector's
+  // hints, Detector::DetectFrame).
+  std::vector<cv::Rect> SearchWindows(long frame, std::vector<Detection>* last = nullptr) const;
   // Links the detections of `frame` (frames must increase).
   void Update(long frame, const std::vector<Detection>& detections);
   // Adds a live track with `points` (frames increasing, the last one before the frame of the next

@@ -257,6 +257,8 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     }
   };
   std::vector<cv::Rect> windows;  // of the last frame read
+  // Per window, its track's last detection: the centroid fit starts from its shape.
+  std::vector<Detection> hints;
   long last_acquired = o.first_frame - 1;
   // Acquisition on frame f (its windows' detections already linked), and the look-back.
   auto acquire = [&](long f) {
@@ -271,9 +273,9 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     Linker back(back_lop, roi);
     back.Update(0, found);
     for (long g = f - 1; g >= back_to && back.live_tracks() > 0; --g) {
+      const std::vector<cv::Rect> w = back.SearchWindows(f - g, &hints);
       const std::vector<Detection> d =
-          Unknown(detector.DetectFrame(ring[slot(g)], back.SearchWindows(f - g), false),
-                  ring_dets[slot(g)]);
+          Unknown(detector.DetectFrame(ring[slot(g)], w, false, hints), ring_dets[slot(g)]);
       record(d);
       back.Update(f - g, d);
     }
@@ -313,9 +315,9 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     const auto td = Clock::now();
     ++frames;
     last_read = f;
-    windows = linker.SearchWindows(f);
+    windows = linker.SearchWindows(f, &hints);
     std::vector<Detection>& dets = ring_dets[slot(f)];
-    dets = detector.DetectFrame(frame, windows, false);
+    dets = detector.DetectFrame(frame, windows, false, hints);
     linker.Update(f, dets);
     record(dets);
     if ((f - o.first_frame) % every == 0) acquire(f);

@@ -158,15 +158,23 @@ TEST(TrackVideo, SeedLaunchedBetweenAcquisitionsIsTrackedFromItsFirstFrame) {
   std::vector<long> starts;
   for (const VideoTrack& t : fast.tracks) starts.push_back(t.points.front().frame);
   EXPECT_EQ(starts, (std::vector<long>{first_visible.at(1), 13, 66}));
+  // The same points whatever the acquisition schedule. The look-back visits a late-found seed's
+  // frames backwards, and the centroid fit starts from the track's previous point (centroid.h
+  // DiscStart::warm) and stops at a step below a quarter of the centre's standard error, so its
+  // points differ from the forward pass's by far less than that error (measured: up to
+  // 1.4e-4 px, 0.026 sigma_px): a tenth of sigma_px. Forward passes agree exactly.
   for (const TrackingResult* ref : {&old_path, &every_frame}) {
     ASSERT_EQ(ref->tracks.size(), fast.tracks.size());
     for (std::size_t k = 0; k < fast.tracks.size(); ++k) {
       const VideoTrack &a = fast.tracks[k], &b = ref->tracks[k];
+      const VideoTrack& c = every_frame.tracks[k];
       ASSERT_EQ(a.points.size(), b.points.size()) << "track " << k + 1;
       for (std::size_t i = 0; i < a.points.size(); ++i) {
         EXPECT_EQ(a.points[i].frame, b.points[i].frame);
-        EXPECT_DOUBLE_EQ(a.points[i].det.x_px, b.points[i].det.x_px);
-        EXPECT_DOUBLE_EQ(a.points[i].det.y_px, b.points[i].det.y_px);
+        EXPECT_NEAR(a.points[i].det.x_px, b.points[i].det.x_px, 0.1 * a.points[i].det.sigma_px);
+        EXPECT_NEAR(a.points[i].det.y_px, b.points[i].det.y_px, 0.1 * a.points[i].det.sigma_px);
+        EXPECT_DOUBLE_EQ(b.points[i].det.x_px, c.points[i].det.x_px);
+        EXPECT_DOUBLE_EQ(b.points[i].det.y_px, c.points[i].det.y_px);
       }
     }
   }
