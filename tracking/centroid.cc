@@ -193,6 +193,14 @@ double Evaluate(const std::vector<Pixel>& px, const Vec& q, Mat* h, Vec* grad, d
   return cost;
 }
 
+// The centre's diagonal entries of h^-1 (one LDLT, two solves; the standard errors and the stop
+// rule need no more of the inverse).
+void Centre(const Mat& h, double* h00, double* h11) {
+  const Eigen::LDLT<Mat> ldlt(h);
+  *h00 = ldlt.solve(Vec::Unit(0))[0];
+  *h11 = ldlt.solve(Vec::Unit(1))[1];
+}
+
 }  // namespace
 
 DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_iterations,
@@ -241,13 +249,16 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   double cost = Evaluate(px, q, &h, &grad, &contrast);
   double lambda = 1e-3;
   bool converged = false;
+  // The centre's entries of h^-1, and whether they are those of the current h.
+  double h00 = 0, h11 = 0;
+  bool h_current = false;
   int it = 0;
   for (; it < max_iterations && !converged; ++it) {
     // A step of the centre below a quarter of its standard error ends the iteration (at the
     // minimum the noise makes any step a tie).
-    const Eigen::LDLT<Mat> ldlt(h);
-    const Vec e0 = ldlt.solve(Vec::Unit(0)), e1 = ldlt.solve(Vec::Unit(1));
-    const double tiny = std::max(1e-4, 0.25 * std::sqrt(s.noise_var * std::max(e0[0], e1[1])));
+    Centre(h, &h00, &h11);
+    h_current = true;
+    const double tiny = std::max(1e-4, 0.25 * std::sqrt(s.noise_var * std::max(h00, h11)));
     bool accepted = false;
     while (!accepted && lambda < 1e8) {
       Mat damped = h;
@@ -284,6 +295,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
           contrast = contrast_t;
           h = ht;
           grad = gt;
+          h_current = false;
           lambda = std::max(1e-7, lambda * 0.25);
           accepted = true;
           converged = small;
@@ -318,14 +330,15 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   // chi2 would overstate the blurred seed's error 1.6 times.
   const double dof = std::max<double>(1.0, static_cast<double>(px.size()) - kParams);
   out.chi2 = cost / (s.noise_var * dof);
-  const Mat cov = s.noise_var * std::sqrt(std::max(1.0, out.chi2)) * h.inverse();
-  if (!(cov(0, 0) > 0 && cov(1, 1) > 0 && std::isfinite(cov(0, 0)) && std::isfinite(cov(1, 1))))
-    return out;
+  if (!h_current) Centre(h, &h00, &h11);
+  const double scale = s.noise_var * std::sqrt(std::max(1.0, out.chi2));
+  const double var_x = scale * h00, var_y = scale * h11;
+  if (!(var_x > 0 && var_y > 0 && std::isfinite(var_x) && std::isfinite(var_y))) return out;
   out.ok = true;
   out.x_px = s.x_px + q[0];
   out.y_px = s.y_px + q[1];
-  out.var_x = cov(0, 0);
-  out.var_y = cov(1, 1);
+  out.var_x = var_x;
+  out.var_y = var_y;
   out.edge_px = q[5];
   out.iterations = it;
   out.shape.valid = true;
