@@ -41,6 +41,26 @@
 // frames): 68.5 -> 59 us; search windows 2.3 -> 0.1, linking 4.4 -> 1.7, acquisition 10 -> 4.7
 // (one 1024x512 scan 80 -> 36 us), detection in the windows 52 us unchanged, of which the
 // centroid refinement 34, connected components 10, grey conversion and threshold 3.
+// Measured 2026-12-17 (session 6, issue 12 part 2, "tracking at decode speed"): the centroid fit
+// of a tracked seed starts from the same track's fit on its previous point (centroid.h
+// DiscStart::warm: shape, edge, level, plane), no final pass for the contrast, one LDLT for the
+// standard errors. Fits on the raw video 5.0 -> 2.66 evaluations of the model each (2.60 ->
+// 2.18 iterations; 835 of 916 fits warm, none of them failing). `bench_tracking 1000
+// /tmp/trk6_bench 3 raw`, this build and the previous commit (c90dad9) back to back, best of 3:
+//   at load ~1.6 (raw reader 0.058-0.060 ms/frame): detection+linking 0.075 -> 0.065 ms/frame
+//        (128 -> 111 %) with the warm start alone;
+//   at load 1.7-2.8 (raw reader 0.11-0.14 ms/frame, the machine at half speed): 0.122-0.140 ->
+//        0.068-0.108 ms/frame (87-122 % -> 60-98 %; 0.53-0.80 of before in each pair), 4 tracks
+//        starting at frames 0,0,0,516 in every run.
+// Sampled (perf record of the new path alone), the model evaluation (centroid.cc Evaluate) fell
+// from 0.66 to 0.41 of the raw reader's memcpy. Still 2.4-3.9x the target of 25 %: the rest is
+// the per-window detection's OpenCV calls (grey conversion, threshold, connected components of
+// the window, the component's mask and dilation, the patch copies; each a few allocations) and
+// two evaluations of ~200 pixels per fit (the minimum: one for the step, one to confirm it).
+// Connected components already run inside the linker's search window only.
+// Centroids (--centroids): 1.071, 1.061, 1.047, 1.114, 1.044x the bound (before
+// 1.073, 1.061, 1.047, 1.114, 1.035x: the 3 px seed stops at another point on the same noise);
+// RMS(error/sigma_px) 0.93-0.99.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
