@@ -60,8 +60,9 @@ struct TrackSetup {
   // from the full fit on, which then starts at the Huber optimum: a redescending loss from a
   // far start can settle on a minimum that explains only part of a track.
   bool cauchy = false;
-  // Box around the ballistic launch state [x y z vx vy vz] that the fit stays in (issue 10: the
-  // launch velocity within what the track shows, the position near the first points).
+  // Box around the ballistic and the polynomial launch states [x y z vx vy vz] that the fit
+  // stays in (issue 10: the launch velocity within what the track shows, the position near the
+  // first points; SetLaunchBounds).
   std::array<double, 6> lower{}, upper{};
   bool bounded = false;
 };
