@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -331,6 +332,31 @@ void ExpectCoverage(TestbedGroup group, std::uint64_t seed0) {
     // therefore wider than the noise alone: measured sum z^2 1.7 (C_D) and 5.6 (C_M) over 20,
     // where noise-only intervals give ~20. The printed sum records it.
   }
+}
+
+// A coaster flown flat and banked (replica 22 of bench_fit_testbed's coaster replicas), whose
+// lift the constant-k point mass cannot follow: its ballistic launch vz0 is -1.10 m/s against a
+// true +0.22. When the launch box was centred on the ballistic launch alone, the fit stopped at
+// the box (vz0 0.17 m/s) with 3.5 mm residuals for 1 mm noise, marked as a misfit. The box now
+// also spans the launch the track shows (its polynomial start), and the default fit must find the
+// true minimum: model followed, truth inside, the launch velocity near the true one.
+TEST(TestbedLaunchBox, BankedCoasterWhosePointMassLaunchIsFarOff) {
+  const TestbedCase c = MakeTestbedCase(TestbedGroup::kCoaster, 22, 7023);
+  const BallisticEstimate b = EstimateBallistic(c.track.t_s, c.track.r_m, true);
+  ASSERT_FALSE(b.model_follows);
+  const LaunchParams& l = c.spec.launch;  // v0 at elevation beta, turned by the azimuth about +y
+  const Eigen::Vector3d v_true =
+      Eigen::AngleAxisd(l.azimuth_rad, Eigen::Vector3d::UnitY()) *
+      Eigen::Vector3d(l.speed_m_s * std::cos(l.beta_rad), l.speed_m_s * std::sin(l.beta_rad), 0);
+  ASSERT_GT(std::abs(b.v0.z() - v_true.z()), 1.0) << "the case no longer tests a far-off start";
+  const Timed f = TimedFit(c.track, c.options);
+  const std::string what = Describe(c, "defaults", f);
+  std::printf("%s\n", what.c_str());
+  ExpectHonest(c, f.r, c.options, what);
+  ASSERT_EQ(f.r.tracks.size(), 1u);
+  EXPECT_TRUE(f.r.tracks[0].model_follows) << f.r.tracks[0].misfit_note;
+  // 1 mm noise over 70 points: v0 to a few cm/s.
+  EXPECT_NEAR(f.r.tracks[0].v0.z(), v_true.z(), 0.05);
 }
 
 TEST(TestbedCoverage, TiltedSeedsNear95Percent) { ExpectCoverage(TestbedGroup::kTilted, 5001); }
