@@ -257,8 +257,6 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     }
   };
   std::vector<cv::Rect> windows;  // of the last frame read
-  // Per window, its track's last detection: the centroid fit starts from its shape.
-  std::vector<Detection> hints;
   long last_acquired = o.first_frame - 1;
   // Acquisition on frame f (its windows' detections already linked), and the look-back.
   auto acquire = [&](long f) {
@@ -273,6 +271,7 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     Linker back(back_lop, roi);
     back.Update(0, found);
     for (long g = f - 1; g >= back_to && back.live_tracks() > 0; --g) {
+      std::vector<Detection> hints;  // per window, its track's last detection (the fit's start)
       const std::vector<cv::Rect> w = back.SearchWindows(f - g, &hints);
       const std::vector<Detection> d =
           Unknown(detector.DetectFrame(ring[slot(g)], w, false, hints), ring_dets[slot(g)]);
@@ -315,6 +314,8 @@ TrackingResult TrackVideo(FrameSource& source, const TrackingOptions& o,
     const auto td = Clock::now();
     ++frames;
     last_read = f;
+    // Per window, its track's last detection: the centroid fit starts from its shape.
+    std::vector<Detection> hints;
     windows = linker.SearchWindows(f, &hints);
     std::vector<Detection>& dets = ring_dets[slot(f)];
     dets = detector.DetectFrame(frame, windows, false, hints);
