@@ -271,6 +271,27 @@ using AutoDiffShooting =
 using NumericShooting = ceres::NumericDiffCostFunction<ShootingResidual, ceres::CENTRAL,
                                                        ceres::DYNAMIC, 1, 1, 1, 6, 2, 1>;
 
+// Ends a solve once C_M has sat on its bound 0 for two accepted steps (RunPrefit).
+class CmBoundCallback : public ceres::IterationCallback {
+ public:
+  explicit CmBoundCallback(const double* c_m) : c_m_(c_m) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& it) override {
+    if (!it.step_is_successful) return ceres::SOLVER_CONTINUE;
+    run_ = *c_m_ == 0.0 ? run_ + 1 : 0;
+    if (run_ >= 2) {
+      hit_ = true;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool hit() const { return hit_; }
+
+ private:
+  const double* c_m_;
+  int run_ = 0;
+  bool hit_ = false;
+};
+
 // Ends a solve when FitOptions::keep_going says so.
 class KeepGoingCallback : public ceres::IterationCallback {
  public:
@@ -330,7 +351,7 @@ class FitProblem {
     BuildColumns();
   }
 
-  ceres::Solver::Summary Solve(double function_tolerance) {
+  ceres::Solver::Summary Solve(double function_tolerance, bool stop_at_cm_bound = false) {
     ceres::Solver::Options so;
     so.minimizer_type = ceres::TRUST_REGION;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -344,10 +365,28 @@ class FitProblem {
     so.minimizer_progress_to_stdout = false;
     KeepGoingCallback keep_going(o_.keep_going);
     if (o_.keep_going) so.callbacks.push_back(&keep_going);
+    CmBoundCallback cm_bound(&p_->c_m);
+    if (stop_at_cm_bound && coef_free_[1]) {
+      so.update_state_every_iteration = true;
+      so.callbacks.push_back(&cm_bound);
+    }
     ceres::Solver::Summary summary;
     ceres::Solve(so, problem_.get(), &summary);
     if (keep_going.stopped()) throw FitError("fit interrupted");
+    cm_bound_hit_ = cm_bound.hit();
     return summary;
+  }
+  bool cm_bound_hit() const { return cm_bound_hit_; }
+
+  // d cost / d C_M at the current parameters (C_M must be free in this problem).
+  double CmGradient() {
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = {&p_->c_m};
+    eo.num_threads = o_.num_threads;
+    double cost = 0;
+    std::vector<double> g;
+    if (!problem_->Evaluate(eo, &cost, nullptr, &g, nullptr) || g.size() != 1) return 0;
+    return g[0];
   }
 
   // J^T J of the Jacobian (weighted, tangent space) of the free parameters, in `columns()`
@@ -509,6 +548,7 @@ class FitProblem {
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<double*> free_blocks_;
   std::vector<Column> columns_;
+  bool cm_bound_hit_ = false;
 };
 
 // Per track, the covariance of [C_D, C_M, e, x0 .. vz0, alpha0, phi0, spin] (TrackFit::
@@ -614,6 +654,7 @@ namespace {
 struct Outcome {
   ceres::Solver::Summary summary;
   double seconds = 0;
+  bool cm_bound_hit = false;      // stopped with C_M at its bound 0 (stop_at_cm_bound)
   double inlier_ss = 0;           // sum of squared residual coordinates over the inliers
   std::size_t inlier_coords = 0;  // their number of coordinates
 };
@@ -674,7 +715,7 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
                  const std::vector<TrackSetup>& setup, const std::array<bool, 3>& free,
                  std::unique_ptr<FitProblem>* keep,
                  std::vector<std::vector<double>>* sqrt_w = nullptr,
-                 double function_tolerance = kFunctionTolerance) {
+                 double function_tolerance = kFunctionTolerance, bool stop_at_cm_bound = false) {
   const auto t0 = std::chrono::steady_clock::now();
   Outcome out;
   std::vector<std::vector<double>> local;
@@ -690,7 +731,8 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
     }
   }
   auto fp = std::make_unique<FitProblem>(tracks, o, p, setup, free);
-  out.summary = fp->Solve(function_tolerance);
+  out.summary = fp->Solve(function_tolerance, stop_at_cm_bound);
+  out.cm_bound_hit = fp->cm_bound_hit();
   const double sigma_ref = SigmaReference(tracks);
   const Coefficients coef{p->c_d, p->c_m, p->e};
   for (std::size_t i = 0; i < tracks.size() && std::isfinite(out.summary.final_cost); ++i) {
@@ -721,6 +763,33 @@ Outcome RunSolve(const std::vector<Track>& tracks, const FitOptions& o, Params* 
   for (auto& q : p->orient) fit_internal::WrapOrientation(&q[0], &q[1]);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (keep) *keep = std::move(fp);
+  return out;
+}
+
+// A pre-fit: RunSolve with PrefitOptions, C_M's bound 0 handled as an active set. Ceres projects
+// a step that crosses a bound back onto it, while its trust region is judged by the decrease the
+// unprojected step predicts; with C_M pressed against 0 (a track fitted with the spin sense its
+// Magnus push opposes) the step quality stays low, the region shrinks and the solve crawls. So
+// once C_M has sat at 0 for two iterations the solve stops there and goes on with C_M held at 0,
+// and if the cost then falls with C_M after all (d cost / d C_M < 0, the bound not active), one
+// more solve with C_M free follows. Measured on bench_fitting's 50 3-D tracks, the spin-sense
+// trials of the other sense: 1555 -> 549 iterations, every trial ending at the same or a lower
+// cost (0.93x on average, down to 0.2x: the crawl had stopped short of the optimum).
+Outcome RunPrefit(const std::vector<Track>& tracks, const FitOptions& o, Params* p,
+                  const std::vector<TrackSetup>& setup, const std::array<bool, 3>& free,
+                  double function_tolerance) {
+  const FitOptions po = PrefitOptions(o);
+  Outcome out = RunSolve(tracks, po, p, setup, free, nullptr, nullptr, function_tolerance,
+                         /*stop_at_cm_bound=*/true);
+  if (!out.cm_bound_hit) return out;
+  std::array<bool, 3> held = free;
+  held[1] = false;
+  p->c_m = 0;
+  out = RunSolve(tracks, po, p, setup, held, nullptr, nullptr, function_tolerance);
+  FitProblem with_cm(tracks, po, p, setup, free);
+  if (with_cm.CmGradient() < 0) {
+    out = RunSolve(tracks, po, p, setup, free, nullptr, nullptr, function_tolerance);
+  }
   return out;
 }
 
@@ -1057,8 +1126,8 @@ void OrientationMultiStart(const std::vector<Track>& tracks, const FitOptions& o
       q->x0 = {x0};
       q->orient = {{alpha, phi}};
       q->spin = {p.spin[i]};
-      const Outcome out = RunSolve({tracks[i]}, PrefitOptions(ot), q, {su},
-                                   {free[0], free[1], false}, nullptr, nullptr, PrefitTolerance(m));
+      const Outcome out =
+          RunPrefit({tracks[i]}, ot, q, {su}, {free[0], free[1], false}, PrefitTolerance(m));
       return std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE
                  ? out.summary.final_cost
                  : HUGE_VAL;
@@ -1255,8 +1324,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         // only decides at delta chi^2 > 9 between the senses, and the linear tail left undone
         // is a few times the last change. Measured on bench_fitting's 50 3-D tracks: 1941 ->
         // 1554 iterations over the 50 trials, their chi^2 higher by 0.02-0.08.
-        const Outcome out = RunSolve(one, PrefitOptions(oi), &q, su, pre, nullptr, nullptr,
-                                     10.0 * PrefitTolerance(m));
+        const Outcome out = RunPrefit(one, oi, &q, su, pre, 10.0 * PrefitTolerance(m));
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         cost[i][s] = out.summary.final_cost;
@@ -1311,8 +1379,7 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         }
         if (free[0]) q.c_d = cd;
         q.c_m = cm;
-        const Outcome out = RunSolve(tracks, PrefitOptions(o), &q, su, pre, nullptr, nullptr,
-                                     PrefitTolerance(Coordinates(tracks)));
+        const Outcome out = RunPrefit(tracks, o, &q, su, pre, PrefitTolerance(Coordinates(tracks)));
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
         jcost[s] = out.summary.final_cost;
