@@ -1354,6 +1354,24 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     for (std::size_t i = 0; i < nt; ++i) {
       if (pick[i] < 0) undecided.push_back(i);
     }
+    // Each track's parameters from its fit alone along its sense (undecided tracks: along
+    // `sense`), and C_D, C_M from the means of those fits.
+    const auto from_alone = [&](int sense, Params* q) {
+      double cd = 0, cm = 0;
+      for (std::size_t i = 0; i < nt; ++i) {
+        const int k = pick[i] >= 0 ? pick[i] : sense;
+        q->x0[i] = best[i][k].x0[0];
+        q->orient[i] = best[i][k].orient[0];
+        q->spin[i] = best[i][k].spin[0];
+        cd += best[i][k].c_d / nt;
+        cm += best[i][k].c_m / nt;
+      }
+      if (free[0]) q->c_d = cd;
+      if (free[1]) q->c_m = cm;
+    };
+    double jcost[2] = {0, 0};
+    bool jok[2] = {false, false};
+    Params jq[2];  // the joint fits of the undecided tracks as backspin and as topspin
     if (nt == 1 && !undecided.empty()) {
       // One track: the joint fits below would be its two fits alone again.
       pick[0] = 0;
@@ -1361,24 +1379,16 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
           ": the data cannot tell the spin sense (delta chi^2 < 9); kept backspin, the usual sense "
           "of a launched seed";
     } else if (!undecided.empty()) {
-      double jcost[2] = {0, 0};
-      bool jok[2] = {false, false};
       ParallelFor(2, o.num_threads, [&](std::size_t sk) {
         const int s = static_cast<int>(sk);
         std::vector<TrackSetup> su = setup;
-        Params q = p;
-        double cd = 0, cm = 0;  // from the means of the tracks' fits alone
+        Params& q = jq[s];
+        q = p;
         for (std::size_t i = 0; i < nt; ++i) {
-          const int k = pick[i] >= 0 ? pick[i] : s;
-          su[i].sense = k == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
-          q.x0[i] = best[i][k].x0[0];
-          q.orient[i] = best[i][k].orient[0];
-          q.spin[i] = best[i][k].spin[0];
-          cd += best[i][k].c_d / nt;
-          cm += best[i][k].c_m / nt;
+          su[i].sense =
+              (pick[i] >= 0 ? pick[i] : s) == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
         }
-        if (free[0]) q.c_d = cd;
-        q.c_m = cm;
+        from_alone(s, &q);
         const Outcome out = RunPrefit(tracks, o, &q, su, pre, PrefitTolerance(Coordinates(tracks)));
         jok[s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
@@ -1412,9 +1422,6 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     }
     for (std::size_t i = 0; i < nt; ++i) {
       setup[i].sense = pick[i] == 0 ? SpinSense::kBackspin : SpinSense::kTopspin;
-      p.x0[i] = best[i][pick[i]].x0[0];
-      p.orient[i] = best[i][pick[i]].orient[0];
-      p.spin[i] = best[i][pick[i]].spin[0];
       if (setup[i].sense == SpinSense::kTopspin) {
         ball[i] = EstimateBallistic(tracks[i].t_s, tracks[i].r_m, tracks[i].has_z,
                                     BallisticOpts(o, -1.0));
@@ -1422,6 +1429,16 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
     }
     PoolBallistic(o, &res);  // the ballistic k_M of each track now counts along its chosen sense
     ResetCoefficients(&res, o);
+    // The next solve (ProbeE's stage 1, or the full fit) starts from the joint fit with the
+    // chosen senses when one ran (the same problem at the pre-fit tolerance), else from the
+    // tracks' fits alone. From the pooled ballistic start instead, stage 1 on bench_fitting's 50
+    // 3-D tracks began at 66x the optimum's cost and took 12 iterations.
+    if (nt > 1 && !undecided.empty() && jok[pick[undecided[0]]]) {
+      p = jq[pick[undecided[0]]];
+      p.e = res.start.e;
+    } else {
+      from_alone(0, &p);  // every track is decided here
+    }
   }
   // One track: the next solve (e held, or the full fit) starts from the track's fit alone along
   // its sense, the same problem as ProbeE's stage 1, which otherwise repeats the descent from the
