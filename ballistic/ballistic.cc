@@ -127,13 +127,16 @@ void PointMassProblem::Integrate(const Eigen::VectorXd& p, std::vector<Eigen::Ve
   // Step: RK4's global error scales as (h / tau)^4 with tau the shortest time scale of the
   // aerodynamic terms, 1/(k V) with V bounded by |v0| + g T over the track; gravity alone is a
   // constant acceleration, which RK4 integrates exactly, so it sets no step (a V/g scale did,
-  // and made tracks with a wrong, slow clock take minutes). h <= tau / 100 and <= 1 ms puts the
-  // error below 1e-8 of the displacement, far below any tracking noise; at most 100 steps per
-  // observation interval bound the cost of absurd parameter values during the search.
+  // and made tracks with a wrong, slow clock take minutes). h <= tau / 25 and <= 1 ms bounds the
+  // error by (1/25)^4 ~ 3e-6 of the displacement, far below any tracking noise; at most 100 steps
+  // per observation interval bound the cost of absurd parameter values during the search.
+  // (tau / 100 before: 2.4 steps per 0.5 ms interval on bench_fitting's seed tracks, now 1, and
+  // their k_D and k_M moved by less than 1e-8 of their standard errors; on the real seed track
+  // in ../shared/data not at all.)
   const double span = t_.empty() ? 0.0 : t_.back() - t_.front();
   const double v_scale = v.norm() + g_ * span;
   const double rate = (std::abs(k_d) + w.norm()) * v_scale;
-  const double h_max = std::min(1e-3, 0.01 / std::max(rate, 1e-9));
+  const double h_max = std::min(1e-3, 0.04 / std::max(rate, 1e-9));
   pos->resize(t_.size());
   if (speed) speed->resize(t_.size());
   (*pos)[0] = r;
