@@ -237,9 +237,8 @@ struct ShootingResidual {
   template <typename T>
   bool operator()(const T* c_d, const T* c_m, const T* e, const T* x0, const T* orient,
                   const T* spin, T* residuals) const {
-    const ModelConstants<T> k{T(mass), T(radius), T(thickness), T(2.0 * kPi) * spin[0],
-                              c_d[0],  c_m[0],    e[0],         T(rho),
-                              T(g)};
+    const ModelConstants<T> k{mass, radius, thickness, 2.0 * kPi * spin[0], c_d[0], c_m[0],
+                              e[0], rho,    g};
     const Vec3T<T> r0(x0[0], x0[1], x0[2]), v0(x0[3], x0[4], x0[5]);
     try {
       Shoot<T>(form, k, r0, v0, orient[0], orient[1], track->t_s, rk,

@@ -48,15 +48,9 @@ LandingEstimate PredictLanding(const FitOptions& o, const LaunchVector& p, doubl
     out.note = "the launch point lies below the ground";
     return out;
   }
-  const ModelConstants<Jet> k{Jet(o.disc.mass_kg),
-                              Jet(o.disc.radius_m),
-                              Jet(o.disc.thickness_m),
-                              Jet(2.0 * kPi) * q[11],
-                              q[0],
-                              q[1],
-                              q[2],
-                              Jet(o.air.rho_kg_m3),
-                              Jet(o.air.g_m_s2)};
+  const ModelConstants<Jet> k{
+      o.disc.mass_kg, o.disc.radius_m, o.disc.thickness_m, 2.0 * kPi * q[11], q[0], q[1],
+      q[2],           o.air.rho_kg_m3, o.air.g_m_s2};
   RkOptions rk;
   rk.rtol = o.rtol;
   rk.atol = o.atol;

@@ -27,23 +27,27 @@ double ScalarOf(const T& x) {
 template <typename T>
 using Vec3T = Eigen::Matrix<T, 3, 1>;
 
-// Model constants in the scalar type T (so any of them can be fitted).
+// Model constants: the ones a fit can determine (spin rate, coefficients) in the scalar type T,
+// the morphology, air and gravity as plain doubles (with T a ceres::Jet, a product with a double
+// costs half a Jet x Jet product; the right-hand sides below group the double factors first).
 template <typename T>
 struct ModelConstants {
-  T mass, radius, thickness, omega, c_d, c_m, e, rho, g;
+  double mass, radius, thickness;
+  T omega, c_d, c_m, e;
+  double rho, g;
 };
 
 template <typename T = double>
 ModelConstants<T> MakeConstants(const ModelParams& p) {
-  return {T(p.disc.mass_kg),
-          T(p.disc.radius_m),
-          T(p.disc.thickness_m),
+  return {p.disc.mass_kg,
+          p.disc.radius_m,
+          p.disc.thickness_m,
           T(2.0 * kPi * p.disc.spin_hz),  // MODEL.md §3: Hz times 2π
           T(p.coef.c_d),
           T(p.coef.c_m),
           T(p.coef.e),
-          T(p.air.rho_kg_m3),
-          T(p.air.g_m_s2)};
+          p.air.rho_kg_m3,
+          p.air.g_m_s2};
 }
 
 // Aerodynamic forces (N) and the orientation rates at one state.
@@ -104,24 +108,23 @@ struct ThesisRhs {
     f.l_hat = l;
     // MODEL.md §5, lift: Q = |v × L|^2 as the Solve result spells it.
     const T Q = l[0] * l[0] * (vy * vy + vz * vz) + l[1] * l[1] * (vx * vx + vz * vz) +
-                l[2] * l[2] * (vx * vx + vy * vy) - T(2.0) * l[0] * l[2] * vx * vz -
-                T(2.0) * l[1] * vy * (l[0] * vx + l[2] * vz);
+                l[2] * l[2] * (vx * vx + vy * vy) - 2.0 * l[0] * l[2] * vx * vz -
+                2.0 * l[1] * vy * (l[0] * vx + l[2] * vz);
     if (!(ScalarOf(Q) > 0)) {
       throw IntegrationError(
           "thesis formulation: lift direction undefined, spin axis parallel to the velocity "
           "(|v x L|^2 = 0, MODEL.md §14.5); use --model vector");
     }
-    const T kl = T(kPi * kPi / 2.0) * k.radius * k.radius * k.rho;
-    const T c = kl * (T(2.0) * sa * ca) * v2 / sqrt(v2 * Q);  // sin 2α = 2 sin α cos α
+    const double kl = kPi * kPi / 2.0 * k.radius * k.radius * k.rho;
+    const T c = kl * (2.0 * sa * ca) * v2 / sqrt(v2 * Q);  // sin 2α = 2 sin α cos α
     f.lift = c * (v * v.dot(l) - l * v2);
     // MODEL.md §5, drag with induced drag and frontal area.
-    const T c_eff = k.c_d + T(kPi * kPi) * sa * sa / k.e;
-    const T area =
-        T(kPi) * k.radius * k.radius * abs(sa) + T(2.0) * k.thickness * k.radius * abs(ca);
-    f.drag = T(-0.5) * k.rho * c_eff * area * V * v;
+    const T c_eff = k.c_d + kPi * kPi * sa * sa / k.e;
+    const T area = kPi * k.radius * k.radius * abs(sa) + 2.0 * k.thickness * k.radius * abs(ca);
+    f.drag = -0.5 * k.rho * c_eff * area * V * v;
     // MODEL.md §5, Magnus: saved lx, lz and the stale mu_y, in both revisions.
     const Vec3T<T> mu(sx, vy / V * sa - H / V * ca * cp, sz);
-    const T km = T(0.5) * k.c_m * k.rho * (T(2.0) * k.thickness * k.radius);
+    const T km = 0.5 * k.c_m * k.rho * (2.0 * k.thickness * k.radius);
     f.magnus = km * V * mu.cross(v);
     return f;
   }
@@ -135,13 +138,13 @@ struct ThesisRhs {
     const T v2 = vx * vx + vy * vy + vz * vz;
     const T V = sqrt(v2);
     const T H = sqrt(vx * vx + vz * vz);
-    const T s2a = T(2.0) * sin(s[0]) * cos(s[0]);  // sin 2α
-    const T R = k.radius;
-    const T L = T(0.5) * k.mass * R * R * k.omega;  // MODEL.md §3
+    const T s2a = 2.0 * sin(s[0]) * cos(s[0]);  // sin 2α
+    const double R = k.radius;
+    const T L = 0.5 * k.mass * R * R * k.omega;  // MODEL.md §3
     State d;
     // MODEL.md §6 (eqs. 2.45-2.46).
-    d[0] = k.g * H / v2 * cos(s[1]) - k.rho * T(kPi * kPi) * R * R * V / (T(2.0) * k.mass) * s2a;
-    d[1] = -(T(kPi * kPi * kPi) * R * R * R * k.rho * v2 / (T(16.0) * L)) * s2a;
+    d[0] = k.g * H / v2 * cos(s[1]) - k.rho * (kPi * kPi) * R * R * V / (2.0 * k.mass) * s2a;
+    d[1] = -((kPi * kPi * kPi) * R * R * R * k.rho * v2 / (16.0 * L)) * s2a;
     d[2] = vx;
     d[3] = vy;
     d[4] = vz;
@@ -183,18 +186,17 @@ struct VectorRhs {
     const T sa = nh.dot(u);
     const Vec3T<T> nperp = nh - sa * u;
     const T ca = internal::SafeSqrt(nperp.squaredNorm());
-    const T R = k.radius;
+    const double R = k.radius;
     // Lift without dividing by |n_perp|: exactly 0 when n is parallel to v.
-    f.lift = -T(kPi * kPi) * R * R * k.rho * v2 * sa * nperp;
-    const T c_eff = k.c_d + T(kPi * kPi) * sa * sa / k.e;
-    const T area = T(kPi) * R * R * abs(sa) + T(2.0) * k.thickness * R * ca;
-    f.drag = T(-0.5) * k.rho * c_eff * area * V * v;
-    f.magnus = T(0.5) * k.c_m * k.rho * (T(2.0) * k.thickness * R) * V * nh.cross(v);
+    f.lift = -(kPi * kPi) * R * R * k.rho * v2 * sa * nperp;
+    const T c_eff = k.c_d + kPi * kPi * sa * sa / k.e;
+    const T area = kPi * R * R * abs(sa) + 2.0 * k.thickness * R * ca;
+    f.drag = -0.5 * k.rho * c_eff * area * V * v;
+    f.magnus = 0.5 * k.c_m * k.rho * (2.0 * k.thickness * R) * V * nh.cross(v);
     if (dn) {
-      const T L = T(0.5) * k.mass * R * R * k.omega;
+      const T L = 0.5 * k.mass * R * R * k.omega;
       // τ/|L| = (π³R³ρ/16) V² sin2α (n × û)/|L|, cross product with the stored n (|n| conserved).
-      *dn =
-          (T(kPi * kPi * kPi / 16.0) * R * R * R * k.rho * v2 * T(2.0) * sa * ca / L) * n.cross(u);
+      *dn = ((kPi * kPi * kPi / 16.0) * R * R * R * k.rho * v2 * 2.0 * sa * ca / L) * n.cross(u);
     }
     return f;
   }

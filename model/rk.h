@@ -38,7 +38,7 @@ struct DenseSegment {
   Vec y1() const { return r1 + r2; }
   Vec Eval(double t) const {
     const double th = (t - t0) / h, th1 = 1.0 - th;
-    return r1 + T(th) * (r2 + T(th1) * (r3 + T(th) * (r4 + T(th1) * r5)));
+    return r1 + th * (r2 + th1 * (r3 + th * (r4 + th1 * r5)));
   }
   // One component only, in double: for event location.
   double EvalScalar(int i, double t) const {
@@ -105,7 +105,7 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
     dn1 = std::sqrt(dn1 / N);
     h = (dn0 < 1e-5 || dn1 < 1e-5) ? 1e-6 : 0.01 * dn0 / dn1;
     h = std::min(h, t_end - t0);
-    const Vec y1 = y + T(h) * k1;
+    const Vec y1 = y + h * k1;
     const Vec k2 = f(y1);
     ++st.rhs_evals;
     double dd = 0;
@@ -132,18 +132,19 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
       throw IntegrationError("step size collapsed to " + std::to_string(h) +
                              " at t = " + std::to_string(t) + " s");
     }
-    const T hh(h);
-    const Vec k2 = f(Vec(y + hh * (T(a21) * k1)));
-    const Vec k3 = f(Vec(y + hh * (T(a31) * k1 + T(a32) * k2)));
-    const Vec k4 = f(Vec(y + hh * (T(a41) * k1 + T(a42) * k2 + T(a43) * k3)));
-    const Vec k5 = f(Vec(y + hh * (T(a51) * k1 + T(a52) * k2 + T(a53) * k3 + T(a54) * k4)));
-    const Vec ys = y + hh * (T(a61) * k1 + T(a62) * k2 + T(a63) * k3 + T(a64) * k4 + T(a65) * k5);
+    // The step and the tableau are plain doubles: with T a ceres::Jet, double x Jet costs half
+    // a Jet x Jet product, with the same value and derivatives (a Jet constant's derivative
+    // part is zero), and for T = double the operations are the same as with T(...) wrapped.
+    const Vec k2 = f(Vec(y + h * (a21 * k1)));
+    const Vec k3 = f(Vec(y + h * (a31 * k1 + a32 * k2)));
+    const Vec k4 = f(Vec(y + h * (a41 * k1 + a42 * k2 + a43 * k3)));
+    const Vec k5 = f(Vec(y + h * (a51 * k1 + a52 * k2 + a53 * k3 + a54 * k4)));
+    const Vec ys = y + h * (a61 * k1 + a62 * k2 + a63 * k3 + a64 * k4 + a65 * k5);
     const Vec k6 = f(ys);
-    const Vec ynew = y + hh * (T(a71) * k1 + T(a73) * k3 + T(a74) * k4 + T(a75) * k5 + T(a76) * k6);
+    const Vec ynew = y + h * (a71 * k1 + a73 * k3 + a74 * k4 + a75 * k5 + a76 * k6);
     const Vec k7 = f(ynew);
     st.rhs_evals += 6;
-    const Vec err =
-        hh * (T(e1) * k1 + T(e3) * k3 + T(e4) * k4 + T(e5) * k5 + T(e6) * k6 + T(e7) * k7);
+    const Vec err = h * (e1 * k1 + e3 * k3 + e4 * k4 + e5 * k5 + e6 * k6 + e7 * k7);
     double en = norm(err, y, ynew);
     if (!std::isfinite(en)) en = 1e10;  // treat as a rejected step, shrink
     if (en <= 1.0) {
@@ -156,9 +157,9 @@ double IntegrateDopri5(const Rhs& f, double t0, Eigen::Matrix<T, N, 1> y, double
       seg.h = h;
       seg.r1 = y;
       seg.r2 = ynew - y;
-      seg.r3 = hh * k1 - seg.r2;
-      seg.r4 = seg.r2 - hh * k7 - seg.r3;
-      seg.r5 = hh * (T(d1) * k1 + T(d3) * k3 + T(d4) * k4 + T(d5) * k5 + T(d6) * k6 + T(d7) * k7);
+      seg.r3 = h * k1 - seg.r2;
+      seg.r4 = seg.r2 - h * k7 - seg.r3;
+      seg.r5 = h * (d1 * k1 + d3 * k3 + d4 * k4 + d5 * k5 + d6 * k6 + d7 * k7);
       ++st.steps;
       t += h;
       y = ynew;
