@@ -61,6 +61,22 @@
 // Centroids (--centroids): 1.071, 1.061, 1.047, 1.114, 1.044x the bound (before
 // 1.073, 1.061, 1.047, 1.114, 1.035x: the 3 px seed stops at another point on the same noise);
 // RMS(error/sigma_px) 0.93-0.99.
+// Measured 2026-12-17 (session 7, issue 12 part 2): DetectIn thresholds, labels (a flood fill)
+// and dilates the window and copies the patch in hand-written loops (the threshold's vectorised)
+// instead of ~12 OpenCV calls per blob; centroid.cc and detector.cc built with -fno-math-errno.
+// The same tracks to the last digit (disctrack on the raw video: the 4 track CSVs and the
+// summary identical), --centroids identical. `bench_tracking 1000 /tmp/trk7_bench 3 raw`, this
+// build and the previous commit (de612c9) alternating, best of 3, at load 2.4-3.3:
+//   detection+linking 0.0749 -> 0.0600, 0.0579 -> 0.0459, 0.0566 -> 0.0449 ms/frame (0.79-0.80
+//        of before in each pair); as a share of the raw reader (0.064-0.10 ms/frame, varying
+//        within the pairs) 59-97 % -> 59-72 %; 4 tracks starting at frames 0,0,0,516 in every run.
+// Sampled (perf record -e cycles:u -c 200000 of the whole raw section, both builds): DetectFrame
+// 626 -> 439 samples; outside the centroid fit 304 -> 140 (connected components alone were 130;
+// left: the threshold pass, the flood fill, OpenCV's grey conversion and buffer set-up), the fit
+// 322 -> 299, of which the model evaluation 237 -> 223 (the errno-free sqrt barely matters) and
+// Eigen's 10x10 LDLT ~35 (an LLT measured no faster: not kept). Still 2.4-2.9x the target of
+// 25 %: half of what is left is the model evaluation (two square roots and divisions per pixel,
+// the 55-term J^T J update on the pixels along the edge), a tenth the LDLTs.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.

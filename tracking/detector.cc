@@ -18,6 +18,85 @@ cv::Rect Grow(const cv::Rect& r, int by) {
   return {r.x - by, r.y - by, r.width + 2 * by, r.height + 2 * by};
 }
 
+// One 8-connected component of a window's above-threshold pixels.
+struct Component {
+  int area = 0;  // pixels
+  cv::Rect box;  // bounding box, window coordinates
+};
+
+// The 8-connected components of the nonzero pixels of `mask` (CV_8U; `row_hit[y]` is nonzero
+// where row y has any): `labels` (CV_32S, the size of `mask`) holds 0 off them and k on the
+// pixels of (*comps)[k - 1]. The components are numbered in the raster order of their first
+// pixels (a flood fill from each unlabelled pixel).
+void LabelComponents(const cv::Mat& mask, const std::vector<unsigned char>& row_hit,
+                     cv::Mat* labels, std::vector<Component>* comps) {
+  labels->create(mask.size(), CV_32S);
+  labels->setTo(0);
+  comps->clear();
+  std::vector<cv::Point> stack;
+  for (int y0 = 0; y0 < mask.rows; ++y0) {
+    if (!row_hit[y0]) continue;
+    const unsigned char* m0 = mask.ptr<unsigned char>(y0);
+    for (int x0 = 0; x0 < mask.cols; ++x0) {
+      if (!m0[x0] || labels->at<int>(y0, x0)) continue;
+      const int k = static_cast<int>(comps->size()) + 1;
+      int x_lo = x0, x_hi = x0, y_lo = y0, y_hi = y0, area = 0;
+      labels->at<int>(y0, x0) = k;
+      stack.assign(1, {x0, y0});
+      while (!stack.empty()) {
+        const cv::Point p = stack.back();
+        stack.pop_back();
+        ++area;
+        x_lo = std::min(x_lo, p.x), x_hi = std::max(x_hi, p.x);
+        y_lo = std::min(y_lo, p.y), y_hi = std::max(y_hi, p.y);
+        for (int y = std::max(0, p.y - 1); y <= std::min(mask.rows - 1, p.y + 1); ++y) {
+          const unsigned char* mr = mask.ptr<unsigned char>(y);
+          int* lr = labels->ptr<int>(y);
+          for (int x = std::max(0, p.x - 1); x <= std::min(mask.cols - 1, p.x + 1); ++x) {
+            if (!mr[x] || lr[x]) continue;
+            lr[x] = k;
+            stack.emplace_back(x, y);
+          }
+        }
+      }
+      comps->push_back({area, cv::Rect(x_lo, y_lo, x_hi - x_lo + 1, y_hi - y_lo + 1)});
+    }
+  }
+}
+
+// The pixels of `grown` (a rectangle of `labels`) within `m` pixels of component `c` along both
+// axes (its dilation by a (2m + 1)^2 square) that belong to no other component: `region` (CV_8U,
+// the size of `grown`) nonzero there. `grown` holds the whole component.
+void ComponentRegion(const cv::Mat& labels, int c, const cv::Rect& grown, int m, cv::Mat* region) {
+  // Rows first (the component within m along x), then columns.
+  cv::Mat near_x(grown.size(), CV_8U);
+  for (int y = 0; y < grown.height; ++y) {
+    const int* lb = labels.ptr<int>(grown.y + y) + grown.x;
+    unsigned char* nx = near_x.ptr<unsigned char>(y);
+    int last = -m - 1;  // the last own pixel of the row at or before x
+    for (int x = 0; x < grown.width; ++x) {
+      if (lb[x] == c) last = x;
+      nx[x] = x - last <= m;
+    }
+    last = grown.width + m;  // the next own pixel at or after x
+    for (int x = grown.width - 1; x >= 0; --x) {
+      if (lb[x] == c) last = x;
+      if (last - x <= m) nx[x] = 1;
+    }
+  }
+  region->create(grown.size(), CV_8U);
+  for (int y = 0; y < grown.height; ++y) {
+    const int* lb = labels.ptr<int>(grown.y + y) + grown.x;
+    unsigned char* r = region->ptr<unsigned char>(y);
+    const int y0 = std::max(0, y - m), y1 = std::min(grown.height - 1, y + m);
+    for (int x = 0; x < grown.width; ++x) {
+      bool near = false;
+      for (int yy = y0; yy <= y1 && !near; ++yy) near = near_x.at<unsigned char>(yy, x) != 0;
+      r[x] = near && (lb[x] == 0 || lb[x] == c);
+    }
+  }
+}
+
 // The blob whose centre is refined, and what the refinement needs around it.
 struct Aperture {
   double a = 0, b = 0;          // semi-axes (px), a along the angle
@@ -407,30 +486,43 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
   std::vector<Detection> out;
   const cv::Rect window = window_in & region_;
   if (window.width < 1 || window.height < 1) return out;
-  cv::Mat d;
+  // Hand-written passes over the window instead of OpenCV's whole-image operations: a window
+  // holds 1-2 thousand pixels, where a dozen OpenCV calls per blob (each dispatched and
+  // allocating) cost more than the pixels (bench_tracking, issue 12).
+  cv::Mat d, mask(window.size(), CV_8U);
   ToGray32F(frame, window, &d);
-  d -= background_(window);
-  if (options_.polarity == Polarity::kDark) d = -d;
-  cv::Mat mask = d > options_.threshold;
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  const bool dark = options_.polarity == Polarity::kDark;
+  // The residual in the signed space (x -1 is an exact negation) and the threshold in its
+  // precision, as cv::compare takes it; branch-free, so that the loop is vectorised.
+  const float sign = dark ? -1.0f : 1.0f, thr = static_cast<float>(options_.threshold);
+  std::vector<unsigned char> row_hit(window.height);
+  for (int y = 0; y < window.height; ++y) {
+    float* dp = d.ptr<float>(y);
+    const float* bp = background_.ptr<float>(window.y + y) + window.x;
+    unsigned char* mp = mask.ptr<unsigned char>(y);
+    const int w = window.width;  // a local bound: the compiler then counts the iterations
+    for (int x = 0; x < w; ++x) dp[x] = sign * (dp[x] - bp[x]);
+    unsigned char any = 0;
+    for (int x = 0; x < w; ++x) {
+      const unsigned char hit = dp[x] > thr;
+      mp[x] = hit;
+      any |= hit;
+    }
+    row_hit[y] = any;
+  }
+  cv::Mat labels;
+  std::vector<Component> comps;
+  LabelComponents(mask, row_hit, &labels, &comps);
   const int m = options_.margin_px;
-  for (int c = 1; c < n; ++c) {
-    const int area = stats.at<int>(c, cv::CC_STAT_AREA);
+  // Scratch reused by the window's blobs.
+  cv::Mat region_mask, g, G, dp, other;
+  for (int c = 1; c <= static_cast<int>(comps.size()); ++c) {
+    const int area = comps[c - 1].area;
     if (area < options_.min_area_px || area > options_.max_area_px) continue;
-    const cv::Rect box(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP),
-                       stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
+    const cv::Rect box = comps[c - 1].box;
     const cv::Rect grown = Grow(box, m) & cv::Rect(0, 0, window.width, window.height);
     // Weighted region: the component dilated by `margin`, without pixels of other components.
-    cv::Mat own = labels(grown) == c;
-    cv::Mat region_mask;
-    if (m > 0) {
-      cv::dilate(own, region_mask,
-                 cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
-      region_mask &= (labels(grown) == 0) | own;
-    } else {
-      region_mask = own;
-    }
+    ComponentRegion(labels, c, grown, m, &region_mask);
     // Moments with the signed residual as weight: noise averages out instead of being clipped.
     double s0 = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
     for (int y = 0; y < grown.height; ++y) {
@@ -484,19 +576,32 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
       const int px = static_cast<int>(std::lround(det.x_px)),
                 py = static_cast<int>(std::lround(det.y_px));
       const cv::Rect patch = cv::Rect(px - ext, py - ext, 2 * ext + 1, 2 * ext + 1) & region_;
-      cv::Mat g, G = background_(patch).clone(), other(patch.size(), CV_8U, cv::Scalar(0));
+      // The patch in the signed space: frame g, background G, residual dp = g - G; `other`
+      // marks the pixels of the window's other components.
       ToGray32F(frame, patch, &g);
-      if (options_.polarity == Polarity::kDark) {
-        g = -g;
-        G = -G;
+      G.create(patch.size(), CV_32F);
+      dp.create(patch.size(), CV_32F);
+      other.create(patch.size(), CV_8U);
+      other.setTo(0);
+      for (int y = 0; y < patch.height; ++y) {
+        float* gp = g.ptr<float>(y);
+        float* Gp = G.ptr<float>(y);
+        float* rp = dp.ptr<float>(y);
+        const float* bp = background_.ptr<float>(patch.y + y) + patch.x;
+        const int w = patch.width;
+        for (int x = 0; x < w; ++x) {
+          gp[x] *= sign;
+          Gp[x] = sign * bp[x];
+          rp[x] = gp[x] - Gp[x];
+        }
       }
-      const cv::Mat dp = g - G;
       const cv::Rect shared = patch & window;
       for (int y = shared.y; y < shared.y + shared.height; ++y) {
         const int* lb = labels.ptr<int>(y - window.y);
+        unsigned char* op = other.ptr<unsigned char>(y - patch.y);
         for (int x = shared.x; x < shared.x + shared.width; ++x) {
           const int l = lb[x - window.x];
-          if (l != 0 && l != c) other.at<unsigned char>(y - patch.y, x - patch.x) = 1;
+          if (l != 0 && l != c) op[x - patch.x] = 1;
         }
       }
       // The model fit (centroid.h) from the moment centroid; the aperture centroid where it
