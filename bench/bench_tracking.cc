@@ -69,12 +69,17 @@
 // build and the previous commit (de612c9) alternating, best of 3, at load 2.4-3.3:
 //   detection+linking 0.0749 -> 0.0600, 0.0579 -> 0.0459, 0.0566 -> 0.0449 ms/frame (0.79-0.80
 //        of before in each pair); as a share of the raw reader (0.064-0.10 ms/frame, varying
-//        within the pairs) 59-97 % -> 59-72 %; 4 tracks starting at frames 0,0,0,516 in every run.
-// Sampled (perf record -e cycles:u -c 200000 of the whole raw section, both builds): DetectFrame
+//        within the pairs) 59-97 % -> 59-72 %; 4 tracks starting at frames 0,0,0,516 in every run;
+//   again at load 3.2-3.6: 0.068 -> 0.065, 0.102 -> 0.082, 0.126 -> 0.052 ms/frame (raw reader
+//        0.08-0.12 ms/frame: 63-144 % -> 43-101 %), the noise of the loaded machine.
+// Sampled (perf record -c 200000 of the whole raw section, both builds; the machine has no
+// hardware counters, so the samples are of time too, +-10 % from run to run): DetectFrame
 // 626 -> 439 samples; outside the centroid fit 304 -> 140 (connected components alone were 130;
 // left: the threshold pass, the flood fill, OpenCV's grey conversion and buffer set-up), the fit
 // 322 -> 299, of which the model evaluation 237 -> 223 (the errno-free sqrt barely matters) and
-// Eigen's 10x10 LDLT ~35 (an LLT measured no faster: not kept). Still 2.4-2.9x the target of
+// Eigen's 10x10 LDLT ~35. Tried and not kept, no change above that noise (also in a loop of
+// fits alone, 22-32 us per warm fit of ~250 pixels): LLT for the LDLTs, branch-free step
+// polynomials, the J^T J update two columns at a time (vectorised). Still 2.4-2.9x the target of
 // 25 %: half of what is left is the model evaluation (two square roots and divisions per pixel,
 // the 55-term J^T J update on the pixels along the edge), a tenth the LDLTs.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
