@@ -172,8 +172,8 @@ void Shoot(Formulation form, const ModelConstants<T>& k, const Vec3T<T>& r0, con
       const double tend = seg.t0 + seg.h;
       const double slack = 1e-12 * std::max(1.0, std::abs(tend));
       while (next < n && t[next] <= tend + slack) {
-        const Eigen::Matrix<T, N, 1> y = seg.Eval(std::min(t[next], tend));
-        emit(next++, Vec3T<T>(y.template segment<3>(pos)));
+        const Vec3T<T> r = seg.template EvalSegment<3>(pos, std::min(t[next], tend));
+        emit(next++, r);
       }
       return next < n;
     };
@@ -1470,7 +1470,11 @@ void ProbeE(const std::vector<Track>& tracks, const FitOptions& o, FitState* sta
     // its predicted standard error); only then free it (stage 2, warm-started).
     std::array<bool, 3> stage1 = free;
     stage1[2] = false;
-    out = RunSolve(tracks, o, &p, setup, stage1, &fp, &weights);
+    // To the pre-fit tolerance: the full fit (SolveIdentifiable) always follows from here and
+    // converges to kFunctionTolerance; the probe below needs the optimum only to a chi^2 change
+    // of about 0.01.
+    out =
+        RunSolve(tracks, o, &p, setup, stage1, &fp, &weights, PrefitTolerance(Coordinates(tracks)));
     res.solve_time_s += out.seconds;
     res.iterations += static_cast<int>(out.summary.iterations.size());
     res.initial_cost = out.summary.initial_cost;

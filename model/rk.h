@@ -36,9 +36,13 @@ struct DenseSegment {
   Vec r1, r2, r3, r4, r5;  // Hairer's rcont1..5
   const Vec& y0() const { return r1; }
   Vec y1() const { return r1 + r2; }
-  Vec Eval(double t) const {
+  Vec Eval(double t) const { return EvalSegment<N>(0, t); }
+  // Components [i, i + M) only (a fit's observed positions: 3 of the 8 or 9).
+  template <int M>
+  Eigen::Matrix<T, M, 1> EvalSegment(int i, double t) const {
     const double th = (t - t0) / h, th1 = 1.0 - th;
-    return r1 + th * (r2 + th1 * (r3 + th * (r4 + th1 * r5)));
+    const auto c = [i](const Vec& r) { return r.template segment<M>(i); };
+    return c(r1) + th * (c(r2) + th1 * (c(r3) + th * (c(r4) + th1 * c(r5))));
   }
   // One component only, in double: for event location.
   double EvalScalar(int i, double t) const {
