@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #if defined(__GNUC__)
 #define DISC_LANES_INLINE inline __attribute__((always_inline))
@@ -31,7 +32,10 @@ struct Lanes {
   DISC_LANES_INLINE double operator[](int i) const { return v[i]; }
 };
 
-// A lane mask: all bits set (true) or clear, so selects compile to blends.
+// A lane mask: all bits set (true) or clear, so selects compile to blends. Comparisons and
+// selects are written as integer and bit operations: as `a > b ? -1 : 0` and `m ? a : b`, GCC 12
+// vectorised only part of them and compiled the rest to scalar compares and branches (the AVX2
+// copy of the thesis right-hand side on 8 lanes: 1416 instructions then, 694 now, same bits).
 template <int W>
 struct LaneMask {
   alignas(8 * W) std::int64_t m[W];
@@ -75,12 +79,12 @@ DISC_LANES_INLINE Lanes<W> operator-(const Lanes<W>& a) {
   return r;
 }
 
-#define DISC_LANES_COMPARE(NAME, OP)                                              \
-  template <int W>                                                                \
-  DISC_LANES_INLINE LaneMask<W> NAME(const Lanes<W>& a, const Lanes<W>& b) {      \
-    LaneMask<W> r;                                                                \
-    for (int i = 0; i < W; ++i) r.m[i] = a.v[i] OP b.v[i] ? std::int64_t{-1} : 0; \
-    return r;                                                                     \
+#define DISC_LANES_COMPARE(NAME, OP)                                                   \
+  template <int W>                                                                     \
+  DISC_LANES_INLINE LaneMask<W> NAME(const Lanes<W>& a, const Lanes<W>& b) {           \
+    LaneMask<W> r;                                                                     \
+    for (int i = 0; i < W; ++i) r.m[i] = -static_cast<std::int64_t>(a.v[i] OP b.v[i]); \
+    return r;                                                                          \
   }
 DISC_LANES_COMPARE(Greater, >)
 DISC_LANES_COMPARE(LessEqual, <=)
@@ -108,8 +112,12 @@ DISC_LANES_INLINE LaneMask<W> operator~(const LaneMask<W>& a) {
 // mask ? a : b, lane by lane.
 template <int W>
 DISC_LANES_INLINE Lanes<W> Select(const LaneMask<W>& mask, const Lanes<W>& a, const Lanes<W>& b) {
+  std::int64_t ab[W], bb[W];
+  std::memcpy(ab, a.v, sizeof ab);
+  std::memcpy(bb, b.v, sizeof bb);
+  for (int i = 0; i < W; ++i) ab[i] = (ab[i] & mask.m[i]) | (bb[i] & ~mask.m[i]);
   Lanes<W> r;
-  for (int i = 0; i < W; ++i) r.v[i] = mask.m[i] ? a.v[i] : b.v[i];
+  std::memcpy(r.v, ab, sizeof ab);
   return r;
 }
 
