@@ -79,19 +79,25 @@ struct Stages {
 // made a loop body larger than the instruction cache.
 template <typename Rhs, int N>
 DISC_LANES_INLINE void Step(const Rhs& f, Stages<N>& s, double rtol, double atol, int* bad) {
-  // Rows: stages 2..7 (a72 = 0 is skipped, so every stage adds its terms as model/rk.h does).
-  static constexpr double kA[6][6] = {{a21, 0, 0, 0, 0, 0},         {a31, a32, 0, 0, 0, 0},
-                                      {a41, a42, a43, 0, 0, 0},     {a51, a52, a53, a54, 0, 0},
-                                      {a61, a62, a63, a64, a65, 0}, {a71, 0, a73, a74, a75, a76}};
+  // Rows: stages 2..7, the nonzero terms a_j k_j in order (a72 = 0 is left out, so every stage
+  // adds its terms as model/rk.h does). As a row of all six coefficients with a test for zero,
+  // the tests cost a load and a floating-point compare per term.
+  static constexpr int kTerms[6] = {1, 2, 3, 4, 5, 5};
+  static constexpr int kJ[6][5] = {{0},          {0, 1},          {0, 1, 2},
+                                   {0, 1, 2, 3}, {0, 1, 2, 3, 4}, {0, 2, 3, 4, 5}};
+  static constexpr double kA[6][5] = {{a21},
+                                      {a31, a32},
+                                      {a41, a42, a43},
+                                      {a51, a52, a53, a54},
+                                      {a61, a62, a63, a64, a65},
+                                      {a71, a73, a74, a75, a76}};
   L* const k[7] = {s.k1, s.k2, s.k3, s.k4, s.k5, s.k6, s.k7};
   const L& h = s.h;
   for (int stage = 0; stage < 6; ++stage) {
     L* const out = stage == 5 ? s.ynew : s.tmp;
     for (int c = 0; c < N; ++c) {
       L acc = kA[stage][0] * k[0][c];
-      for (int j = 1; j <= stage; ++j) {
-        if (kA[stage][j] != 0) acc += kA[stage][j] * k[j][c];
-      }
+      for (int t = 1; t < kTerms[stage]; ++t) acc += kA[stage][t] * k[kJ[stage][t]][c];
       out[c] = s.y[c] + h * acc;
     }
     f(out, k[stage + 1], bad);
@@ -477,9 +483,13 @@ DISC_LANES_INLINE void RunBatch(Batch<Rhs>& b) {
   }
 }
 
-// The same loop compiled twice: for the build's instruction set, and for AVX2 where the CPU has
-// it (chosen at run time, so the generic x86-64 binary runs everywhere). No FMA: both copies
-// round every operation alike and give the same bits.
+// The same loop compiled twice: for the build's instruction set, and for AVX2 with fused
+// multiply-add where the CPU has both (chosen at run time, so the generic x86-64 binary runs
+// everywhere). This file is compiled with -ffp-contract=fast (model/CMakeLists.txt), so the AVX2
+// copy fuses a * b + c where it finds one: a stage sum of Dormand-Prince is a chain of them, and
+// in the thesis right-hand side the fused copy needs a tenth fewer instructions. The copies then
+// round differently and agree to within the integration error, not bit for bit (as bits they
+// agreed without FMA, with the whole Table 4.4 sweep 12 % slower, measured: bench/bench_model.cc).
 template <typename Rhs>
 void RunGeneric(Batch<Rhs>& b) {
   RunBatch(b);
@@ -487,10 +497,20 @@ void RunGeneric(Batch<Rhs>& b) {
 #if defined(__GNUC__) && defined(__x86_64__)
 #define DISC_HAVE_AVX2_COPY 1
 template <typename Rhs>
-__attribute__((target("avx2"))) void RunAvx2(Batch<Rhs>& b) {
+__attribute__((target("avx2,fma"))) void RunAvx2(Batch<Rhs>& b) {
   RunBatch(b);
 }
 #endif
+
+// Whether SimulateBatch and LaneRhsSeconds run the AVX2 copy.
+bool UseAvx2Copy(bool allow_avx2) {
+#ifdef DISC_HAVE_AVX2_COPY
+  return allow_avx2 && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  (void)allow_avx2;
+  return false;
+#endif
+}
 
 template <typename Rhs>
 void Dispatch(Formulation formulation, const IntegratorOptions& opt,
@@ -499,12 +519,11 @@ void Dispatch(Formulation formulation, const IntegratorOptions& opt,
               bool allow_avx2) {
   Batch<Rhs> b(formulation, opt, next, done, stats);
 #ifdef DISC_HAVE_AVX2_COPY
-  if (allow_avx2 && __builtin_cpu_supports("avx2")) {
+  if (UseAvx2Copy(allow_avx2)) {
     RunAvx2(b);
     return;
   }
 #endif
-  (void)allow_avx2;
   RunGeneric(b);
 }
 
@@ -525,7 +544,8 @@ double ChainGeneric(const Rhs& f, Stages<Rhs::kSize>& s, long calls) {
 }
 #ifdef DISC_HAVE_AVX2_COPY
 template <typename Rhs>
-__attribute__((target("avx2"))) double ChainAvx2(const Rhs& f, Stages<Rhs::kSize>& s, long calls) {
+__attribute__((target("avx2,fma"))) double ChainAvx2(const Rhs& f, Stages<Rhs::kSize>& s,
+                                                     long calls) {
   return ChainRhs(f, s, calls);
 }
 #endif
@@ -556,13 +576,8 @@ double TimeRhs(Formulation formulation, long evaluations, bool allow_avx2) {
   const auto t0 = std::chrono::steady_clock::now();
   double sink = 0;
 #ifdef DISC_HAVE_AVX2_COPY
-  if (allow_avx2 && __builtin_cpu_supports("avx2")) {
-    sink = ChainAvx2(f, s, calls);
-  } else {
-    sink = ChainGeneric(f, s, calls);
-  }
+  sink = UseAvx2Copy(allow_avx2) ? ChainAvx2(f, s, calls) : ChainGeneric(f, s, calls);
 #else
-  (void)allow_avx2;
   sink = ChainGeneric(f, s, calls);
 #endif
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -582,11 +597,7 @@ double LaneRhsSeconds(Formulation formulation, long evaluations, bool allow_avx2
 int BatchLanes() { return kW; }
 
 std::string BatchInstructionSet(bool allow_avx2) {
-#ifdef DISC_HAVE_AVX2_COPY
-  if (allow_avx2 && __builtin_cpu_supports("avx2")) return "avx2";
-#endif
-  (void)allow_avx2;
-  return "generic";
+  return UseAvx2Copy(allow_avx2) ? "avx2+fma" : "generic";
 }
 
 void SimulateBatch(Formulation formulation, const IntegratorOptions& opt,

@@ -4,10 +4,11 @@
 // flight at once, so the lanes stay busy until the source runs dry. The right-hand sides are
 // model/batch_dynamics.h's, which need no transcendental function.
 //
-// The result of a flight does not depend on the other flights, the batch size, the lane it ran
-// in or the instruction set (the generic build and the AVX2 copy chosen at run time compute the
-// same bits). It agrees with Simulate() at the same tolerance to within the integration error,
-// not bit for bit: the thesis forms integrate (sin, cos) of the angles instead of the angles.
+// The result of a flight does not depend on the other flights, the batch size or the lane it ran
+// in, bit for bit. The AVX2 copy chosen at run time fuses multiply-adds, so it agrees with the
+// generic build to within the integration error, not bit for bit. Either agrees with Simulate()
+// at the same tolerance to within the integration error: the thesis forms integrate (sin, cos) of
+// the angles instead of the angles.
 // Summary quantities only: no trajectory; landing_phi_rad of the thesis forms is reduced to
 // (-π, π].
 #pragma once
@@ -33,11 +34,11 @@ struct BatchStats {
 int BatchLanes();
 
 struct BatchOptions {
-  // Use the AVX2 copy of the loop where the CPU has AVX2 (same results, faster); false forces
-  // the generic copy (for tests and benchmarks).
+  // Use the AVX2+FMA copy of the loop where the CPU has both (faster; results within the
+  // integration error of the generic copy's); false forces the generic copy (tests, benchmarks).
   bool allow_avx2 = true;
 };
-// "avx2" or "generic": the copy SimulateBatch runs with these options on this CPU.
+// "avx2+fma" or "generic": the copy SimulateBatch runs with these options on this CPU.
 std::string BatchInstructionSet(bool allow_avx2 = true);
 
 // Flies every flight `next` hands out, `formulation` for all, and reports each to `done` (on the

@@ -3,8 +3,9 @@
 // inline, so the compiler turns it into vector instructions of whatever width the enclosing
 // function is compiled for (SSE2 in the generic x86-64 build, AVX2 in a target_clones copy).
 // Lanes never mix: lane i of a result depends only on lane i of the operands, and every
-// operation is correctly rounded IEEE arithmetic (no fused multiply-add, no approximations), so a
-// lane computes bit for bit what a scalar loop would.
+// operation is correctly rounded IEEE arithmetic (no approximations), so a lane computes bit for
+// bit what a scalar loop compiled alike would. Where the enclosing function may fuse a * b + c
+// (the AVX2+FMA copy of model/batch_simulate.cc), it rounds once there, as that scalar loop would.
 #pragma once
 
 #include <cmath>

@@ -214,12 +214,15 @@ TEST(SimulateBatch, FailingAndNonLandingLanesMixWithLandingOnes) {
   }
 }
 
-// The AVX2 copy (where the CPU has it) and the generic copy compute the same bits.
-TEST(SimulateBatch, InstructionSetsAgreeBitForBit) {
+// The AVX2+FMA copy (where the CPU has it) fuses multiply-adds, so it rounds differently from
+// the generic copy: the two agree to within the integration error, as the batch and Simulate()
+// do in the test above, and on how every flight ends.
+TEST(SimulateBatch, InstructionSetsAgreeToTheIntegrationError) {
+  if (BatchInstructionSet() == "generic") GTEST_SKIP() << "no AVX2+FMA copy on this CPU";
   std::mt19937 rng(9);
   IntegratorOptions opt;
-  opt.rtol = 1e-5;
-  opt.atol = 1e-7;
+  opt.rtol = 1e-6;
+  opt.atol = 1e-8;
   for (Formulation f : kAll) {
     std::vector<FlightSpec> specs;
     for (int i = 0; i < 20; ++i) specs.push_back(RandomFlight(rng, f));
@@ -227,11 +230,16 @@ TEST(SimulateBatch, InstructionSetsAgreeBitForBit) {
     generic.allow_avx2 = false;
     const auto a = SimulateBatch(specs, opt, nullptr, generic);
     const auto b = SimulateBatch(specs, opt);
+    int same_bits = 0;
     for (std::size_t i = 0; i < specs.size(); ++i) {
-      EXPECT_EQ(a[i].range_m, b[i].range_m) << BatchInstructionSet();
-      EXPECT_EQ(a[i].flight_time_s, b[i].flight_time_s);
-      EXPECT_EQ(a[i].rhs_evals, b[i].rhs_evals);
+      EXPECT_EQ(a[i].landed, b[i].landed) << i;
+      EXPECT_EQ(a[i].status, b[i].status) << i;
+      EXPECT_NEAR(a[i].range_m, b[i].range_m, 1e-4) << FormulationName(f) << " " << i;
+      EXPECT_NEAR(a[i].flight_time_s, b[i].flight_time_s, 1e-4) << FormulationName(f) << " " << i;
+      if (a[i].range_m == b[i].range_m) ++same_bits;
     }
+    // The two copies are really different code (else this test compares a copy with itself).
+    EXPECT_LT(same_bits, 20) << FormulationName(f);
   }
 }
 
