@@ -10,6 +10,33 @@
 //      formulation, per-flight and batched.
 //
 //   bench_model [--quick] [--rtol R] [--threads N] [--sample N] [--no-grid]
+//
+// Measured 2026-12-17 (session 7, issue 12 part 1) on this 2-core machine while others used it:
+// its speed drifted 2-3x within minutes, so old and new binaries ran back to back, alternating.
+//   whole Table 4.4 sweep, `discsim sweep ... -j 2` (281,853 flights), best of 3 alternating:
+//     thesis 10.91 -> 7.87 s, thesis-atan2 13.86 -> 8.21 s, vector 8.48 -> 5.63 s wall (the
+//     old binary at the machine's fast speed: 6.52 / 6.54 / 5.14 s, which scales to about
+//     4.7 / 3.9 / 3.4 s; at half speed the 5 s target is missed); best of 2 later, slower still:
+//     19.60 -> 8.44, 21.18 -> 10.01, 16.92 -> 8.95 s;
+//   `bench_model --threads 2`, new then old (the machine sped up in between): section 3 batched
+//     6.09 / 7.76 / 6.18 s new, 5.86 / 6.33 / 4.92 s old, but per-flight / batched in the same
+//     run 8.7x / 9.3x / 3.4x new against 6.3x / 5.1x / 2.2x old;
+//   section 1, batched flights/s on one core, two alternating pairs (--no-grid): thesis 22k, 25k
+//     -> 46k, 52k; thesis-atan2 20k, 21k -> 49k, 47k; vector 23k, 28k -> 41k, 61k; RHS ns per
+//     lane thesis 27 -> 13, thesis-atan2 28-31 -> 14, vector 13.5-14.5 -> 10.4-10.9;
+//   section 2 unchanged: batched max 1.46e-05 / 1.49e-05 / 1.59e-05 m from CVODE; thesis-atan2
+//     lanes still busy only 79 % there (not investigated);
+//   instructions (valgrind callgrind) of a 3,774-flight thesis slice: 1.40 G -> 1.09 G, of which
+//     0.56 G is discsim's start (dynamic linking of 246 shared libraries, OpenCV's among them);
+//   fused multiply-add alone, one-thread sweep of 29,565 thesis flights (--spin-hz
+//     200:4000:300), best of 6 alternating: 2.41 s user without, 2.13 s with; ranges move by at
+//     most 7e-13 m (2,660 flights per formulation against the old binary's).
+// What changed: the lanes' comparisons and selects became bit operations that GCC vectorises
+// (the thesis right-hand side had scalar compares and branches: model/lanes.h), the AVX2 copy
+// fuses multiply-adds (model/batch_simulate.cc), and the stage sums skip a72 = 0 from a table
+// instead of testing every coefficient. In the new thesis sweep the integrator is 85 % of the
+// samples (perf), the sweep's rows and files 3-4 %, its start about 0.2 s and the single-threaded
+// writing of the files at the end about 0.2 s (strace).
 #include <chrono>
 #include <cmath>
 #include <cstdio>

@@ -487,9 +487,9 @@ DISC_LANES_INLINE void RunBatch(Batch<Rhs>& b) {
 // multiply-add where the CPU has both (chosen at run time, so the generic x86-64 binary runs
 // everywhere). This file is compiled with -ffp-contract=fast (model/CMakeLists.txt), so the AVX2
 // copy fuses a * b + c where it finds one: a stage sum of Dormand-Prince is a chain of them, and
-// in the thesis right-hand side the fused copy needs a tenth fewer instructions. The copies then
-// round differently and agree to within the integration error, not bit for bit (as bits they
-// agreed without FMA, with the whole Table 4.4 sweep 12 % slower, measured: bench/bench_model.cc).
+// the thesis right-hand side needs 8 % fewer instructions. The copies then round differently and
+// agree to within the integration error, not bit for bit (without FMA they gave the same bits,
+// and a one-thread Table 4.4 slice took 13 % longer: bench/bench_model.cc).
 template <typename Rhs>
 void RunGeneric(Batch<Rhs>& b) {
   RunBatch(b);
