@@ -82,6 +82,29 @@
 // polynomials, the J^T J update two columns at a time (vectorised). Still 2.4-2.9x the target of
 // 25 %: half of what is left is the model evaluation (two square roots and divisions per pixel,
 // the 55-term J^T J update on the pixels along the edge), a tenth the LDLTs.
+// Measured 2026-12-17 (session 7, issue 12 part 2, the centroid fit's cost): the model
+// evaluation (centroid.cc Evaluate) in two passes free of branches over the pixels stored one
+// array per quantity, vectorised (an AVX2 copy where the CPU has it, the same bits): every pixel
+// for its distance from the outline and, off the edge where the coverage is exactly 0 or 1, the
+// level's and the plane's sums; then the edge's pixels alone (0.43 of them) for the coverage and
+// their full rows of J, J^T J summed 4 pixels at a time; one allocation per fit; centroid.cc
+// with -fno-trapping-math (GCC keeps branches for the selects otherwise). Fitted centres move by
+// ~1e-7 px (the order of the sums); --centroids 1.071, 1.061, 1.047, 1.114, 1.044x the bound and
+// RMS(error/sigma_px) 0.93-0.99 as before, to the digits printed. A loop of warm fits alone (a
+// micro-benchmark in /tmp: 62 synthetic blobs of 3 and 6.25 px, 150-300 pixels each, each
+// started from another blob's fit, 2.69 iterations; thread CPU time, best of 5 per run, 6 runs
+// of each build alternating at load 1.0): 42-62 -> 23-30 us per warm fit, cold 97-105 -> 48-60
+// us. `bench_tracking 1000 /tmp/trk8_bench 3 raw`, this build and the previous commit (98d6c3c)
+// alternating, best of 3, at load 1.0:
+//   detection+linking 0.0800 -> 0.0573, 0.0816 -> 0.0618, 0.0813 -> 0.0592 ms/frame (0.72-0.76
+//        of before in each pair); as a share of the raw reader (0.084-0.096 ms/frame) 85-97 % ->
+//        65-67 %; without the read-ahead thread 0.079-0.081 -> 0.044-0.060 ms/frame; 4 tracks
+//        starting at frames 0,0,0,516 in every run.
+// Sampled (perf record -c 200000 of the raw section with 1 repeat, both builds): the model
+// evaluation 288 -> 144 samples, the rest of the fit (pixel selection, LDLTs) 122 -> 122.
+// Tried and not kept (no gain in the loop of fits): 8 partial sums instead of 4; the J^T J loops
+// unrolled; the off-edge sums in the first pass (GCC 12 then leaves the pass scalar: 1.4x
+// slower); a branch-free selection of the fitted pixels. Still 2.6-2.7x the target of 25 %.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.

@@ -3,7 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <vector>
+#include <memory>
 
 namespace disc {
 namespace {
@@ -16,24 +16,52 @@ constexpr int kParams = 10;
 using Vec = Eigen::Matrix<double, kParams, 1>;
 using Mat = Eigen::Matrix<double, kParams, kParams>;
 
-struct Pixel {
-  float dx, dy;  // from the start centre
-  float d, g;    // residual and median background
+// The sums over pixels run in kLanes independent partial sums (vector lanes: SSE2 in the generic
+// x86-64 build, AVX2 in Evaluate's AVX2 copy), over arrays padded to a multiple of kLanes.
+constexpr int kLanes = 4;
+// Before a loop whose arrays do not overlap: vectorised without run-time overlap checks (GCC
+// gives up on a loop that would need more than 10 of them, as the per-pixel loops here would).
+#if defined(__GNUC__) && !defined(__clang__)
+#define DISC_DISTINCT_ARRAYS _Pragma("GCC ivdep")
+#else
+#define DISC_DISTINCT_ARRAYS
+#endif
+inline int Padded(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
+// The total of kLanes partial sums.
+inline double LaneSum(const double* a) {
+  double t = 0;
+  for (int l = 0; l < kLanes; ++l) t += a[l];
+  return t;
+}
+
+// The fitted pixels, one array per quantity (the evaluation runs over them in vector lanes),
+// each of `capacity` >= Padded(n) entries in one allocation (left uninitialised: every entry
+// read is written first).
+struct Pixels {
+  explicit Pixels(int capacity)
+      : buf(new double[4 * static_cast<std::size_t>(capacity)]),
+        dx(buf.get()),
+        dy(dx + capacity),
+        d(dy + capacity),
+        g(d + capacity) {}
+  std::unique_ptr<double[]> buf;
+  double *dx, *dy;  // from the start centre
+  double *d, *g;    // residual and median background
+  int n = 0;
 };
 
 // Edge step: 1 inside, 0 outside, a cubic (C1) step over [-1, 1] of t = distance / half-width
 // (exposure blur and optics; its derivative, the edge profile, is a parabola: compact, as a
-// box-filtered edge is, where a Gaussian edge has tails the pixels do not show).
+// box-filtered edge is, where a Gaussian edge has tails the pixels do not show). Taken of t
+// clamped to [-1, 1] (no branches), the step is exactly 1 below -1 and 0 above 1, its slope
+// exactly 0 beyond.
 inline double Step(double t) { return 0.5 - 0.75 * t + 0.25 * t * t * t; }
 inline double StepSlope(double t) { return -0.75 * (1.0 - t * t); }
-
-// The step everywhere (1 below t = -1, 0 above 1) and its integral (t below -1, 0 above 1).
-inline double StepClamped(double t) { return t <= -1 ? 1.0 : t >= 1 ? 0.0 : Step(t); }
+inline double Clamp1(double t) { return std::min(1.0, std::max(-1.0, t)); }
+// The step's integral of t (t itself below -1, 0 above 1; the polynomial is -1 at -1, 0 at 1).
 inline double StepIntegral(double t) {
-  if (t <= -1) return t;
-  if (t >= 1) return 0;
-  const double t2 = t * t;
-  return 0.5 * t - 0.375 * t2 + 0.0625 * t2 * t2 - 0.1875;
+  const double tc = Clamp1(t), t2 = tc * tc;
+  return 0.5 * tc - 0.375 * t2 + 0.0625 * t2 * t2 - 0.1875 + std::min(0.0, t - tc);
 }
 
 // The pixel's area: the step is averaged over the pixel where the edge crosses it, exactly along
@@ -52,8 +80,38 @@ bool ValidShape(const Vec& q) {
   return q[2] > 0 && q[4] > 0 && q[2] * q[4] - q[3] * q[3] > 0 && q[5] <= 3.0;
 }
 
-// Sum of squared residuals at q; with `h`, `grad` also J^T J and J^T r (J: derivatives of the
-// model). `contrast`: the coverage-weighted mean of L - background (> 0 for a seed).
+// Per-pixel intermediate values of one evaluation, kept across the evaluations of one fit (one
+// allocation per fit, left uninitialised: every entry read is written first).
+struct Scratch {
+  explicit Scratch(int np)
+      : buf(new double[(11 + kParams) * static_cast<std::size_t>(np)]),
+        idx_buf(new int[np]),
+        e(buf.get()),
+        ex(e + np),
+        ey(ex + np),
+        fr(ey + np),
+        edge(fr + np),
+        res(edge + np),
+        in(res + np),
+        out(in + np),
+        k_in(out + np),
+        jres(k_in + np),
+        jck(jres + np),
+        jac(jck + np),
+        idx(idx_buf.get()) {}
+  std::unique_ptr<double[]> buf;
+  std::unique_ptr<int[]> idx_buf;
+  // Every pixel: the distance e from the outline, d e / d x0, d e / d y0, d e / d rho / rho; 1 on
+  // the edge, else 0; off the edge, the residual and 1 inside (out: outside), and k inside.
+  double *e, *ex, *ey, *fr, *edge, *res, *in, *out, *k_in;
+  // The edge's pixels: their residuals, coverage x contrast and rows of J (row i at i x the
+  // padded pixel count), and their indices into the pixels.
+  double *jres, *jck, *jac;
+  int* idx;
+};
+
+// Sum of squared residuals at q, J^T J in `h` and J^T r in `grad` (J: derivatives of the model).
+// `contrast`: the coverage-weighted mean of L - background (> 0 for a seed).
 //
 // Coverage of a pixel: the distance from the outline is taken along the radius from the centre,
 // e = r - r / rho (the outline's radius in that direction is r / rho), at the pixel's centre and
@@ -61,136 +119,200 @@ bool ValidShape(const Vec& q) {
 // shape parameters leave out the turn of that first-order term with the parameters (a 1/radius
 // effect on the sub-points' spread only): the fit then solves J'^T r = 0 with a J' that differs
 // from J by a term uncorrelated with the noise, which costs no bias.
-// The coverage of one pixel and the derivatives of the shape parameters (see Evaluate).
-struct Cover {
-  double c = 1;                 // coverage
-  double dc_de = 0, dc_dw = 0;  // d c / d e (at the pixel's centre), d c / d w
-  double ex = 0, ey = 0;        // d e / d x0, d e / d y0
-  double fr = 0;                // d e / d rho / rho (for the quadratic form's derivatives)
-};
-
-inline Cover PixelCover(double u, double v, double A, double B, double C, double w, double inv_w) {
-  Cover o;
-  const double r = std::sqrt(u * u + v * v);
-  if (r < 1e-9) return o;
-  const double rho = std::sqrt(A * u * u + 2 * B * u * v + C * v * v);
-  const double irho = 1 / rho;
-  const double e = r - r * irho;
-  // Far from the edge (e's range over one pixel is below 1.5 px unless the outline is a
-  // needle): no derivative needed.
-  if (e >= w + 1.5) {
-    o.c = 0;
-    return o;
+//
+// Off the edge (farther from the outline than the step's half-width plus half of e's range over
+// the pixel) the coverage is exactly 1 or 0 and its derivatives 0: such a pixel's row of J has
+// the level or the plane alone, and its sums into J^T J are those of 1, dx, dy and their
+// products. So the pixels are passed over twice, each pass free of branches and vectorised: all
+// of them for e and the sums off the edge, then the edge's (0.43 of them in a loop of fits on
+// 3 and 6.25 px seeds) for the coverage averaged over the pixel and their full rows of J, whose
+// J^T J is summed kLanes pixels at a time. The partial sums are the same in both copies of the
+// function (no fused multiply-add), which give the same bits.
+#if defined(__GNUC__) && defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+double
+Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double* contrast) {
+  const double x0 = q[0], y0 = q[1], A = q[2], B = q[3], C = q[4], w = q[5], L = q[6];
+  const double p0 = q[7], p1 = q[8], p2 = q[9];
+  const double inv_w = 1 / w;
+  const int n = px.n, np = Padded(n);
+  const double *dx = px.dx, *dy = px.dy, *d = px.d, *g = px.g;
+  double *e = sc->e, *ex = sc->ex, *ey = sc->ey, *fr = sc->fr;
+  double *edge = sc->edge, *res = sc->res, *in = sc->in, *out = sc->out, *k_in = sc->k_in;
+  DISC_DISTINCT_ARRAYS
+  for (int i = 0; i < np; ++i) {
+    const double u = dx[i] - x0, v = dy[i] - y0;
+    const double r = std::sqrt(u * u + v * v);
+    const double rho = std::sqrt(A * u * u + 2 * B * u * v + C * v * v);
+    const double irho = 1 / rho, ir = 1 / r;
+    const double ei = r - r * irho;
+    const double f = r * irho * irho;                                // d e / d rho
+    const double gr = 1 - irho;                                      // d e / d r
+    const double exi = -(gr * u * ir + f * (A * u + B * v) * irho);  // -(d e / d pixel x)
+    const double eyi = -(gr * v * ir + f * (B * u + C * v) * irho);
+    // Half of e's range over the pixel (below 1.5 px unless the outline is a needle).
+    const double across = std::min(1.5, 0.5 * (std::fabs(exi) + std::fabs(eyi)));
+    // No direction at the centre: inside. (Selects of doubles: the loop stays free of branches.)
+    const bool centre = r < 1e-9;
+    const double on_edge = centre ? 0.0 : std::fabs(ei) < w + across ? 1.0 : 0.0;
+    const double c = centre ? 1.0 : ei < 0 ? 1.0 : 0.0;
+    const double plane = p0 + p1 * dx[i] + p2 * dy[i];
+    e[i] = ei;
+    ex[i] = exi;
+    ey[i] = eyi;
+    fr[i] = f * irho;
+    edge[i] = on_edge;
+    res[i] = d[i] - (plane * (1 - c) + c * (L - g[i]));
+    in[i] = (1 - on_edge) * c;
+    out[i] = (1 - on_edge) * (1 - c);
+    k_in[i] = in[i] * (L - g[i] - plane);
   }
-  if (e <= -(w + 1.5)) return o;
-  const double ir = 1 / r;
-  const double f = r * irho * irho;                   // d e / d rho
-  const double g = 1 - irho;                          // d e / d r
-  o.ex = -(g * u * ir + f * (A * u + B * v) * irho);  // d e / d x0 = -(d e / d pixel x)
-  o.ey = -(g * v * ir + f * (B * u + C * v) * irho);
-  o.fr = f * irho;
-  const double across = 0.5 * (std::fabs(o.ex) + std::fabs(o.ey));  // e's range over the pixel
-  if (e >= w + across) {
-    o.c = 0;
-    return o;
-  }
-  if (e <= -(w + across)) return o;
-  // The pixel's area: exact along the axis in which e changes faster, kRows rows across the
-  // other (the midpoint rule).
-  const bool along_x = std::fabs(o.ex) >= std::fabs(o.ey);
-  const double g_exact = along_x ? o.ex : o.ey, g_rows = along_x ? o.ey : o.ex;
-  // The row's average of the step, t from t1 to t2 (its ends; t1 - t2 = g_exact / w, the same
-  // for every row: one division per pixel).
-  const double dt = g_exact * inv_w;
-  if (std::fabs(dt) < 1e-3) {  // e constant along the rows
-    double c = 0, dc_de = 0, dc_dw = 0;
-    for (int b = 0; b < kRows; ++b) {
-      const double t = (e - g_rows * ((b + 0.5) / kRows - 0.5)) * inv_w;
-      c += StepClamped(t);
-      const double sl = std::fabs(t) < 1 ? StepSlope(t) : 0.0;
-      dc_de += sl * inv_w;
-      dc_dw -= sl * t * inv_w;
+  for (int i = n; i < np; ++i) edge[i] = res[i] = in[i] = out[i] = k_in[i] = 0;
+  // The sums off the edge: 0 the cost; inside 1 the count, 2 the residuals, 3 the contrasts;
+  // outside 4-9 those of 1, dx, dy, dx^2, dx dy, dy^2, 10-12 the residual x (1, dx, dy).
+  constexpr int kOff = 13;
+  double s[kOff][kLanes] = {};
+  for (int p = 0; p < np; p += kLanes) {
+    for (int l = 0; l < kLanes; ++l) {
+      const int i = p + l;
+      const double oi = out[i], ii = in[i], ri = res[i];
+      s[0][l] += (oi + ii) * ri * ri;
+      s[1][l] += ii;
+      s[2][l] += ii * ri;
+      s[3][l] += k_in[i];
+      s[4][l] += oi;
+      s[5][l] += oi * dx[i];
+      s[6][l] += oi * dy[i];
+      s[7][l] += oi * dx[i] * dx[i];
+      s[8][l] += oi * dx[i] * dy[i];
+      s[9][l] += oi * dy[i] * dy[i];
+      s[10][l] += oi * ri;
+      s[11][l] += oi * ri * dx[i];
+      s[12][l] += oi * ri * dy[i];
     }
-    o.c = c / kRows;
-    o.dc_de = dc_de / kRows;
-    o.dc_dw = dc_dw / kRows;
-    return o;
   }
-  double sp = 0, ss = 0, sst = 0;  // over the rows: p1 - p2, s1 - s2, s1 t1 - s2 t2
-  for (int b = 0; b < kRows; ++b) {
-    const double eb = e - g_rows * ((b + 0.5) / kRows - 0.5);
-    const double t1 = (eb + 0.5 * g_exact) * inv_w, t2 = t1 - dt;
-    const double s1 = StepClamped(t1), s2 = StepClamped(t2);
-    sp += StepIntegral(t1) - StepIntegral(t2);
-    ss += s1 - s2;
-    sst += s1 * t1 - s2 * t2;
-  }
-  const double i_g = 1 / (g_exact * kRows);
-  o.c = sp * w * i_g;  // sp / dt / kRows
-  o.dc_de = ss * i_g;
-  o.dc_dw = (sp - sst) * i_g;
-  return o;
-}
+  double off[kOff];
+  for (int t = 0; t < kOff; ++t) off[t] = LaneSum(s[t]);
 
-double Evaluate(const std::vector<Pixel>& px, const Vec& q, Mat* h, Vec* grad, double* contrast) {
-  const double x0 = q[0], y0 = q[1], L = q[6];
-  const double inv_w = 1 / q[5];
-  double cost = 0, ck = 0, cs = 0;
-  double H[kParams][kParams] = {};
-  double G[kParams] = {};
-  for (const Pixel& p : px) {
-    const double plane = q[7] + q[8] * p.dx + q[9] * p.dy;
-    const double k = L - p.g - plane;  // the seed's contrast over this pixel's background
-    const double u = p.dx - x0, v = p.dy - y0;
-    const Cover cv = PixelCover(u, v, q[2], q[3], q[4], q[5], inv_w);
-    const double c = cv.c, dc_de = cv.dc_de, dc_dw = cv.dc_dw;
-    const double res = p.d - (plane * (1 - c) + c * (L - p.g));
-    cost += res * res;
-    ck += c * k;
-    cs += c;
-    if (!h) continue;
+  // The edge's pixels, their indices packed (the padding repeats pixel 0; its rows are zeroed).
+  int* idx = sc->idx;
+  int m = 0;
+  for (int i = 0; i < n; ++i) {
+    idx[m] = i;
+    m += edge[i] != 0;
+  }
+  const int mp = Padded(m);
+  for (int j = m; j < mp; ++j) idx[j] = 0;
+  double *jac = sc->jac, *jres = sc->jres, *jck = sc->jck;
+  const int stride = np;
+  // Row j of J, its residual and coverage x contrast from the pixel's coverage.
+  auto row = [&](int j, double c, double dc_de, double dc_dw) {
+    const int i = idx[j];
+    const double u = dx[i] - x0, v = dy[i] - y0;
+    const double plane = p0 + p1 * dx[i] + p2 * dy[i];
+    const double k = L - g[i] - plane;  // the seed's contrast over this pixel's background
     const double oc = 1 - c;
-    if (dc_de == 0 && dc_dw == 0) {
-      // Inside or outside the edge: the level or the plane alone (a sparse row of J).
-      if (c == 1) {
-        H[6][6] += 1;
-        G[6] += res;
-      } else {
-        const double fr[3] = {oc, oc * p.dx, oc * p.dy};
-        for (int i = 0; i < 3; ++i) {
-          for (int j = i; j < 3; ++j) H[7 + i][7 + j] += fr[i] * fr[j];
-          G[7 + i] += fr[i] * res;
-          H[6][7 + i] += c * fr[i];
-        }
-        H[6][6] += c * c;
-        G[6] += c * res;
-      }
-      continue;
+    const double kc = k * dc_de, kf = kc * fr[i];
+    jres[j] = d[i] - (plane * oc + c * (L - g[i]));
+    jck[j] = c * k;
+    jac[0 * stride + j] = kc * ex[i];
+    jac[1 * stride + j] = kc * ey[i];
+    jac[2 * stride + j] = kf * u * u * 0.5;
+    jac[3 * stride + j] = kf * u * v;
+    jac[4 * stride + j] = kf * v * v * 0.5;
+    jac[5 * stride + j] = k * dc_dw;
+    jac[6 * stride + j] = c;
+    jac[7 * stride + j] = oc;
+    jac[8 * stride + j] = oc * dx[i];
+    jac[9 * stride + j] = oc * dy[i];
+  };
+  // The pixel's area: exact along the axis in which e changes faster, kRows rows across the
+  // other (the midpoint rule). Offset of row b from the pixel's centre, in pixels.
+  auto row_offset = [](int b) { return (b + 0.5) / kRows - 0.5; };
+  int flats = 0;
+  DISC_DISTINCT_ARRAYS
+  for (int j = 0; j < mp; ++j) {
+    const int i = idx[j];
+    const double exi = ex[i], eyi = ey[i], ei = e[i];
+    const bool along_x = std::fabs(exi) >= std::fabs(eyi);
+    const double g_exact = along_x ? exi : eyi, g_rows = along_x ? eyi : exi;
+    // The row's average of the step, t from t1 to t2 (its ends; t1 - t2 = g_exact / w, the same
+    // for every row: one division per pixel).
+    const double dt = g_exact * inv_w;
+    double sp = 0, ss = 0, sst = 0;  // over the rows: p1 - p2, s1 - s2, s1 t1 - s2 t2
+#pragma GCC unroll 4
+    for (int b = 0; b < kRows; ++b) {
+      const double t1 = (ei - g_rows * row_offset(b) + 0.5 * g_exact) * inv_w, t2 = t1 - dt;
+      const double s1 = Step(Clamp1(t1)), s2 = Step(Clamp1(t2));
+      sp += StepIntegral(t1) - StepIntegral(t2);
+      ss += s1 - s2;
+      sst += s1 * t1 - s2 * t2;
     }
-    const double kc = k * dc_de, fr = cv.fr;
-    const double j[kParams] = {kc * cv.ex,
-                               kc * cv.ey,
-                               kc * fr * u * u * 0.5,
-                               kc * fr * u * v,
-                               kc * fr * v * v * 0.5,
-                               k * dc_dw,
-                               c,
-                               oc,
-                               oc * p.dx,
-                               oc * p.dy};
-    for (int i = 0; i < kParams; ++i) {
-      for (int jj = i; jj < kParams; ++jj) H[i][jj] += j[i] * j[jj];
-      G[i] += j[i] * res;
+    flats += std::fabs(dt) < 1e-3;
+    const double i_g = 1 / (g_exact * kRows);
+    row(j, sp * w * i_g, ss * i_g, (sp - sst) * i_g);  // c = sp / dt / kRows
+  }
+  // Where e is constant along the rows (the ends' difference vanishes; not near a seed-like
+  // outline, where |grad e| is about 1): the step at each row's centre.
+  for (int j = 0; flats > 0 && j < m; ++j) {
+    const int i = idx[j];
+    const bool along_x = std::fabs(ex[i]) >= std::fabs(ey[i]);
+    const double g_exact = along_x ? ex[i] : ey[i], g_rows = along_x ? ey[i] : ex[i];
+    if (!(std::fabs(g_exact * inv_w) < 1e-3)) continue;
+    double c = 0, sl = 0, slt = 0;
+    for (int b = 0; b < kRows; ++b) {
+      const double t = (e[i] - g_rows * row_offset(b)) * inv_w, s_b = StepSlope(Clamp1(t));
+      c += Step(Clamp1(t));
+      sl += s_b;
+      slt += s_b * t;
+    }
+    row(j, c / kRows, sl * inv_w / kRows, -slt * inv_w / kRows);
+  }
+  for (int j = m; j < mp; ++j) {
+    jres[j] = jck[j] = 0;
+    for (int t = 0; t < kParams; ++t) jac[t * stride + j] = 0;
+  }
+  // J^T J (upper triangle) and J^T r over the edge, kLanes pixels at a time.
+  double hs[kParams][kParams][kLanes] = {};
+  double gs[kParams][kLanes] = {};
+  double es[3][kLanes] = {};  // cost, coverage x contrast, coverage
+  for (int p = 0; p < mp; p += kLanes) {
+    double jb[kParams][kLanes];
+    for (int t = 0; t < kParams; ++t)
+      for (int l = 0; l < kLanes; ++l) jb[t][l] = jac[t * stride + p + l];
+    for (int t = 0; t < kParams; ++t) {
+      for (int t2 = t; t2 < kParams; ++t2)
+        for (int l = 0; l < kLanes; ++l) hs[t][t2][l] += jb[t][l] * jb[t2][l];
+      for (int l = 0; l < kLanes; ++l) gs[t][l] += jb[t][l] * jres[p + l];
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      es[0][l] += jres[p + l] * jres[p + l];
+      es[1][l] += jck[p + l];
+      es[2][l] += jb[6][l];
     }
   }
-  if (h) {
-    for (int i = 0; i < kParams; ++i) {
-      (*grad)[i] = G[i];
-      for (int jj = i; jj < kParams; ++jj) (*h)(i, jj) = (*h)(jj, i) = H[i][jj];
-    }
+  for (int t = 0; t < kParams; ++t) {
+    (*grad)[t] = LaneSum(gs[t]);
+    for (int t2 = t; t2 < kParams; ++t2) (*h)(t, t2) = LaneSum(hs[t][t2]);
   }
+  // Off the edge: the level's and the plane's sums.
+  (*h)(6, 6) += off[1];
+  (*grad)[6] += off[2];
+  (*h)(7, 7) += off[4];
+  (*h)(7, 8) += off[5];
+  (*h)(7, 9) += off[6];
+  (*h)(8, 8) += off[7];
+  (*h)(8, 9) += off[8];
+  (*h)(9, 9) += off[9];
+  (*grad)[7] += off[10];
+  (*grad)[8] += off[11];
+  (*grad)[9] += off[12];
+  for (int t = 0; t < kParams; ++t)
+    for (int t2 = t + 1; t2 < kParams; ++t2) (*h)(t2, t) = (*h)(t, t2);
+  const double ck = LaneSum(es[1]) + off[3], cs = LaneSum(es[2]) + off[1];
   if (contrast) *contrast = cs > 0 ? ck / cs : 0;
-  return cost;
+  return off[0] + LaneSum(es[0]);
 }
 
 // The centre's diagonal entries of h^-1 (one LDLT, two solves; the standard errors and the stop
@@ -211,8 +333,9 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   const double ct = std::cos(s.angle_rad), st = std::sin(s.angle_rad);
   // The fitted pixels: inside the outline grown by reach_px, without other blobs.
   const double ao = a + s.reach_px, bo = b + s.reach_px;
-  std::vector<Pixel> px;
-  px.reserve(static_cast<std::size_t>(pixels.rect.area()));
+  const double iao2 = 1 / (ao * ao), ibo2 = 1 / (bo * bo);
+  Pixels px(Padded(pixels.rect.area()));
+  int n = 0;
   for (int y = 0; y < pixels.rect.height; ++y) {
     const float* d = pixels.residual.ptr<float>(y);
     const float* g = pixels.background.ptr<float>(y);
@@ -221,11 +344,25 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
       if (o && o[x]) continue;
       const double dx = pixels.rect.x + x - s.x_px, dy = pixels.rect.y + y - s.y_px;
       const double u = dx * ct + dy * st, v = -dx * st + dy * ct;
-      if (u * u / (ao * ao) + v * v / (bo * bo) > 1) continue;
-      px.push_back({static_cast<float>(dx), static_cast<float>(dy), d[x], g[x]});
+      if (u * u * iao2 + v * v * ibo2 > 1) continue;
+      px.dx[n] = dx;
+      px.dy[n] = dy;
+      px.d[n] = d[x];
+      px.g[n] = g[x];
+      ++n;
     }
   }
-  if (px.size() < 3 * kParams) return out;
+  px.n = n;
+  if (n < 3 * kParams) return out;
+  // The padding: copies of the first pixel (their sums are zeroed).
+  const int np = Padded(n);
+  for (int i = n; i < np; ++i) {
+    px.dx[i] = px.dx[0];
+    px.dy[i] = px.dy[0];
+    px.d[i] = px.d[0];
+    px.g[i] = px.g[0];
+  }
+  Scratch sc(np);
   Vec q;
   Mat h, ht;
   Vec grad, gt;
@@ -237,7 +374,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   if (!warm.valid || !ValidShape(q)) {
     q << 0, 0, ct * ct / (a * a) + st * st / (b * b), ct * st * (1 / (a * a) - 1 / (b * b)),
         st * st / (a * a) + ct * ct / (b * b), 0.2, 0, 0, 0, 0;
-    Evaluate(px, q, &h, &grad, nullptr);
+    Evaluate(px, q, &sc, &h, &grad, nullptr);
     // The level and the plane enter the model linearly: their least-squares values for the
     // start's outline in one step.
     const Eigen::Matrix4d hl = h.bottomRightCorner<4, 4>();
@@ -246,7 +383,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
     q.tail<4>() = lin;
   }
   double contrast = 0, contrast_t = 0;
-  double cost = Evaluate(px, q, &h, &grad, &contrast);
+  double cost = Evaluate(px, q, &sc, &h, &grad, &contrast);
   double lambda = 1e-3;
   bool converged = false;
   // The centre's entries of h^-1, and whether they are those of the current h.
@@ -288,7 +425,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
       if (ValidShape(qt)) {
         // The trial point's derivatives with its cost: an accepted step (the rule) needs no
         // second pass over the pixels.
-        const double cost_t = Evaluate(px, qt, &ht, &gt, &contrast_t);
+        const double cost_t = Evaluate(px, qt, &sc, &ht, &gt, &contrast_t);
         if (cost_t <= cost) {
           q = qt;
           cost = cost_t;
@@ -328,7 +465,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   // measured scatter / sigma_px: 2.5 px blur (mean chi2 6.7) 1.37 -> 0.86; render defaults with
   // 1 px blur (chi2 1.5) 1.11 -> 1.02; the bench's scenes (chi2 0.99-1.03) unchanged. The full
   // chi2 would overstate the blurred seed's error 1.6 times.
-  const double dof = std::max<double>(1.0, static_cast<double>(px.size()) - kParams);
+  const double dof = std::max<double>(1.0, static_cast<double>(px.n) - kParams);
   out.chi2 = cost / (s.noise_var * dof);
   if (!h_current) Centre(h, &h00, &h11);
   const double scale = s.noise_var * std::sqrt(std::max(1.0, out.chi2));
