@@ -551,12 +551,12 @@ class FitProblem {
 };
 
 // Per track, the covariance of [C_D, C_M, e, x0 .. vz0, alpha0, phi0, spin] (TrackFit::
-// launch_covariance) from the pseudo-inverse of J^T J, scaled by sigma2; held parameters get zero
-// rows and columns.
+// launch_covariance) from jtj_pinv, the pseudo-inverse of J^T J (JacobianAnalysis::PseudoInverse),
+// scaled by sigma2; held parameters get zero rows and columns.
 std::vector<Eigen::MatrixXd> LaunchCovariances(const std::vector<Column>& cols,
-                                               const fit_internal::JacobianAnalysis& ja,
-                                               double sigma2, std::size_t num_tracks) {
-  const Eigen::MatrixXd pinv = ja.PseudoInverse() * sigma2;
+                                               const Eigen::MatrixXd& jtj_pinv, double sigma2,
+                                               std::size_t num_tracks) {
+  const Eigen::MatrixXd pinv = jtj_pinv * sigma2;
   // Launch index of each column, and the coefficient columns.
   std::vector<int> index(cols.size(), -1);
   std::vector<int> state_count(num_tracks, 0);
@@ -1571,6 +1571,7 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
     Eigen::MatrixXd jtj;
     bool changed = false;
     std::optional<JacobianAnalysis> ja;  // of this round's optimum, for checks (2) and (3)
+    Eigen::MatrixXd pinv;                // ja's PseudoInverse(), once needed
     if (fp->NormalMatrix(&jtj)) {
       ja = AnalyzeScaledJacobian(jtj, o.rank_tolerance);
       const auto& cols = fp->columns();
@@ -1637,25 +1638,43 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
         if (free[c]) cov_coefs.push_back(c);
       }
       cov.resize(0, 0);
-      bool have_cov = fp->CeresCovariance(&cov, &spin_var);
-      if (!have_cov && !cov_coefs.empty()) {
+      // The coefficients' block of the pseudo-inverse of J^T J (in cov_coefs order: the free
+      // coefficients' columns come first, in order) and the spins' variances.
+      const auto from_pinv = [&](bool spins) {
+        if (pinv.size() == 0) pinv = ja->PseudoInverse();
+        const auto& cols = fp->columns();
+        std::vector<int> idx;
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+          if (cols[c].block_kind <= 2) idx.push_back(static_cast<int>(c));
+          if (spins && cols[c].block_kind == 5) spin_var[cols[c].track] = pinv(c, c);
+        }
+        cov.setZero(idx.size(), idx.size());
+        for (std::size_t a = 0; a < idx.size(); ++a) {
+          for (std::size_t b = 0; b < idx.size(); ++b) cov(a, b) = pinv(idx[a], idx[b]);
+        }
+      };
+      bool have_cov = false;
+      if (ja && ja->eigenvalues.size() > 0 && ja->eigenvalues[0] >= 1e-8 * ja->max_eigenvalue) {
+        // Well conditioned (the column-scaled J^T J's smallest eigenvalue above 1e-8 of its
+        // largest, so no null direction and the pseudo-inverse is the inverse to ~1e-8): the
+        // covariance from the analysis already made instead of Ceres's second factorisation
+        // (SPARSE_QR of J, serial: 64 of the ~1100 ms of bench_fitting's 50-track 3-D fit on 2
+        // threads). The two agreed to 1.4e-10 of the standard errors squared over 191 fits of
+        // bench_fit_testbed and bench_fitting's joint fits (condition down to 1e-6).
+        spin_var.assign(p.spin.size(), -1.0);
+        from_pinv(true);
+        have_cov = true;
+      } else {
+        have_cov = fp->CeresCovariance(&cov, &spin_var);
+      }
+      if (!have_cov && !cov_coefs.empty() && ja) {
         // The full problem is rank deficient in some per-track direction that does not involve
         // the coefficients (e.g. phi0 at alpha0 = 0): use the pseudo-inverse of J^T J.
-        if (ja) {
-          const Eigen::MatrixXd pinv = ja->PseudoInverse();
-          cov.setZero(cov_coefs.size(), cov_coefs.size());
-          std::vector<int> idx;
-          for (std::size_t c = 0; c < fp->columns().size(); ++c) {
-            if (fp->columns()[c].block_kind <= 2) idx.push_back(static_cast<int>(c));
-          }
-          for (std::size_t a = 0; a < idx.size(); ++a) {
-            for (std::size_t b = 0; b < idx.size(); ++b) cov(a, b) = pinv(idx[a], idx[b]);
-          }
-          have_cov = true;
-          res.notes.push_back(
-              "covariance from the pseudo-inverse of J^T J: some per-track parameter is not "
-              "determined by the data (Ceres reported a rank-deficient problem)");
-        }
+        from_pinv(false);
+        have_cov = true;
+        res.notes.push_back(
+            "covariance from the pseudo-inverse of J^T J: some per-track parameter is not "
+            "determined by the data (Ceres reported a rank-deficient problem)");
       }
       if (!have_cov) {
         for (int c : cov_coefs) {
@@ -1683,7 +1702,10 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
       }
     }
     if (!changed) {
-      if (ja) fin.launch_cov = LaunchCovariances(fp->columns(), *ja, sigma2, tracks.size());
+      if (ja) {
+        if (pinv.size() == 0) pinv = ja->PseudoInverse();
+        fin.launch_cov = LaunchCovariances(fp->columns(), pinv, sigma2, tracks.size());
+      }
       break;
     }
     // Restart from the initial values with the dropped coefficients held at their given values
