@@ -3,6 +3,20 @@
 // finite differences for comparison. Targets on the project machine: one track < 50 ms,
 // 50 tracks < 5 s (issue 3), 50 tracks 3-D <= 1 s on 2 threads (issue 12). Usage: bench_fitting
 // [repeats=5] [threads=1] [rtol=1e-8] [atol=1e-10]
+//
+// Measured 2026-12-17 (session 7, issue 12 part 3), `bench_fitting 1 2`, the session's start
+// (de612c9) and this build back to back on a quiet machine in its slow phase (per-flight sweeps
+// of bench_model at their slow-phase 21 s), two pairs: 50 tracks 3-D joint 2.21, 2.53, 3.09,
+// 2.45 s -> 1.12, 1.27, 1.27, 1.14 s (target 1 s: not met in this phase); 2-D joint 0.78, 0.85
+// -> 0.44, 0.51 s. Stages of the 3-D fit, old -> new (s): ballistic starts 0.24 -> 0.11,
+// orientation 0.19 -> 0.12, spin sense 0.91 -> 0.34, e probe 0.50 -> 0.12, full fit 0.35 ->
+// 0.25, formulation check 0.24 -> 0.20; counted iterations 18 -> 7, same estimates. What
+// changed (fitting/fit.cc, model/rk.h, model/dynamics.h, ballistic/ballistic.cc): C_M's bound
+// as an active set in the pre-fits (the spin-sense trials of the other sense crawled along it:
+// 1555 -> 549 iterations, each trial at the same or a lower cost), stage 1 from the joint
+// spin-sense fit and to the pre-fit tolerance, double x Jet products in the integrator and the
+// right-hand sides, the ballistic point mass at one RK4 step per frame, and the coefficients'
+// covariance from the Jacobian analysis already made.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

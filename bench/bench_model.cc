@@ -31,6 +31,11 @@
 //   fused multiply-add alone, one-thread sweep of 29,565 thesis flights (--spin-hz
 //     200:4000:300), best of 6 alternating: 2.41 s user without, 2.13 s with; ranges move by at
 //     most 7e-13 m (2,660 flights per formulation against the old binary's).
+// Then on a quiet machine (the lead, after the merge, 13:46-13:49): `bench_model --threads 2`, the
+// session's start (de612c9) and this build back to back, per-flight sweeps at their slow-phase
+// 20-22 s in both: section 3 batched 6.57 / 7.10 / 5.42 s -> 4.24 / 4.53 / 3.32 s wall (thesis,
+// thesis-atan2, vector: target <= 5 s met); section 1 batched 24k / 22k / 30k -> 38k / 36k / 48k
+// flights/s/core, 43 / 43 / 35 % of the right-hand-side limit; section 2 unchanged.
 // What changed: the lanes' comparisons and selects became bit operations that GCC vectorises
 // (the thesis right-hand side had scalar compares and branches: model/lanes.h), the AVX2 copy
 // fuses multiply-adds (model/batch_simulate.cc), and the stage sums skip a72 = 0 from a table

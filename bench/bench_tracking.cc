@@ -105,6 +105,11 @@
 // Tried and not kept (no gain in the loop of fits): 8 partial sums instead of 4; the J^T J loops
 // unrolled; the off-edge sums in the first pass (GCC 12 then leaves the pass scalar: 1.4x
 // slower); a branch-free selection of the fitted pixels. Still 2.6-2.7x the target of 25 %.
+// Both session-7 changes together (the lead, after the merge, 13:46 on a quiet machine),
+// `bench_tracking 1000 /tmp/trk7_bench 3 raw`, the session's start (de612c9) and this build
+// alternating, two pairs: detection+linking 0.102 -> 0.058, 0.096 -> 0.057 ms/frame, 90-95 % ->
+// 52-54 % of the raw reader (0.106-0.112 ms/frame); end to end 2367-2461 -> 2793-2795 frames/s;
+// 4 tracks starting at frames 0,0,0,516 in every run. Target 25 %: not met.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
