@@ -230,16 +230,15 @@ TEST(SimulateBatch, InstructionSetsAgreeToTheIntegrationError) {
     generic.allow_avx2 = false;
     const auto a = SimulateBatch(specs, opt, nullptr, generic);
     const auto b = SimulateBatch(specs, opt);
-    int same_bits = 0;
+    // No test that the copies differ in their bits: at -O1 (the sanitizer build) GCC forms no
+    // fused multiply-adds, and the two copies then agree bit for bit (measured: 20 of 20 ranges
+    // per formulation); in the -O3 build 54 of the 60 ranges differed.
     for (std::size_t i = 0; i < specs.size(); ++i) {
       EXPECT_EQ(a[i].landed, b[i].landed) << i;
       EXPECT_EQ(a[i].status, b[i].status) << i;
       EXPECT_NEAR(a[i].range_m, b[i].range_m, 1e-4) << FormulationName(f) << " " << i;
       EXPECT_NEAR(a[i].flight_time_s, b[i].flight_time_s, 1e-4) << FormulationName(f) << " " << i;
-      if (a[i].range_m == b[i].range_m) ++same_bits;
     }
-    // The two copies are really different code (else this test compares a copy with itself).
-    EXPECT_LT(same_bits, 20) << FormulationName(f);
   }
 }
 
