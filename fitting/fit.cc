@@ -1322,7 +1322,8 @@ void DecideSpinSense(const std::vector<Track>& tracks, const FitOptions& o, FitS
         // Stops at 10 x a pre-fit's tolerance, an iteration's chi^2 change of about 0.1: the trial
         // only decides at delta chi^2 > 9 between the senses, and the linear tail left undone
         // is a few times the last change. Measured on bench_fitting's 50 3-D tracks: 1941 ->
-        // 1554 iterations over the 50 trials, their chi^2 higher by 0.02-0.08.
+        // 1554 iterations over the 50 trials, their chi^2 higher by 0.02-0.08; with C_M's bound
+        // as an active set (RunPrefit) 549.
         const Outcome out = RunPrefit(one, oi, &q, su, pre, 10.0 * PrefitTolerance(m));
         ok[i][s] =
             std::isfinite(out.summary.final_cost) && out.summary.termination_type != ceres::FAILURE;
