@@ -230,13 +230,22 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   // The pixel's area: exact along the axis in which e changes faster, kRows rows across the
   // other (the midpoint rule). Offset of row b from the pixel's centre, in pixels.
   auto row_offset = [](int b) { return (b + 0.5) / kRows - 0.5; };
+  // e's change across the pixel along the axis taken exactly, and along the rows' axis.
+  struct Axes {
+    double exact, rows;
+  };
+  auto axes = [&](int i) {
+    const bool along_x = std::fabs(ex[i]) >= std::fabs(ey[i]);
+    return Axes{along_x ? ex[i] : ey[i], along_x ? ey[i] : ex[i]};
+  };
+  constexpr double kFlat = 1e-3;  // |t1 - t2| below it: e constant along the rows
   int flats = 0;
   DISC_DISTINCT_ARRAYS
   for (int j = 0; j < mp; ++j) {
     const int i = idx[j];
-    const double exi = ex[i], eyi = ey[i], ei = e[i];
-    const bool along_x = std::fabs(exi) >= std::fabs(eyi);
-    const double g_exact = along_x ? exi : eyi, g_rows = along_x ? eyi : exi;
+    const double ei = e[i];
+    const Axes ax = axes(i);
+    const double g_exact = ax.exact, g_rows = ax.rows;
     // The row's average of the step, t from t1 to t2 (its ends; t1 - t2 = g_exact / w, the same
     // for every row: one division per pixel).
     const double dt = g_exact * inv_w;
@@ -249,7 +258,7 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
       ss += s1 - s2;
       sst += s1 * t1 - s2 * t2;
     }
-    flats += std::fabs(dt) < 1e-3;
+    flats += std::fabs(dt) < kFlat;
     const double i_g = 1 / (g_exact * kRows);
     row(j, sp * w * i_g, ss * i_g, (sp - sst) * i_g);  // c = sp / dt / kRows
   }
@@ -257,9 +266,9 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   // outline, where |grad e| is about 1): the step at each row's centre.
   for (int j = 0; flats > 0 && j < m; ++j) {
     const int i = idx[j];
-    const bool along_x = std::fabs(ex[i]) >= std::fabs(ey[i]);
-    const double g_exact = along_x ? ex[i] : ey[i], g_rows = along_x ? ey[i] : ex[i];
-    if (!(std::fabs(g_exact * inv_w) < 1e-3)) continue;
+    const Axes ax = axes(i);
+    const double g_rows = ax.rows;
+    if (!(std::fabs(ax.exact * inv_w) < kFlat)) continue;
     double c = 0, sl = 0, slt = 0;
     for (int b = 0; b < kRows; ++b) {
       const double t = (e[i] - g_rows * row_offset(b)) * inv_w, s_b = StepSlope(Clamp1(t));
