@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
@@ -598,6 +599,13 @@ std::vector<Eigen::MatrixXd> LaunchCovariances(const std::vector<Column>& cols,
 
 double SenseSign(SpinSense s) { return s == SpinSense::kTopspin ? -1.0 : 1.0; }
 
+// Per column: -1 for a coefficient, else its track (AnalyzeScaledJacobian's arrow blocks).
+std::vector<int> ColumnTracks(const std::vector<Column>& cols) {
+  std::vector<int> t(cols.size());
+  for (std::size_t c = 0; c < cols.size(); ++c) t[c] = cols[c].block_kind <= 2 ? -1 : cols[c].track;
+  return t;
+}
+
 BallisticOptions BallisticOpts(const FitOptions& o, double spin_axis_sign) {
   BallisticOptions b;
   b.g_m_s2 = o.air.g_m_s2;
@@ -857,12 +865,104 @@ void SetBoundedInterval(CoefficientEstimate* e, bool upper_one) {
 // as one function (res, ball, setup, p, free, ...).
 namespace fit_internal {
 
-JacobianAnalysis AnalyzeScaledJacobian(const Eigen::MatrixXd& jtj, double rank_tolerance) {
+namespace {
+
+// The fast path of AnalyzeScaledJacobian (fit_stages.h): the inverse of the column-scaled arrow
+// matrix `a`, or an empty matrix when `a` is not an arrow of column_track's blocks or the inverse
+// does not certify cond(a) <= kCertifiedCondition. With the coefficients' columns first (k of
+// them) and each track's block D_i coupled to them by B_i (k x m_i), W_i = D_i^-1 B_i^T and the
+// Schur complement S = C - sum B_i W_i:
+//   a^-1 = [ S^-1          -S^-1 W^T                  ]
+//          [ -W S^-1       blockdiag(D_i^-1) + W S^-1 W^T ],  W = the W_i stacked.
+Eigen::MatrixXd CertifiedArrowInverse(const Eigen::MatrixXd& a,
+                                      const std::vector<int>& column_track) {
+  const int n = static_cast<int>(a.rows());
+  if (n == 0 || static_cast<int>(column_track.size()) != n) return {};
+  std::vector<int> shared;
+  std::vector<std::vector<int>> blocks;  // columns per track, in the tracks' first-seen order
+  std::vector<int> block_of(n, -1);
+  {
+    std::vector<int> track_block;
+    for (int c = 0; c < n; ++c) {
+      const int t = column_track[c];
+      if (t < 0) {
+        shared.push_back(c);
+        continue;
+      }
+      if (t >= static_cast<int>(track_block.size())) track_block.resize(t + 1, -1);
+      if (track_block[t] < 0) {
+        track_block[t] = static_cast<int>(blocks.size());
+        blocks.emplace_back();
+      }
+      block_of[c] = track_block[t];
+      blocks[track_block[t]].push_back(c);
+    }
+  }
+  // An arrow: no two tracks' columns coupled.
+  for (int r = 0; r < n; ++r) {
+    if (block_of[r] < 0) continue;
+    for (int c = 0; c < n; ++c) {
+      if (block_of[c] >= 0 && block_of[c] != block_of[r] && a(r, c) != 0.0) return {};
+    }
+  }
+  const int k = static_cast<int>(shared.size());
+  std::vector<int> order = shared;  // the permuted order: coefficients, then track by track
+  Eigen::MatrixXd s = a(shared, shared);
+  Eigen::MatrixXd w(n - k, k);  // the W_i stacked
+  Eigen::MatrixXd lower = Eigen::MatrixXd::Zero(n - k, n - k);
+  int row = 0;
+  for (const std::vector<int>& cols : blocks) {
+    const int m = static_cast<int>(cols.size());
+    const Eigen::LLT<Eigen::MatrixXd> llt(a(cols, cols));
+    if (llt.info() != Eigen::Success) return {};
+    lower.block(row, row, m, m) = llt.solve(Eigen::MatrixXd::Identity(m, m));
+    if (k > 0) {
+      const Eigen::MatrixXd b = a(shared, cols);
+      w.middleRows(row, m) = llt.solve(b.transpose());
+      s.noalias() -= b * w.middleRows(row, m);
+    }
+    order.insert(order.end(), cols.begin(), cols.end());
+    row += m;
+  }
+  Eigen::MatrixXd permuted(n, n);
+  if (k > 0) {
+    const Eigen::LLT<Eigen::MatrixXd> llt_s(s);
+    if (llt_s.info() != Eigen::Success) return {};
+    const Eigen::MatrixXd s_inv = llt_s.solve(Eigen::MatrixXd::Identity(k, k));
+    const Eigen::MatrixXd g = -w * s_inv;  // the lower-left block
+    lower.noalias() -= g * w.transpose();
+    permuted.topLeftCorner(k, k) = s_inv;
+    permuted.bottomLeftCorner(n - k, k) = g;
+    permuted.topRightCorner(k, n - k) = g.transpose();
+  }
+  permuted.bottomRightCorner(n - k, n - k) = lower;
+  Eigen::MatrixXd inv(n, n);
+  inv(order, order) = permuted;
+  // lambda_max(a) <= ||a||_inf; a positive definite, so lambda_max(a^-1) = 1 / lambda_min(a) <=
+  // min(trace a^-1, ||a^-1||_inf).
+  const double norm_a = a.cwiseAbs().rowwise().sum().maxCoeff();
+  const double norm_inv = std::min(inv.trace(), inv.cwiseAbs().rowwise().sum().maxCoeff());
+  if (!inv.allFinite() || !(norm_a * norm_inv <= kCertifiedCondition)) return {};
+  return inv;
+}
+
+}  // namespace
+
+JacobianAnalysis AnalyzeScaledJacobian(const Eigen::MatrixXd& jtj, double rank_tolerance,
+                                       const std::vector<int>& column_track) {
   JacobianAnalysis a;
   a.norms = jtj.diagonal().cwiseMax(0.0).cwiseSqrt();
   a.inv_norms = a.norms.unaryExpr([](double v) { return v > 0 ? 1.0 / v : 0.0; });
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(a.inv_norms.asDiagonal() * jtj *
-                                                    a.inv_norms.asDiagonal());
+  const Eigen::MatrixXd scaled = a.inv_norms.asDiagonal() * jtj * a.inv_norms.asDiagonal();
+  if (!column_track.empty() && rank_tolerance * rank_tolerance * kCertifiedCondition < 1.0) {
+    const Eigen::MatrixXd inv = CertifiedArrowInverse(scaled, column_track);
+    if (inv.size() > 0) {
+      a.certified = true;
+      a.inverse = a.inv_norms.asDiagonal() * inv * a.inv_norms.asDiagonal();
+      return a;
+    }
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(scaled);
   a.eigenvalues = es.eigenvalues();
   a.eigenvectors = es.eigenvectors();
   a.max_eigenvalue = a.eigenvalues.size() ? std::max(a.eigenvalues.maxCoeff(), 1e-300) : 1e-300;
@@ -878,10 +978,31 @@ double JacobianAnalysis::Ratio(int q) const {
 }
 
 Eigen::MatrixXd JacobianAnalysis::PseudoInverse() const {
+  if (certified) return inverse;
   Eigen::VectorXd li(eigenvalues.size());
   for (int q = 0; q < li.size(); ++q) li[q] = null[q] ? 0.0 : 1.0 / eigenvalues[q];
   return inv_norms.asDiagonal() * eigenvectors * li.asDiagonal() * eigenvectors.transpose() *
          inv_norms.asDiagonal();
+}
+
+double JacobianAnalysis::PseudoInverseDiagonal(int c, bool* in_null) const {
+  if (in_null) *in_null = false;
+  if (certified) return inverse(c, c);
+  double var = 0;
+  for (int q = 0; q < eigenvalues.size(); ++q) {
+    const double v = eigenvectors(c, q);
+    if (null[q]) {
+      if (in_null && std::abs(v) >= 0.2) *in_null = true;
+      continue;
+    }
+    var += v * v / eigenvalues[q];
+  }
+  return var * inv_norms[c] * inv_norms[c];
+}
+
+bool JacobianAnalysis::WellConditioned() const {
+  return certified ||
+         (eigenvalues.size() > 0 && eigenvalues[0] >= max_eigenvalue / kCertifiedCondition);
 }
 
 void PoolBallistic(const FitOptions& o, FitState* state) {
@@ -1499,19 +1620,11 @@ void ProbeE(const std::vector<Track>& tracks, const FitOptions& o, FitState* sta
               "of the residual scale (the angle of attack stays ~0, so the induced-drag term "
               "pi^2 sin^2(alpha)/e vanishes)";
         } else {
-          // Predicted standard error of e from the column-scaled pseudo-inverse.
-          const JacobianAnalysis ja = AnalyzeScaledJacobian(jtj, o.rank_tolerance);
-          double var = 0;
+          // Predicted standard error of e from the pseudo-inverse.
+          const JacobianAnalysis ja =
+              AnalyzeScaledJacobian(jtj, o.rank_tolerance, ColumnTracks(probe.columns()));
           bool singular = false;
-          for (int q = 0; q < ja.eigenvalues.size(); ++q) {
-            const double v = ja.eigenvectors(ce, q);
-            if (ja.null[q]) {
-              if (std::abs(v) >= 0.2) singular = true;
-              continue;
-            }
-            var += v * v / ja.eigenvalues[q];
-          }
-          const double se = std::sqrt(var * s2) * ja.inv_norms[ce];
+          const double se = std::sqrt(ja.PseudoInverseDiagonal(ce, &singular) * s2);
           if (singular) {
             free[2] = false;
             fix_reason[2] =
@@ -1574,7 +1687,7 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
     std::optional<JacobianAnalysis> ja;  // of this round's optimum, for checks (2) and (3)
     Eigen::MatrixXd pinv;                // ja's PseudoInverse(), once needed
     if (fp->NormalMatrix(&jtj)) {
-      ja = AnalyzeScaledJacobian(jtj, o.rank_tolerance);
+      ja = AnalyzeScaledJacobian(jtj, o.rank_tolerance, ColumnTracks(fp->columns()));
       const auto& cols = fp->columns();
       const double sigma = std::sqrt(std::max(sigma2, 1e-24));
       const Eigen::VectorXd& norms = ja->norms;
@@ -1655,9 +1768,10 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
         }
       };
       bool have_cov = false;
-      if (ja && ja->eigenvalues.size() > 0 && ja->eigenvalues[0] >= 1e-8 * ja->max_eigenvalue) {
-        // Well conditioned (the column-scaled J^T J's smallest eigenvalue above 1e-8 of its
-        // largest, so no null direction and the pseudo-inverse is the inverse to ~1e-8): the
+      if (ja && ja->WellConditioned()) {
+        // Well conditioned (certified by the arrow inverse, or the column-scaled J^T J's smallest
+        // eigenvalue above 1e-8 of its largest: no null direction, and the pseudo-inverse is the
+        // inverse to ~1e-8): the
         // covariance from the analysis already made instead of Ceres's second factorisation
         // (SPARSE_QR of J, serial: 64 of the ~1100 ms of bench_fitting's 50-track 3-D fit on 2
         // threads). The two agreed to 1.4e-10 of the standard errors squared over 191 fits of

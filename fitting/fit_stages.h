@@ -152,24 +152,46 @@ FitResult AssembleResult(const std::vector<Track>& tracks, const FitOptions& o,
                          const FitState& state, const FinalFit& final_fit);
 
 // The one column-scaled analysis of J^T J (J: Jacobian of the free parameters): with D =
-// diag(column norms of J), the eigen-decomposition of D^-1 J^T J D^-1, whose eigenvalues are the
-// squared singular values of the column-scaled Jacobian. A zero column gets scale 0 and so lies in
-// a null direction.
+// diag(column norms of J), the eigen-decomposition of A = D^-1 J^T J D^-1, whose eigenvalues are
+// the squared singular values of the column-scaled Jacobian. A zero column gets scale 0 and so
+// lies in a null direction.
+//
+// Fast path, when column_track is given (per column: -1 for a coefficient, else its track): the
+// J^T J of a fit is an arrow matrix, the coefficients' columns coupled to every track's, each
+// track's columns to the coefficients' and its own only. Its inverse follows from one Cholesky
+// factorisation per track's block and one of the coefficients' Schur complement, O(n^2) instead
+// of the eigen-decomposition's O(n^3) (77 ms, serial, for the 503 columns of a 50-track 3-D
+// fit). It is taken when that inverse certifies A well conditioned: A positive definite (every
+// factorisation succeeds), lambda_max(A) <= ||A||_inf and lambda_min(A) >= 1 / min(trace A^-1,
+// ||A^-1||_inf), so that cond(A) <= kCertifiedCondition. Then no direction is null (for a
+// rank_tolerance below 1/sqrt(kCertifiedCondition)) and the pseudo-inverse is the inverse; else
+// (not an arrow, not certified, or a larger rank_tolerance) the eigen-decomposition as above.
 struct JacobianAnalysis {
   Eigen::VectorXd norms;         // column norms of J: sqrt(diag(J^T J))
   Eigen::VectorXd inv_norms;     // 1 / norms, 0 for a zero column
-  Eigen::VectorXd eigenvalues;   // of the column-scaled J^T J, ascending
-  Eigen::MatrixXd eigenvectors;  // one column per eigenvalue
-  double max_eigenvalue = 0;     // largest eigenvalue, at least 1e-300
+  Eigen::VectorXd eigenvalues;   // of the column-scaled J^T J, ascending; empty if certified
+  Eigen::MatrixXd eigenvectors;  // one column per eigenvalue; empty if certified
+  double max_eigenvalue = 0;     // largest eigenvalue, at least 1e-300; unset if certified
   // Per eigenvalue: lambda <= rank_tolerance^2 * max_eigenvalue, i.e. a singular-value ratio
   // below rank_tolerance.
   std::vector<bool> null;
+  // The fast path was taken: cond(A) <= kCertifiedCondition, and `inverse` is (J^T J)^-1.
+  bool certified = false;
+  Eigen::MatrixXd inverse;
   // Singular-value ratio sqrt(max(lambda, 0) / max_eigenvalue) of direction q.
   double Ratio(int q) const;
   // Pseudo-inverse of J^T J from the directions that are not null.
   Eigen::MatrixXd PseudoInverse() const;
+  // The diagonal element c of that pseudo-inverse; *in_null (if given) is set when a null
+  // direction involves column c (|component| >= 0.2 of its unit eigenvector).
+  double PseudoInverseDiagonal(int c, bool* in_null = nullptr) const;
+  // Well conditioned: certified, or the eigen-decomposition's smallest eigenvalue at least
+  // 1/kCertifiedCondition of the largest.
+  bool WellConditioned() const;
 };
-JacobianAnalysis AnalyzeScaledJacobian(const Eigen::MatrixXd& jtj, double rank_tolerance);
+constexpr double kCertifiedCondition = 1e8;
+JacobianAnalysis AnalyzeScaledJacobian(const Eigen::MatrixXd& jtj, double rank_tolerance,
+                                       const std::vector<int>& column_track = {});
 
 }  // namespace fit_internal
 }  // namespace disc

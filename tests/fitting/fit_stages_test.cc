@@ -296,6 +296,72 @@ TEST(FitStages, JacobianAnalysisPseudoInverseIsTheInverseAtFullRank) {
   EXPECT_LT((a.PseudoInverse() - inv).norm(), 1e-10 * inv.norm());
 }
 
+// A joint fit's Jacobian: 3 coefficient columns, then `tracks` blocks of `per` columns, each
+// track's rows depending on the coefficients and its own columns only.
+Eigen::MatrixXd ArrowJ(int tracks, int per, unsigned seed, std::vector<int>* column_track) {
+  const int rows = 3 * per + 6, n = 3 + tracks * per;
+  const Eigen::MatrixXd dense = RandomJ(rows * tracks, n, seed);
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(rows * tracks, n);
+  column_track->assign(3, -1);
+  for (int t = 0; t < tracks; ++t) {
+    j.block(t * rows, 0, rows, 3) = dense.block(t * rows, 0, rows, 3);
+    j.block(t * rows, 3 + t * per, rows, per) = dense.block(t * rows, 3 + t * per, rows, per);
+    column_track->insert(column_track->end(), per, t);
+  }
+  return j;
+}
+
+TEST(FitStages, JacobianAnalysisArrowFastPathIsTheInverse) {
+  std::vector<int> tracks;
+  Eigen::MatrixXd j = ArrowJ(6, 4, 4, &tracks);
+  j.col(0) *= 1e5;  // column scales do not matter
+  j.col(9) *= 1e-3;
+  const Eigen::MatrixXd jtj = j.transpose() * j;
+  const JacobianAnalysis a = AnalyzeScaledJacobian(jtj, 1e-7, tracks);
+  ASSERT_TRUE(a.certified);
+  EXPECT_TRUE(a.WellConditioned());
+  EXPECT_EQ(a.eigenvalues.size(), 0);
+  const Eigen::MatrixXd inv = jtj.inverse();
+  EXPECT_LT((a.PseudoInverse() - inv).norm(), 1e-10 * inv.norm());
+  const JacobianAnalysis full = AnalyzeScaledJacobian(jtj, 1e-7);  // no blocks: eigen path
+  ASSERT_FALSE(full.certified);
+  EXPECT_TRUE(full.WellConditioned());
+  for (int c = 0; c < jtj.cols(); ++c) {
+    bool in_null = true;
+    EXPECT_NEAR(a.PseudoInverseDiagonal(c, &in_null), inv(c, c), 1e-10 * inv(c, c));
+    EXPECT_FALSE(in_null);
+    EXPECT_NEAR(full.PseudoInverseDiagonal(c), inv(c, c), 1e-10 * inv(c, c));
+  }
+}
+
+TEST(FitStages, JacobianAnalysisArrowFastPathFallsBack) {
+  std::vector<int> tracks;
+  const Eigen::MatrixXd j = ArrowJ(4, 3, 5, &tracks);
+  // Two tracks coupled: not an arrow.
+  Eigen::MatrixXd coupled = j.transpose() * j;
+  coupled(4, 8) = coupled(8, 4) = 0.1 * std::sqrt(coupled(4, 4) * coupled(8, 8));
+  EXPECT_FALSE(AnalyzeScaledJacobian(coupled, 1e-7, tracks).certified);
+  // Two collinear columns in one track: singular, so the eigen path, which finds the null
+  // direction.
+  Eigen::MatrixXd jc = j;
+  jc.col(7) = 2.0 * jc.col(6);
+  const JacobianAnalysis singular = AnalyzeScaledJacobian(jc.transpose() * jc, 1e-7, tracks);
+  EXPECT_FALSE(singular.certified);
+  EXPECT_FALSE(singular.WellConditioned());
+  bool in_null = false;
+  singular.PseudoInverseDiagonal(6, &in_null);
+  EXPECT_TRUE(in_null);
+  // Nearly collinear, condition ~1e12: positive definite, yet not certified, and not well
+  // conditioned.
+  jc.col(7) = 2.0 * j.col(6) + 1e-6 * j.col(7);
+  const JacobianAnalysis ill = AnalyzeScaledJacobian(jc.transpose() * jc, 1e-7, tracks);
+  EXPECT_FALSE(ill.certified);
+  EXPECT_FALSE(ill.WellConditioned());
+  // A rank tolerance above 1/sqrt(kCertifiedCondition) could call a certified direction null.
+  EXPECT_FALSE(AnalyzeScaledJacobian(j.transpose() * j, 1e-3, tracks).certified);
+  EXPECT_TRUE(AnalyzeScaledJacobian(j.transpose() * j, 1e-5, tracks).certified);
+}
+
 }  // namespace
 }  // namespace fit_internal
 }  // namespace disc
