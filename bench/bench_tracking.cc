@@ -110,6 +110,21 @@
 // alternating, two pairs: detection+linking 0.102 -> 0.058, 0.096 -> 0.057 ms/frame, 90-95 % ->
 // 52-54 % of the raw reader (0.106-0.112 ms/frame); end to end 2367-2461 -> 2793-2795 frames/s;
 // 4 tracks starting at frames 0,0,0,516 in every run. Target 25 %: not met.
+// Measured 2026-12-17 (session 8, issue 12 part 2, the centroid fit's cost): the model
+// evaluation in single precision, 8 AVX2 lanes (the lanes' float sums moved into double every
+// 128 pixels); the step's LDLT also gives the stop rule's standard errors (one LDLT per
+// iteration instead of two, one more for the final variances). --centroids identical to the
+// digits printed (1.071, 1.061, 1.047, 1.114, 1.044x; RMS(error/sigma_px) 0.93-0.99); in the
+// loop of 62 warm fits the centres move by 3.4e-7 px at most (3e-5 of their sigma). Loop of warm
+// fits (thread CPU, best of 5, alternating, load ~2.5): 30.9 -> 20.7, 28.5 -> 20.8, 21.2 ->
+// 21.8 us. `bench_tracking 1000 /tmp/trk9_bench 3 raw`, the session start (349f387) and this
+// build alternating, six pairs at load 2.3-2.8: detection+linking 0.0378 -> 0.0471, 0.0375 ->
+// 0.0333, 0.0739 -> 0.0336, 0.0572 -> 0.0329, 0.0383 -> 0.0327, 0.0482 -> 0.0625 ms/frame
+// (raw reader 0.069-0.115 ms/frame; 36-99 % -> 28-79 %), best 0.0375 -> 0.0327; 4 tracks
+// starting at frames 0,0,0,516 in every run. The machine's noise is larger than the change;
+// target 25 %: not met. Tried and not kept: a stop at 0.5 or 1.0 of the centre's standard
+// error (centroid.cc kStopFraction: 2.31 or 2.02 iterations instead of 2.69, but the dim
+// scenes 0.003-0.011 farther from the bound).
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.

@@ -16,9 +16,14 @@ constexpr int kParams = 10;
 using Vec = Eigen::Matrix<double, kParams, 1>;
 using Mat = Eigen::Matrix<double, kParams, kParams>;
 
-// The sums over pixels run in kLanes independent partial sums (vector lanes: SSE2 in the generic
-// x86-64 build, AVX2 in Evaluate's AVX2 copy), over arrays padded to a multiple of kLanes.
-constexpr int kLanes = 4;
+// The per-pixel passes run in single precision, kLanes independent partial sums (vector lanes:
+// SSE2 in the generic x86-64 build, AVX2 in Evaluate's AVX2 copy: 8 floats), over arrays padded
+// to a multiple of kLanes. The lanes' sums are moved into double every kBlock pixels (a float sum
+// of at most kBlock / kLanes terms: a relative error below 1e-6, far below the noise's effect on
+// the centre), and double from there on. Single precision is ample for the pixels themselves: the
+// offsets from the start (below 16 px) carry 1e-6 px, the distance from the outline as much.
+constexpr int kLanes = 8;
+constexpr int kBlock = 16 * kLanes;
 // Before a loop whose arrays do not overlap: vectorised without run-time overlap checks (GCC
 // gives up on a loop that would need more than 10 of them, as the per-pixel loops here would).
 #if defined(__GNUC__) && !defined(__clang__)
@@ -27,11 +32,12 @@ constexpr int kLanes = 4;
 #define DISC_DISTINCT_ARRAYS
 #endif
 inline int Padded(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
-// The total of kLanes partial sums.
-inline double LaneSum(const double* a) {
-  double t = 0;
-  for (int l = 0; l < kLanes; ++l) t += a[l];
-  return t;
+// Adds kLanes partial sums into `total` (double) and clears them.
+inline void Flush(float* a, double* total) {
+  for (int l = 0; l < kLanes; ++l) {
+    *total += a[l];
+    a[l] = 0;
+  }
 }
 
 // The fitted pixels, one array per quantity (the evaluation runs over them in vector lanes),
@@ -39,14 +45,14 @@ inline double LaneSum(const double* a) {
 // read is written first).
 struct Pixels {
   explicit Pixels(int capacity)
-      : buf(new double[4 * static_cast<std::size_t>(capacity)]),
+      : buf(new float[4 * static_cast<std::size_t>(capacity)]),
         dx(buf.get()),
         dy(dx + capacity),
         d(dy + capacity),
         g(d + capacity) {}
-  std::unique_ptr<double[]> buf;
-  double *dx, *dy;  // from the start centre
-  double *d, *g;    // residual and median background
+  std::unique_ptr<float[]> buf;
+  float *dx, *dy;  // from the start centre
+  float *d, *g;    // residual and median background
   int n = 0;
 };
 
@@ -55,13 +61,13 @@ struct Pixels {
 // box-filtered edge is, where a Gaussian edge has tails the pixels do not show). Taken of t
 // clamped to [-1, 1] (no branches), the step is exactly 1 below -1 and 0 above 1, its slope
 // exactly 0 beyond.
-inline double Step(double t) { return 0.5 - 0.75 * t + 0.25 * t * t * t; }
-inline double StepSlope(double t) { return -0.75 * (1.0 - t * t); }
-inline double Clamp1(double t) { return std::min(1.0, std::max(-1.0, t)); }
+inline float Step(float t) { return 0.5f - 0.75f * t + 0.25f * t * t * t; }
+inline float StepSlope(float t) { return -0.75f * (1.0f - t * t); }
+inline float Clamp1(float t) { return std::min(1.0f, std::max(-1.0f, t)); }
 // The step's integral of t (t itself below -1, 0 above 1; the polynomial is -1 at -1, 0 at 1).
-inline double StepIntegral(double t) {
-  const double tc = Clamp1(t), t2 = tc * tc;
-  return 0.5 * tc - 0.375 * t2 + 0.0625 * t2 * t2 - 0.1875 + std::min(0.0, t - tc);
+inline float StepIntegral(float t) {
+  const float tc = Clamp1(t), t2 = tc * tc;
+  return 0.5f * tc - 0.375f * t2 + 0.0625f * t2 * t2 - 0.1875f + std::min(0.0f, t - tc);
 }
 
 // The pixel's area: the step is averaged over the pixel where the edge crosses it, exactly along
@@ -76,6 +82,15 @@ constexpr int kRows = 4;
 // seed with a sharper edge is fitted with a slightly blurred one, a symmetric mismatch.
 constexpr double kMinEdge = 0.2;
 
+// The iteration stops at a step of the centre below this fraction of its standard error, and
+// takes that step without a pass to confirm it (at the minimum the noise makes any step a tie).
+// Tried and not kept: 0.5 and 1.0 (2.31 and 2.02 iterations per warm fit instead of 2.69 in a
+// loop of fits of 3 and 6.25 px seeds, within 0.037 and 0.043 of the standard error RMS of the
+// fits run to 0.001 of it), but bench_tracking --centroids then measured the dim scenes 0.003-
+// 0.011 farther from the Cramer-Rao bound (the stopping point's error is not independent of the
+// noise); at 1.0 the look-back's points differ from the forward pass's by 0.14 sigma_px.
+constexpr double kStopFraction = 0.25;
+
 bool ValidShape(const Vec& q) {
   return q[2] > 0 && q[4] > 0 && q[2] * q[4] - q[3] * q[3] > 0 && q[5] <= 3.0;
 }
@@ -84,7 +99,7 @@ bool ValidShape(const Vec& q) {
 // allocation per fit, left uninitialised: every entry read is written first).
 struct Scratch {
   explicit Scratch(int np)
-      : buf(new double[(11 + kParams) * static_cast<std::size_t>(np)]),
+      : buf(new float[(11 + kParams) * static_cast<std::size_t>(np)]),
         idx_buf(new int[np]),
         e(buf.get()),
         ex(e + np),
@@ -99,14 +114,14 @@ struct Scratch {
         jck(jres + np),
         jac(jck + np),
         idx(idx_buf.get()) {}
-  std::unique_ptr<double[]> buf;
+  std::unique_ptr<float[]> buf;
   std::unique_ptr<int[]> idx_buf;
   // Every pixel: the distance e from the outline, d e / d x0, d e / d y0, d e / d rho / rho; 1 on
   // the edge, else 0; off the edge, the residual and 1 inside (out: outside), and k inside.
-  double *e, *ex, *ey, *fr, *edge, *res, *in, *out, *k_in;
+  float *e, *ex, *ey, *fr, *edge, *res, *in, *out, *k_in;
   // The edge's pixels: their residuals, coverage x contrast and rows of J (row i at i x the
   // padded pixel count), and their indices into the pixels.
-  double *jres, *jck, *jac;
+  float *jres, *jck, *jac;
   int* idx;
 };
 
@@ -126,38 +141,42 @@ struct Scratch {
 // products. So the pixels are passed over twice, each pass free of branches and vectorised: all
 // of them for e and the sums off the edge, then the edge's (0.43 of them in a loop of fits on
 // 3 and 6.25 px seeds) for the coverage averaged over the pixel and their full rows of J, whose
-// J^T J is summed kLanes pixels at a time. The partial sums are the same in both copies of the
-// function (no fused multiply-add), which give the same bits.
+// J^T J is summed kLanes pixels at a time, all of it in single precision (see kLanes). The
+// partial sums are the same in both copies of the function (no fused multiply-add), which give
+// the same bits.
 #if defined(__GNUC__) && defined(__x86_64__)
 __attribute__((target_clones("avx2", "default")))
 #endif
 double
 Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double* contrast) {
-  const double x0 = q[0], y0 = q[1], A = q[2], B = q[3], C = q[4], w = q[5], L = q[6];
-  const double p0 = q[7], p1 = q[8], p2 = q[9];
-  const double inv_w = 1 / w;
+  const float x0 = static_cast<float>(q[0]), y0 = static_cast<float>(q[1]);
+  const float A = static_cast<float>(q[2]), B = static_cast<float>(q[3]);
+  const float C = static_cast<float>(q[4]), w = static_cast<float>(q[5]);
+  const float L = static_cast<float>(q[6]), p0 = static_cast<float>(q[7]);
+  const float p1 = static_cast<float>(q[8]), p2 = static_cast<float>(q[9]);
+  const float inv_w = 1 / w;
   const int n = px.n, np = Padded(n);
-  const double *dx = px.dx, *dy = px.dy, *d = px.d, *g = px.g;
-  double *e = sc->e, *ex = sc->ex, *ey = sc->ey, *fr = sc->fr;
-  double *edge = sc->edge, *res = sc->res, *in = sc->in, *out = sc->out, *k_in = sc->k_in;
+  const float *dx = px.dx, *dy = px.dy, *d = px.d, *g = px.g;
+  float *e = sc->e, *ex = sc->ex, *ey = sc->ey, *fr = sc->fr;
+  float *edge = sc->edge, *res = sc->res, *in = sc->in, *out = sc->out, *k_in = sc->k_in;
   DISC_DISTINCT_ARRAYS
   for (int i = 0; i < np; ++i) {
-    const double u = dx[i] - x0, v = dy[i] - y0;
-    const double r = std::sqrt(u * u + v * v);
-    const double rho = std::sqrt(A * u * u + 2 * B * u * v + C * v * v);
-    const double irho = 1 / rho, ir = 1 / r;
-    const double ei = r - r * irho;
-    const double f = r * irho * irho;                                // d e / d rho
-    const double gr = 1 - irho;                                      // d e / d r
-    const double exi = -(gr * u * ir + f * (A * u + B * v) * irho);  // -(d e / d pixel x)
-    const double eyi = -(gr * v * ir + f * (B * u + C * v) * irho);
+    const float u = dx[i] - x0, v = dy[i] - y0;
+    const float r = std::sqrt(u * u + v * v);
+    const float rho = std::sqrt(A * u * u + 2 * B * u * v + C * v * v);
+    const float irho = 1 / rho, ir = 1 / r;
+    const float ei = r - r * irho;
+    const float f = r * irho * irho;                                // d e / d rho
+    const float gr = 1 - irho;                                      // d e / d r
+    const float exi = -(gr * u * ir + f * (A * u + B * v) * irho);  // -(d e / d pixel x)
+    const float eyi = -(gr * v * ir + f * (B * u + C * v) * irho);
     // Half of e's range over the pixel (below 1.5 px unless the outline is a needle).
-    const double across = std::min(1.5, 0.5 * (std::fabs(exi) + std::fabs(eyi)));
-    // No direction at the centre: inside. (Selects of doubles: the loop stays free of branches.)
-    const bool centre = r < 1e-9;
-    const double on_edge = centre ? 0.0 : std::fabs(ei) < w + across ? 1.0 : 0.0;
-    const double c = centre ? 1.0 : ei < 0 ? 1.0 : 0.0;
-    const double plane = p0 + p1 * dx[i] + p2 * dy[i];
+    const float across = std::min(1.5f, 0.5f * (std::fabs(exi) + std::fabs(eyi)));
+    // No direction at the centre: inside. (Selects: the loop stays free of branches.)
+    const bool centre = r < 1e-6f;
+    const float on_edge = centre ? 0.0f : std::fabs(ei) < w + across ? 1.0f : 0.0f;
+    const float c = centre ? 1.0f : ei < 0 ? 1.0f : 0.0f;
+    const float plane = p0 + p1 * dx[i] + p2 * dy[i];
     e[i] = ei;
     ex[i] = exi;
     ey[i] = eyi;
@@ -172,11 +191,12 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   // The sums off the edge: 0 the cost; inside 1 the count, 2 the residuals, 3 the contrasts;
   // outside 4-9 those of 1, dx, dy, dx^2, dx dy, dy^2, 10-12 the residual x (1, dx, dy).
   constexpr int kOff = 13;
-  double s[kOff][kLanes] = {};
+  double off[kOff] = {};
+  float s[kOff][kLanes] = {};
   for (int p = 0; p < np; p += kLanes) {
     for (int l = 0; l < kLanes; ++l) {
       const int i = p + l;
-      const double oi = out[i], ii = in[i], ri = res[i];
+      const float oi = out[i], ii = in[i], ri = res[i];
       s[0][l] += (oi + ii) * ri * ri;
       s[1][l] += ii;
       s[2][l] += ii * ri;
@@ -191,9 +211,9 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
       s[11][l] += oi * ri * dx[i];
       s[12][l] += oi * ri * dy[i];
     }
+    if ((p + kLanes) % kBlock == 0 || p + kLanes == np)
+      for (int t = 0; t < kOff; ++t) Flush(s[t], &off[t]);
   }
-  double off[kOff];
-  for (int t = 0; t < kOff; ++t) off[t] = LaneSum(s[t]);
 
   // The edge's pixels, their indices packed (the padding repeats pixel 0; its rows are zeroed).
   int* idx = sc->idx;
@@ -204,23 +224,23 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   }
   const int mp = Padded(m);
   for (int j = m; j < mp; ++j) idx[j] = 0;
-  double *jac = sc->jac, *jres = sc->jres, *jck = sc->jck;
+  float *jac = sc->jac, *jres = sc->jres, *jck = sc->jck;
   const int stride = np;
   // Row j of J, its residual and coverage x contrast from the pixel's coverage.
-  auto row = [&](int j, double c, double dc_de, double dc_dw) {
+  auto row = [&](int j, float c, float dc_de, float dc_dw) {
     const int i = idx[j];
-    const double u = dx[i] - x0, v = dy[i] - y0;
-    const double plane = p0 + p1 * dx[i] + p2 * dy[i];
-    const double k = L - g[i] - plane;  // the seed's contrast over this pixel's background
-    const double oc = 1 - c;
-    const double kc = k * dc_de, kf = kc * fr[i];
+    const float u = dx[i] - x0, v = dy[i] - y0;
+    const float plane = p0 + p1 * dx[i] + p2 * dy[i];
+    const float k = L - g[i] - plane;  // the seed's contrast over this pixel's background
+    const float oc = 1 - c;
+    const float kc = k * dc_de, kf = kc * fr[i];
     jres[j] = d[i] - (plane * oc + c * (L - g[i]));
     jck[j] = c * k;
     jac[0 * stride + j] = kc * ex[i];
     jac[1 * stride + j] = kc * ey[i];
-    jac[2 * stride + j] = kf * u * u * 0.5;
+    jac[2 * stride + j] = kf * u * u * 0.5f;
     jac[3 * stride + j] = kf * u * v;
-    jac[4 * stride + j] = kf * v * v * 0.5;
+    jac[4 * stride + j] = kf * v * v * 0.5f;
     jac[5 * stride + j] = k * dc_dw;
     jac[6 * stride + j] = c;
     jac[7 * stride + j] = oc;
@@ -229,37 +249,37 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   };
   // The pixel's area: exact along the axis in which e changes faster, kRows rows across the
   // other (the midpoint rule). Offset of row b from the pixel's centre, in pixels.
-  auto row_offset = [](int b) { return (b + 0.5) / kRows - 0.5; };
+  auto row_offset = [](int b) { return (b + 0.5f) / kRows - 0.5f; };
   // e's change across the pixel along the axis taken exactly, and along the rows' axis.
   struct Axes {
-    double exact, rows;
+    float exact, rows;
   };
   auto axes = [&](int i) {
     const bool along_x = std::fabs(ex[i]) >= std::fabs(ey[i]);
     return Axes{along_x ? ex[i] : ey[i], along_x ? ey[i] : ex[i]};
   };
-  constexpr double kFlat = 1e-3;  // |t1 - t2| below it: e constant along the rows
+  constexpr float kFlat = 1e-3f;  // |t1 - t2| below it: e constant along the rows
   int flats = 0;
   DISC_DISTINCT_ARRAYS
   for (int j = 0; j < mp; ++j) {
     const int i = idx[j];
-    const double ei = e[i];
+    const float ei = e[i];
     const Axes ax = axes(i);
-    const double g_exact = ax.exact, g_rows = ax.rows;
+    const float g_exact = ax.exact, g_rows = ax.rows;
     // The row's average of the step, t from t1 to t2 (its ends; t1 - t2 = g_exact / w, the same
     // for every row: one division per pixel).
-    const double dt = g_exact * inv_w;
-    double sp = 0, ss = 0, sst = 0;  // over the rows: p1 - p2, s1 - s2, s1 t1 - s2 t2
+    const float dt = g_exact * inv_w;
+    float sp = 0, ss = 0, sst = 0;  // over the rows: p1 - p2, s1 - s2, s1 t1 - s2 t2
 #pragma GCC unroll 4
     for (int b = 0; b < kRows; ++b) {
-      const double t1 = (ei - g_rows * row_offset(b) + 0.5 * g_exact) * inv_w, t2 = t1 - dt;
-      const double s1 = Step(Clamp1(t1)), s2 = Step(Clamp1(t2));
+      const float t1 = (ei - g_rows * row_offset(b) + 0.5f * g_exact) * inv_w, t2 = t1 - dt;
+      const float s1 = Step(Clamp1(t1)), s2 = Step(Clamp1(t2));
       sp += StepIntegral(t1) - StepIntegral(t2);
       ss += s1 - s2;
       sst += s1 * t1 - s2 * t2;
     }
     flats += std::fabs(dt) < kFlat;
-    const double i_g = 1 / (g_exact * kRows);
+    const float i_g = 1 / (g_exact * kRows);
     row(j, sp * w * i_g, ss * i_g, (sp - sst) * i_g);  // c = sp / dt / kRows
   }
   // Where e is constant along the rows (the ends' difference vanishes; not near a seed-like
@@ -267,11 +287,11 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   for (int j = 0; flats > 0 && j < m; ++j) {
     const int i = idx[j];
     const Axes ax = axes(i);
-    const double g_rows = ax.rows;
+    const float g_rows = ax.rows;
     if (!(std::fabs(ax.exact * inv_w) < kFlat)) continue;
-    double c = 0, sl = 0, slt = 0;
+    float c = 0, sl = 0, slt = 0;
     for (int b = 0; b < kRows; ++b) {
-      const double t = (e[i] - g_rows * row_offset(b)) * inv_w, s_b = StepSlope(Clamp1(t));
+      const float t = (e[i] - g_rows * row_offset(b)) * inv_w, s_b = StepSlope(Clamp1(t));
       c += Step(Clamp1(t));
       sl += s_b;
       slt += s_b * t;
@@ -283,11 +303,12 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
     for (int t = 0; t < kParams; ++t) jac[t * stride + j] = 0;
   }
   // J^T J (upper triangle) and J^T r over the edge, kLanes pixels at a time.
-  double hs[kParams][kParams][kLanes] = {};
-  double gs[kParams][kLanes] = {};
-  double es[3][kLanes] = {};  // cost, coverage x contrast, coverage
+  double hd[kParams][kParams] = {}, gd[kParams] = {}, ed[3] = {};
+  float hs[kParams][kParams][kLanes] = {};
+  float gs[kParams][kLanes] = {};
+  float es[3][kLanes] = {};  // cost, coverage x contrast, coverage
   for (int p = 0; p < mp; p += kLanes) {
-    double jb[kParams][kLanes];
+    float jb[kParams][kLanes];
     for (int t = 0; t < kParams; ++t)
       for (int l = 0; l < kLanes; ++l) jb[t][l] = jac[t * stride + p + l];
     for (int t = 0; t < kParams; ++t) {
@@ -300,10 +321,17 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
       es[1][l] += jck[p + l];
       es[2][l] += jb[6][l];
     }
+    if ((p + kLanes) % kBlock == 0 || p + kLanes == mp) {
+      for (int t = 0; t < kParams; ++t) {
+        Flush(gs[t], &gd[t]);
+        for (int t2 = t; t2 < kParams; ++t2) Flush(hs[t][t2], &hd[t][t2]);
+      }
+      for (int t = 0; t < 3; ++t) Flush(es[t], &ed[t]);
+    }
   }
   for (int t = 0; t < kParams; ++t) {
-    (*grad)[t] = LaneSum(gs[t]);
-    for (int t2 = t; t2 < kParams; ++t2) (*h)(t, t2) = LaneSum(hs[t][t2]);
+    (*grad)[t] = gd[t];
+    for (int t2 = t; t2 < kParams; ++t2) (*h)(t, t2) = hd[t][t2];
   }
   // Off the edge: the level's and the plane's sums.
   (*h)(6, 6) += off[1];
@@ -319,13 +347,13 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   (*grad)[9] += off[12];
   for (int t = 0; t < kParams; ++t)
     for (int t2 = t + 1; t2 < kParams; ++t2) (*h)(t2, t) = (*h)(t, t2);
-  const double ck = LaneSum(es[1]) + off[3], cs = LaneSum(es[2]) + off[1];
+  const double ck = ed[1] + off[3], cs = ed[2] + off[1];
   if (contrast) *contrast = cs > 0 ? ck / cs : 0;
-  return off[0] + LaneSum(es[0]);
+  return off[0] + ed[0];
 }
 
-// The centre's diagonal entries of h^-1 (one LDLT, two solves; the standard errors and the stop
-// rule need no more of the inverse).
+// The centre's diagonal entries of h^-1 (one LDLT, two solves; the standard errors need no more
+// of the inverse).
 void Centre(const Mat& h, double* h00, double* h11) {
   const Eigen::LDLT<Mat> ldlt(h);
   *h00 = ldlt.solve(Vec::Unit(0))[0];
@@ -354,8 +382,8 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
       const double dx = pixels.rect.x + x - s.x_px, dy = pixels.rect.y + y - s.y_px;
       const double u = dx * ct + dy * st, v = -dx * st + dy * ct;
       if (u * u * iao2 + v * v * ibo2 > 1) continue;
-      px.dx[n] = dx;
-      px.dy[n] = dy;
+      px.dx[n] = static_cast<float>(dx);
+      px.dy[n] = static_cast<float>(dy);
       px.d[n] = d[x];
       px.g[n] = g[x];
       ++n;
@@ -395,21 +423,19 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   double cost = Evaluate(px, q, &sc, &h, &grad, &contrast);
   double lambda = 1e-3;
   bool converged = false;
-  // The centre's entries of h^-1, and whether they are those of the current h.
-  double h00 = 0, h11 = 0;
-  bool h_current = false;
   int it = 0;
   for (; it < max_iterations && !converged; ++it) {
-    // A step of the centre below a quarter of its standard error ends the iteration (at the
-    // minimum the noise makes any step a tie).
-    Centre(h, &h00, &h11);
-    h_current = true;
-    const double tiny = std::max(1e-4, 0.25 * std::sqrt(s.noise_var * std::max(h00, h11)));
     bool accepted = false;
     while (!accepted && lambda < 1e8) {
       Mat damped = h;
       damped.diagonal() *= 1 + lambda;
-      Vec step = damped.ldlt().solve(grad);
+      const Eigen::LDLT<Mat> ldlt(damped);
+      Vec step = ldlt.solve(grad);
+      // A step of the centre below kStopFraction of its standard error (from the damped
+      // factorisation: the stop rule needs no exact inverse) ends the iteration.
+      const double h00 = ldlt.solve(Vec::Unit(0))[0], h11 = ldlt.solve(Vec::Unit(1))[1];
+      const double tiny =
+          std::max(1e-4, kStopFraction * std::sqrt(s.noise_var * std::max(h00, h11)));
       if (q[5] + step[5] < kMinEdge) {
         // The edge at its floor: the other parameters' step with the edge held there.
         const double s5 = kMinEdge - q[5];
@@ -441,7 +467,6 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
           contrast = contrast_t;
           h = ht;
           grad = gt;
-          h_current = false;
           lambda = std::max(1e-7, lambda * 0.25);
           accepted = true;
           converged = small;
@@ -457,9 +482,10 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
     if (!accepted && !converged) break;
   }
   if (!converged) return out;
-  // The contrast and the cost are those of the last point evaluated: the final step is below a
-  // quarter of the centre's standard error (a change of the cost far below its noise), and
-  // another pass over the pixels for it would cost a third of a warm-started fit.
+  // The contrast and the cost are those of the last point evaluated: the final step is below
+  // the centre's standard error (it lowers the cost by about the noise variance, a change of
+  // chi2 by 1 / the degrees of freedom), and another pass over the pixels for it would cost
+  // half of a warm-started fit.
   if (!(contrast > 0) || std::hypot(q[0], q[1]) > max_shift_px) return out;
   // The fitted outline's semi-axes (eigenvalues 1 / axis^2 of the quadratic form): a seed's,
   // not a smear over the fitted region or a point.
@@ -476,7 +502,8 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   // chi2 would overstate the blurred seed's error 1.6 times.
   const double dof = std::max<double>(1.0, static_cast<double>(px.n) - kParams);
   out.chi2 = cost / (s.noise_var * dof);
-  if (!h_current) Centre(h, &h00, &h11);
+  double h00 = 0, h11 = 0;
+  Centre(h, &h00, &h11);
   const double scale = s.noise_var * std::sqrt(std::max(1.0, out.chi2));
   const double var_x = scale * h00, var_y = scale * h11;
   if (!(var_x > 0 && var_y > 0 && std::isfinite(var_x) && std::isfinite(var_y))) return out;
