@@ -483,9 +483,8 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   }
   if (!converged) return out;
   // The contrast and the cost are those of the last point evaluated: the final step is below
-  // the centre's standard error (it lowers the cost by about the noise variance, a change of
-  // chi2 by 1 / the degrees of freedom), and another pass over the pixels for it would cost
-  // half of a warm-started fit.
+  // kStopFraction of the centre's standard error (a change of the cost far below its noise), and
+  // another pass over the pixels for it would cost a third of a warm-started fit.
   if (!(contrast > 0) || std::hypot(q[0], q[1]) > max_shift_px) return out;
   // The fitted outline's semi-axes (eigenvalues 1 / axis^2 of the quadratic form): a seed's,
   // not a smear over the fitted region or a point.
