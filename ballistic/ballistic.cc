@@ -213,13 +213,13 @@ using ballistic_internal::PointMassProblem;
 // false when the cost is not finite.
 //
 // Converged when an accepted step lowers chi^2 = cost / sigma^2, sigma^2 = cost / (m - p), by at
-// most 1e-6 (the parameters then sit within about 1e-3 standard errors of the optimum), or when
-// a step's cost differs from the current one only at the level of the integration's rounding
-// (1e-9 relative; the point-mass integration's rounding measured about 1e-11): a smaller change
-// cannot be told apart. Before, the test was a 1e-12 relative change of the cost, below that
-// rounding, and a fit ended in up to 12 rejected steps with growing damping; a track took 9-28
-// iterations, each 11 integrations, where 4-8 reach the same estimate.
-bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations) {
+// most chi2_change (1e-6: the parameters then sit within about 1e-3 standard errors of the
+// optimum), or when a step's cost differs from the current one only at the level of the
+// integration's rounding (1e-9 relative; the point-mass integration's rounding measured about
+// 1e-11): a smaller change cannot be told apart. Before, the test was a 1e-12 relative change of
+// the cost, below that rounding, and a fit ended in up to 12 rejected steps with growing damping; a
+// track took 9-28 iterations, each 11 integrations, where 4-8 reach the same estimate.
+bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations, double chi2_change) {
   Eigen::VectorXd res = prob->Residuals(*p);
   double cost = res.squaredNorm();
   if (!std::isfinite(cost)) return false;
@@ -244,7 +244,7 @@ bool Solve(PointMassProblem* prob, Eigen::VectorXd* p, int max_iterations) {
       const Eigen::VectorXd res_q = prob->Residuals(q);
       const double cost_q = res_q.squaredNorm();
       if (std::isfinite(cost_q) && cost_q <= cost) {
-        converged = (cost - cost_q) * dof <= 1e-6 * cost_q || cost - cost_q <= 1e-9 * cost ||
+        converged = (cost - cost_q) * dof <= chi2_change * cost_q || cost - cost_q <= 1e-9 * cost ||
                     step_s.norm() <= 1e-10 * (1.0 + (p->cwiseProduct(col)).norm());
         *p = q;
         res = res_q;
@@ -430,13 +430,21 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
   // so a point dropped by an early, pulled fit can come back), refit.
   std::vector<Eigen::Vector3d> pos;
   std::vector<double> speed;
+  // The rounds that only choose the points stop at a chi^2 change of 1e-3 (the parameters
+  // within about 0.03 standard errors, the residuals they judge against 4 sigma as close), and
+  // the fit of the final points runs on to 1e-6. The fit converges only linearly (along the part
+  // of w along v, which the data barely fix): on bench_fitting's 50 3-D seed tracks, whose
+  // points the rounds drop and take back up to the last round, 55 of the ~60 integrations with
+  // sensitivities per track were the rounds' at 1e-6.
   const int rounds = options.reject_outliers ? kRejectRounds : 0;
+  bool final_fit = false;
   for (int round = 0;; ++round) {
-    if (!Solve(&prob, &p, options.max_iterations)) {
+    final_fit = round >= rounds;
+    if (!Solve(&prob, &p, options.max_iterations, final_fit ? 1e-6 : 1e-3)) {
       b.note = "point-mass fit failed (non-finite cost)";
       return b;
     }
-    if (round >= rounds) break;
+    if (final_fit) break;
     prob.Predict(p, &pos, nullptr);
     std::vector<double> coord_res;
     for (std::size_t i = 0; i < n; ++i) {
@@ -454,6 +462,10 @@ BallisticEstimate EstimateBallistic(const std::vector<double>& t_s,
     if (keep == prob.keep()) break;
     if (static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1)) < kMinPoints) break;
     prob.keep() = keep;
+  }
+  if (!final_fit && !Solve(&prob, &p, options.max_iterations, 1e-6)) {
+    b.note = "point-mass fit failed (non-finite cost)";
+    return b;
   }
 
   const std::size_t kept = prob.NumKept();
