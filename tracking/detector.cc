@@ -25,15 +25,13 @@ struct Component {
 };
 
 // The 8-connected components of the nonzero pixels of `mask` (CV_8U; `row_hit[y]` is nonzero
-// where row y has any): `labels` (CV_32S, the size of `mask`) holds 0 off them and k on the
-// pixels of (*comps)[k - 1]. The components are numbered in the raster order of their first
-// pixels (a flood fill from each unlabelled pixel).
+// where row y has any): `labels` (CV_32S, the size of `mask`, all 0 on entry) holds 0 off them
+// and k on the pixels of (*comps)[k - 1]. The components are numbered in the raster order of
+// their first pixels (a flood fill from each unlabelled pixel); `stack` is scratch.
 void LabelComponents(const cv::Mat& mask, const std::vector<unsigned char>& row_hit,
-                     cv::Mat* labels, std::vector<Component>* comps) {
-  labels->create(mask.size(), CV_32S);
-  labels->setTo(0);
+                     cv::Mat* labels, std::vector<Component>* comps,
+                     std::vector<cv::Point>* stack) {
   comps->clear();
-  std::vector<cv::Point> stack;
   for (int y0 = 0; y0 < mask.rows; ++y0) {
     if (!row_hit[y0]) continue;
     const unsigned char* m0 = mask.ptr<unsigned char>(y0);
@@ -42,10 +40,10 @@ void LabelComponents(const cv::Mat& mask, const std::vector<unsigned char>& row_
       const int k = static_cast<int>(comps->size()) + 1;
       int x_lo = x0, x_hi = x0, y_lo = y0, y_hi = y0, area = 0;
       labels->at<int>(y0, x0) = k;
-      stack.assign(1, {x0, y0});
-      while (!stack.empty()) {
-        const cv::Point p = stack.back();
-        stack.pop_back();
+      stack->assign(1, {x0, y0});
+      while (!stack->empty()) {
+        const cv::Point p = stack->back();
+        stack->pop_back();
         ++area;
         x_lo = std::min(x_lo, p.x), x_hi = std::max(x_hi, p.x);
         y_lo = std::min(y_lo, p.y), y_hi = std::max(y_hi, p.y);
@@ -55,7 +53,7 @@ void LabelComponents(const cv::Mat& mask, const std::vector<unsigned char>& row_
           for (int x = std::max(0, p.x - 1); x <= std::min(mask.cols - 1, p.x + 1); ++x) {
             if (!mr[x] || lr[x]) continue;
             lr[x] = k;
-            stack.emplace_back(x, y);
+            stack->emplace_back(x, y);
           }
         }
       }
@@ -66,10 +64,12 @@ void LabelComponents(const cv::Mat& mask, const std::vector<unsigned char>& row_
 
 // The pixels of `grown` (a rectangle of `labels`) within `m` pixels of component `c` along both
 // axes (its dilation by a (2m + 1)^2 square) that belong to no other component: `region` (CV_8U,
-// the size of `grown`) nonzero there. `grown` holds the whole component.
-void ComponentRegion(const cv::Mat& labels, int c, const cv::Rect& grown, int m, cv::Mat* region) {
+// the size of `grown`) nonzero there. `grown` holds the whole component; `near_x` (CV_8U, the
+// size of `grown`) is scratch.
+void ComponentRegion(const cv::Mat& labels, int c, const cv::Rect& grown, int m, cv::Mat* near_x_in,
+                     cv::Mat* region) {
   // Rows first (the component within m along x), then columns.
-  cv::Mat near_x(grown.size(), CV_8U);
+  cv::Mat& near_x = *near_x_in;
   for (int y = 0; y < grown.height; ++y) {
     const int* lb = labels.ptr<int>(grown.y + y) + grown.x;
     unsigned char* nx = near_x.ptr<unsigned char>(y);
@@ -84,7 +84,6 @@ void ComponentRegion(const cv::Mat& labels, int c, const cv::Rect& grown, int m,
       if (last - x <= m) nx[x] = 1;
     }
   }
-  region->create(grown.size(), CV_8U);
   for (int y = 0; y < grown.height; ++y) {
     const int* lb = labels.ptr<int>(grown.y + y) + grown.x;
     unsigned char* r = region->ptr<unsigned char>(y);
@@ -94,6 +93,65 @@ void ComponentRegion(const cv::Mat& labels, int c, const cv::Rect& grown, int m,
       for (int yy = y0; yy <= y1 && !near; ++yy) near = near_x.at<unsigned char>(yy, x) != 0;
       r[x] = near && (lb[x] == 0 || lb[x] == c);
     }
+  }
+}
+
+// The buffers DetectIn reuses from call to call, so that a window allocates nothing once they
+// have grown to the largest window and patch (the windows of a track differ in size by a pixel
+// or two from frame to frame, and cv::Mat::create would allocate anew for each). One set per
+// thread: a Detector is const and may be shared.
+struct Scratch {
+  std::vector<float> residual, g, G, dp;
+  std::vector<unsigned char> mask, row_hit, near_x, region, other;
+  std::vector<int> labels;
+  std::vector<Component> comps;
+  std::vector<cv::Point> stack;
+};
+
+Scratch& ThreadScratch() {
+  thread_local Scratch s;
+  return s;
+}
+
+// A continuous rows x cols Mat of `type` over `buf`, grown as needed (no copy, no ownership).
+template <typename T>
+cv::Mat View(std::vector<T>* buf, int rows, int cols, int type) {
+  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  if (buf->size() < n) buf->resize(n);
+  return cv::Mat(rows, cols, type, buf->data());
+}
+
+// `out` (continuous rows of rect.width) = sign x (grey value of the frame - b) over `rect`, with
+// `b` a CV_32F image of the frame's size; b null: sign x grey value. The grey value is the
+// pixel's as float (exact for 8 and 16 bit): as ToGray32F gives it.
+template <typename T>
+void SignedRows(const cv::Mat& src, cv::Point at, const cv::Rect& rect, const cv::Mat* b,
+                float sign, float* out) {
+  const int w = rect.width;  // a local bound: the compiler then counts the iterations
+  for (int y = 0; y < rect.height; ++y) {
+    const T* p = src.ptr<T>(at.y + y) + at.x;
+    float* o = out + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
+    if (b) {
+      const float* bp = b->ptr<float>(rect.y + y) + rect.x;
+      for (int x = 0; x < w; ++x) o[x] = sign * (static_cast<float>(p[x]) - bp[x]);
+    } else {
+      for (int x = 0; x < w; ++x) o[x] = sign * static_cast<float>(p[x]);
+    }
+  }
+}
+
+// SignedRows of `rect` of a frame of any type: grey 8 and 16 bit read directly (no conversion
+// pass, no allocation), anything else through ToGray32F.
+void SignedGrey(const cv::Mat& frame, const cv::Rect& rect, const cv::Mat* b, float sign,
+                float* out) {
+  if (frame.channels() == 1 && frame.depth() == CV_8U) {
+    SignedRows<unsigned char>(frame, rect.tl(), rect, b, sign, out);
+  } else if (frame.channels() == 1 && frame.depth() == CV_16U) {
+    SignedRows<unsigned short>(frame, rect.tl(), rect, b, sign, out);
+  } else {
+    cv::Mat grey;
+    ToGray32F(frame, rect, &grey);
+    SignedRows<float>(grey, {0, 0}, rect, b, sign, out);
   }
 }
 
@@ -489,19 +547,20 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
   // Hand-written passes over the window instead of OpenCV's whole-image operations: a window
   // holds 1-2 thousand pixels, where a dozen OpenCV calls per blob (each dispatched and
   // allocating) cost more than the pixels (bench_tracking, issue 12).
-  cv::Mat d, mask(window.size(), CV_8U);
-  ToGray32F(frame, window, &d);
+  Scratch& sc = ThreadScratch();
+  const cv::Mat d = View(&sc.residual, window.height, window.width, CV_32F);
+  cv::Mat mask = View(&sc.mask, window.height, window.width, CV_8U);
   const bool dark = options_.polarity == Polarity::kDark;
   // The residual in the signed space (x -1 is an exact negation) and the threshold in its
   // precision, as cv::compare takes it; branch-free, so that the loop is vectorised.
   const float sign = dark ? -1.0f : 1.0f, thr = static_cast<float>(options_.threshold);
-  std::vector<unsigned char> row_hit(window.height);
+  SignedGrey(frame, window, &background_, sign, sc.residual.data());
+  std::vector<unsigned char>& row_hit = sc.row_hit;
+  row_hit.assign(static_cast<std::size_t>(window.height), 0);
   for (int y = 0; y < window.height; ++y) {
-    float* dp = d.ptr<float>(y);
-    const float* bp = background_.ptr<float>(window.y + y) + window.x;
+    const float* dp = d.ptr<float>(y);
     unsigned char* mp = mask.ptr<unsigned char>(y);
-    const int w = window.width;  // a local bound: the compiler then counts the iterations
-    for (int x = 0; x < w; ++x) dp[x] = sign * (dp[x] - bp[x]);
+    const int w = window.width;
     unsigned char any = 0;
     for (int x = 0; x < w; ++x) {
       const unsigned char hit = dp[x] > thr;
@@ -510,19 +569,20 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
     }
     row_hit[y] = any;
   }
-  cv::Mat labels;
-  std::vector<Component> comps;
-  LabelComponents(mask, row_hit, &labels, &comps);
+  cv::Mat labels = View(&sc.labels, window.height, window.width, CV_32S);
+  std::fill_n(sc.labels.begin(), window.area(), 0);
+  std::vector<Component>& comps = sc.comps;
+  LabelComponents(mask, row_hit, &labels, &comps, &sc.stack);
   const int m = options_.margin_px;
-  // Scratch reused by the window's blobs.
-  cv::Mat region_mask, g, G, dp, other;
   for (int c = 1; c <= static_cast<int>(comps.size()); ++c) {
     const int area = comps[c - 1].area;
     if (area < options_.min_area_px || area > options_.max_area_px) continue;
     const cv::Rect box = comps[c - 1].box;
     const cv::Rect grown = Grow(box, m) & cv::Rect(0, 0, window.width, window.height);
     // Weighted region: the component dilated by `margin`, without pixels of other components.
-    ComponentRegion(labels, c, grown, m, &region_mask);
+    cv::Mat near_x = View(&sc.near_x, grown.height, grown.width, CV_8U);
+    cv::Mat region_mask = View(&sc.region, grown.height, grown.width, CV_8U);
+    ComponentRegion(labels, c, grown, m, &near_x, &region_mask);
     // Moments with the signed residual as weight: noise averages out instead of being clipped.
     double s0 = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
     for (int y = 0; y < grown.height; ++y) {
@@ -578,19 +638,19 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
       const cv::Rect patch = cv::Rect(px - ext, py - ext, 2 * ext + 1, 2 * ext + 1) & region_;
       // The patch in the signed space: frame g, background G, residual dp = g - G; `other`
       // marks the pixels of the window's other components.
-      ToGray32F(frame, patch, &g);
-      G.create(patch.size(), CV_32F);
-      dp.create(patch.size(), CV_32F);
-      other.create(patch.size(), CV_8U);
-      other.setTo(0);
+      const cv::Mat g = View(&sc.g, patch.height, patch.width, CV_32F);
+      cv::Mat G = View(&sc.G, patch.height, patch.width, CV_32F);
+      cv::Mat dp = View(&sc.dp, patch.height, patch.width, CV_32F);
+      cv::Mat other = View(&sc.other, patch.height, patch.width, CV_8U);
+      std::fill_n(sc.other.begin(), patch.area(), 0);
+      SignedGrey(frame, patch, nullptr, sign, sc.g.data());
       for (int y = 0; y < patch.height; ++y) {
-        float* gp = g.ptr<float>(y);
+        const float* gp = g.ptr<float>(y);
         float* Gp = G.ptr<float>(y);
         float* rp = dp.ptr<float>(y);
         const float* bp = background_.ptr<float>(patch.y + y) + patch.x;
         const int w = patch.width;
         for (int x = 0; x < w; ++x) {
-          gp[x] *= sign;
           Gp[x] = sign * bp[x];
           rp[x] = gp[x] - Gp[x];
         }
