@@ -1,5 +1,6 @@
 #include "tracking/linker.h"
 
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -12,15 +13,50 @@ namespace disc {
 namespace {
 
 // Least-squares polynomials (degree 1 or 2) through (s_i, x_i) and (s_i, y_i), their values at
-// `at`; a degenerate set (too few distinct s) predicts the last point.
+// `at`; a degenerate set (too few distinct s) predicts the last point. Up to kMaxFit points: the
+// plain fit of core/robust.h FitPolynomial (rounds 0) step for step, with the same scaling of s,
+// column-pivoted QR, scaling back and Horner evaluation, so the same bits (checked against it on
+// every prediction of bench_tracking's raw video and of the tracking tests); but one
+// factorisation for both coordinates, on the stack, and no residuals or their median (which the
+// prediction does not use). The linker predicts every live track on every frame (bench_tracking,
+// issue 12).
+constexpr int kMaxFit = 16;
+
 cv::Point2d PolyPredict(const std::vector<double>& s, const std::vector<double>& x,
                         const std::vector<double>& y, int degree, double at) {
-  try {
-    return {FitPolynomial(s, x, degree, 0.0, {0, 4}).Value(at),
-            FitPolynomial(s, y, degree, 0.0, {0, 4}).Value(at)};
-  } catch (const InvalidArgument&) {
-    return {x.back(), y.back()};
+  const int n = static_cast<int>(s.size());
+  if (n > kMaxFit) {  // a long history (LinkerOptions.history): the general fit
+    try {
+      return {FitPolynomial(s, x, degree, 0.0, {0, 4}).Value(at),
+              FitPolynomial(s, y, degree, 0.0, {0, 4}).Value(at)};
+    } catch (const InvalidArgument&) {
+      return {x.back(), y.back()};
+    }
   }
+  if (n < degree + 1) return {x.back(), y.back()};
+  double span = 0;
+  for (double si : s) span = std::max(span, std::abs(si));
+  if (!(span > 0)) span = 1;
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFit, 3>;
+  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxFit, 1>;
+  Mat a(n, degree + 1);
+  Vec bx(n), by(n);
+  for (int i = 0; i < n; ++i) {
+    const double si = s[static_cast<std::size_t>(i)] / span;
+    double p = 1;
+    for (int k = 0; k <= degree; ++k, p *= si) a(i, k) = p;
+    bx[i] = x[static_cast<std::size_t>(i)];
+    by[i] = y[static_cast<std::size_t>(i)];
+  }
+  const Eigen::ColPivHouseholderQR<Mat> qr(a);
+  if (qr.rank() < degree + 1) return {x.back(), y.back()};
+  auto value = [&](const Vec& b) {
+    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> cs = qr.solve(b);
+    double sum = 0;
+    for (int k = degree; k >= 0; --k) sum = sum * at + cs[k] / std::pow(span, k);
+    return sum;
+  };
+  return {value(bx), value(by)};
 }
 
 }  // namespace
@@ -72,6 +108,7 @@ bool Linker::Predict(const Live& t, long frame, cv::Point2d* p, double* gate) co
     return true;
   }
   std::vector<double> s, x, y;
+  s.reserve(n), x.reserve(n), y.reserve(n);
   for (std::size_t i = pts.size() - n; i < pts.size(); ++i) {
     s.push_back(static_cast<double>(pts[i].frame - t.last_frame));
     x.push_back(pts[i].det.x_px);
