@@ -377,6 +377,20 @@ int ChunkExtreme(const T* p, int n) {
   }
   return m;
 }
+
+// Whether any of the n pixels of a grey row passes its own threshold (bright: p > t, dark:
+// p < t): the test of ScanRows's last step on the whole row at once, with no reduction per
+// chunk; its vectorised loop reads the row and its thresholds once (8-bit: 16 pixels a step).
+template <typename T, bool kBright>
+bool RowAnyHit(const T* p, const T* t, int n) {
+  T any = 0;
+  // max(p, t) - t is nonzero exactly when p > t (min: p < t), without a branch.
+  for (int i = 0; i < n; ++i) {
+    any |= kBright ? static_cast<T>(std::max(p[i], t[i]) - t[i])
+                   : static_cast<T>(t[i] - std::min(p[i], t[i]));
+  }
+  return any != 0;
+}
 }  // namespace
 
 template <typename T, int C>
@@ -393,6 +407,21 @@ void Detector::ScanRows(const cv::Mat& frame, const std::vector<cv::Rect>& exclu
     const T* row = frame.ptr<T>(y) + C * region_.x + (C == 3 ? 1 : 0);  // grey BGR: channel 1
     const T* t = thr.ptr<T>(j);
     const int* loose = chunk_thr_.ptr<int>(j);
+    // The grid row after next into the cache while this one is tested: the frame has just been
+    // decoded (copied) and is mostly outside the caches, and one row of 1024 pixels is too short
+    // for the hardware prefetcher to ramp up (a loop of scans over frames evicted from the
+    // caches, on this machine: 90-100 -> 50-65 us per 1024x512 scan; 35 -> 18 us in the cache).
+    if (j + 2 < thr.rows) {
+      const char* next = reinterpret_cast<const char*>(frame.ptr<T>(y + 2 * s) + C * region_.x);
+      const int bytes = C * w * static_cast<int>(sizeof(T));
+      for (int b = 0; b < bytes; b += 64) __builtin_prefetch(next + b);
+    }
+    // Most rows hold no above-threshold pixel: one pass over the whole row rules them out (the
+    // chunk tests below find the same hits, so a row without one gives none; 58 -> 35 us per
+    // scan in the cache before the prefetch). Grey frames only (grey BGR's pixels are 3 values
+    // apart).
+    if (C == 1 && !(bright ? RowAnyHit<T, true>(row, t, w) : RowAnyHit<T, false>(row, t, w)))
+      continue;
     bool row_skip_known = false;
     for (int c = 0; c < chunks; ++c) {
       const int i0 = c * kChunk, i1 = std::min(w, i0 + kChunk);
