@@ -576,6 +576,22 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
   // Hand-written passes over the window instead of OpenCV's whole-image operations: a window
   // holds 1-2 thousand pixels, where a dozen OpenCV calls per blob (each dispatched and
   // allocating) cost more than the pixels (bench_tracking, issue 12).
+  // The window's rows of the frame and the background into the cache at once, before the
+  // first pass reads them: both are mostly outside the caches (the frame has just been decoded,
+  // the background is 2 MB for a 1024x512 frame), and a row of the window is a few cache lines,
+  // too short for the hardware prefetcher (3 windows of 39x39 noise pixels after evicting the
+  // caches, in a loop: 8.4-9.2 -> 7.4-7.6 us).
+  for (int y = window.y; y < window.y + window.height; ++y) {
+    const char* b = reinterpret_cast<const char*>(background_.ptr<float>(y) + window.x);
+    const int bb = window.width * static_cast<int>(sizeof(float));
+    for (int i = 0; i < bb; i += 64) __builtin_prefetch(b + i);
+    __builtin_prefetch(b + bb - 1);
+    const char* f = reinterpret_cast<const char*>(frame.ptr(y)) +
+                    static_cast<std::size_t>(window.x) * frame.elemSize();
+    const int fb = window.width * static_cast<int>(frame.elemSize());
+    for (int i = 0; i < fb; i += 64) __builtin_prefetch(f + i);
+    __builtin_prefetch(f + fb - 1);
+  }
   Scratch& sc = ThreadScratch();
   const cv::Mat d = View(&sc.residual, window.height, window.width, CV_32F);
   cv::Mat mask = View(&sc.mask, window.height, window.width, CV_8U);
