@@ -702,12 +702,10 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
       }
       const cv::Rect shared = patch & window;
       for (int y = shared.y; y < shared.y + shared.height; ++y) {
-        const int* lb = labels.ptr<int>(y - window.y);
-        unsigned char* op = other.ptr<unsigned char>(y - patch.y);
-        for (int x = shared.x; x < shared.x + shared.width; ++x) {
-          const int l = lb[x - window.x];
-          if (l != 0 && l != c) op[x - patch.x] = 1;
-        }
+        const int* lb = labels.ptr<int>(y - window.y) + (shared.x - window.x);
+        unsigned char* op = other.ptr<unsigned char>(y - patch.y) + (shared.x - patch.x);
+        const int n = shared.width;  // local pointers and bound, no branch: a vectorised loop
+        for (int x = 0; x < n; ++x) op[x] = static_cast<unsigned char>((lb[x] != 0) & (lb[x] != c));
       }
       // The model fit (centroid.h) from the moment centroid; the aperture centroid where it
       // fails (its weights leave a third to a half of the blob's position information unused,
