@@ -110,6 +110,24 @@
 // alternating, two pairs: detection+linking 0.102 -> 0.058, 0.096 -> 0.057 ms/frame, 90-95 % ->
 // 52-54 % of the raw reader (0.106-0.112 ms/frame); end to end 2367-2461 -> 2793-2795 frames/s;
 // 4 tracks starting at frames 0,0,0,516 in every run. Target 25 %: not met.
+// Measured 2026-12-17 (session 8, issue 12 part 2, outside the centroid fit): DetectIn reuses
+// per-thread buffers (no cv::Mat allocation per window) and reads grey frames directly (no
+// convertTo), and prefetches the window's rows; the acquisition rules out a grid row without a
+// hit in one vectorised pass and prefetches the rows ahead (a loop of 1024x512 scans: 58 -> 18 us
+// in the cache, 90-100 -> 50-65 us after evicting it); the linker's prediction fits x and y with
+// one QR on the stack, the same bits. disctrack on the raw video: track CSVs and summary
+// identical. `bench_tracking 1000 /tmp/trk10_bench 3 raw`, the session's start (349f387) and
+// this build alternating, the better of the two raw lines of each run, at load 1.4-1.9:
+//   detection+linking 0.0402 -> 0.0267, 0.0351 -> 0.0271, 0.0352 -> 0.0273 ms/frame (0.67-0.78
+//        of before in each pair); 45-47 % -> 30-35 % of the raw reader (0.077-0.089 ms/frame);
+//        4 tracks starting at frames 0,0,0,516 in every run; earlier pairs at load 2.6-3.1 gave
+//        0.044-0.062 -> 0.028-0.034 ms/frame, and a few pairs no difference (the other builds).
+// Sampled (perf record -c 40000 --call-graph dwarf of disctrack --no-bursts on the raw video,
+// both builds alternating, two pairs, samples as a share of the reader's): detection+linking
+// 43-49 % -> 35-36 %, of it the centroid fit 19-21 % -> 19-21 % and the rest 24-28 % -> 15-16 %
+// (now DetectIn's passes over the window, waiting on the frame and the 2 MB background, half
+// of the rest; the acquisition's scan ~15 %; the flood fill ~13 %; the prediction ~10 %).
+// Target 25 %: not met; the centroid fit alone is ~20 % of the reader.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
