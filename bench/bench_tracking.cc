@@ -121,7 +121,7 @@
 //   detection+linking 0.0402 -> 0.0267, 0.0351 -> 0.0271, 0.0352 -> 0.0273 ms/frame (0.67-0.78
 //        of before in each pair); 45-47 % -> 30-35 % of the raw reader (0.077-0.089 ms/frame);
 //        4 tracks starting at frames 0,0,0,516 in every run. Seven earlier pairs at load 2.6-3.1
-//        (other builds running): five 0.044-0.062 -> 0.028-0.034 ms/frame, two the other way
+//        (other builds running): five 0.037-0.062 -> 0.028-0.034 ms/frame, two the other way
 //        (0.036 -> 0.044, 0.040 -> 0.046): single pairs on this machine can mislead.
 // Sampled (perf record -c 40000 --call-graph dwarf of disctrack --no-bursts on the raw video,
 // both builds alternating, two pairs, samples as a share of the reader's): detection+linking
