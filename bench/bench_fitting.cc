@@ -17,6 +17,22 @@
 // spin-sense fit and to the pre-fit tolerance, double x Jet products in the integrator and the
 // right-hand sides, the ballistic point mass at one RK4 step per frame, and the coefficients'
 // covariance from the Jacobian analysis already made.
+// Measured 2026-12-17 (session 8, issue 12 part 3): the Jacobian analysis of the e probe and of
+// the full fit inverts the arrow-shaped J^T J by blocks (fitting/fit_stages.h) instead of two
+// serial 503x503 eigen-decompositions, and the ballistic starts' outlier rounds stop at a chi^2
+// change of 1e-3 (ballistic/ballistic.cc). `bench_fitting 1 2`, the session's start (349f387,
+// /work/wt/s8start) and this build alternating, three pairs: 50 tracks 3-D joint 1.20 -> 0.82,
+// 1.14 -> 0.85, 0.89 -> 0.78 s. The same fit as a whole process (the fit50 driver: 50 tracks made
+// and fitted on 2 threads), `farm-bench -n 10` paired, in the machine's slow phase: median 1.161
+// -> 0.948 s wall (0.83x pair by pair), cpu 1.98 -> 1.74 s. Stages on 2 threads (s): ballistic
+// starts 0.11 -> 0.07-0.09, e probe 0.12 -> 0.05, full fit 0.25 -> 0.13-0.18; the estimates
+// the same to the printed digits. Target 1 s: met, with little margin in the slow phase. Tried
+// and not kept: -march=native. With Eigen's AVX packets the fit ran 1.4x faster on one thread,
+// but Eigen then aligns its heap blocks to 32 bytes with its own allocator, while the prebuilt
+// Ceres (libceres.a, 16 bytes, plain malloc) shares Eigen's out-of-line functions at link time:
+// discfit freed a block that Ceres's copy of MatrixXd::resize had allocated and crashed
+// (valgrind: a read 8 bytes before a malloc block). With Eigen's vectorisation off
+// (EIGEN_DONT_VECTORIZE, which keeps the allocation as Ceres's) and -march=native only 1.1x.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

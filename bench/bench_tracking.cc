@@ -144,6 +144,12 @@
 // (now DetectIn's passes over the window, waiting on the frame and the 2 MB background, half
 // of the rest; the acquisition's scan ~15 %; the flood fill ~13 %; the prediction ~10 %).
 // Target 25 %: not met; the centroid fit alone is ~20 % of the reader.
+// Both session-8 changes together (the lead, after the merges, no helper running),
+// `bench_tracking 1000 /tmp/trk10_bench 3 raw`, the session's start (349f387) and this build
+// alternating, five pairs, the new path with the read-ahead thread: detection+linking 0.0391 ->
+// 0.0363, 0.0435 -> 0.0394, 0.0366 -> 0.0241, 0.0501 -> 0.0368, 0.0362 -> 0.0244 ms/frame
+// (0.66-0.93 of before in each pair, median 0.73); 35-53 % -> 27-42 % of the raw reader; 4
+// tracks starting at frames 0,0,0,516 in every run. Target 25 %: not met.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
