@@ -621,8 +621,11 @@ VideoOutcome TrackOneVideo(const DisctrackOptions& o, const std::string& input,
          {"max_gap", std::to_string(o.max_gap)},
          {"min_length", std::to_string(o.min_length)},
          {"quality",
-          "bit mask: 1 touches the frame/ROI edge, 2 merged (several seeds in one blob; a seed of "
-          "a burst: position from a fit of disc images to the blob), 4 no ellipse; 0 clean"},
+          "bit mask: 1 touches the frame/ROI edge (part of the seed is cut off and the centroid is "
+          "biased towards the inside, by 1.5-3 px on bench_tracking's video where sigma_px says "
+          "0.01-0.05: discfit leaves these points out), 2 merged (several seeds in one blob; a "
+          "seed of a burst: position from a fit of disc images to the blob), 4 no ellipse; 0 "
+          "clean"},
          {"sigma_px",
           "standard deviation of x_px and of y_px from the noise, the blob's contrast and size "
           "(propagated through the centroid, first order)" +
