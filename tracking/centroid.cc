@@ -352,13 +352,60 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   return off[0] + ed[0];
 }
 
-// The centre's diagonal entries of h^-1 (one LDLT, two solves; the standard errors need no more
-// of the inverse).
-void Centre(const Mat& h, double* h00, double* h11) {
-  const Eigen::LDLT<Mat> ldlt(h);
-  *h00 = ldlt.solve(Vec::Unit(0))[0];
-  *h11 = ldlt.solve(Vec::Unit(1))[1];
-}
+// Cholesky factorisation h = L L^T of a 10x10 symmetric positive definite matrix, written out
+// for the fixed size: Eigen's LDLT (pivoted, run-time loops) took a quarter of a warm-started
+// fit's time, three factorisations and their solves per fit (perf of a loop of fits). The
+// damped and the undamped curvature are positive definite where the fit is defined; a
+// non-positive pivot (a parameter the pixels do not determine) gives non-finite solutions, which
+// the caller rejects, as it did LDLT's.
+class Cholesky {
+ public:
+  explicit Cholesky(const Mat& h) {
+    for (int j = 0; j < kParams; ++j) {
+      double djj = h(j, j);
+      for (int k = 0; k < j; ++k) djj -= l_[j][k] * l_[j][k];
+      const double ljj = std::sqrt(djj);  // NaN for a negative pivot: non-finite solutions
+      inv_diag_[j] = 1 / ljj;
+      for (int i = j + 1; i < kParams; ++i) {
+        double lij = h(i, j);
+        for (int k = 0; k < j; ++k) lij -= l_[i][k] * l_[j][k];
+        l_[i][j] = lij * inv_diag_[j];
+      }
+    }
+  }
+  // h^-1 b.
+  Vec Solve(const Vec& b) const {
+    double z[kParams];
+    for (int i = 0; i < kParams; ++i) {
+      double zi = b[i];
+      for (int k = 0; k < i; ++k) zi -= l_[i][k] * z[k];
+      z[i] = zi * inv_diag_[i];
+    }
+    Vec x;
+    for (int i = kParams - 1; i >= 0; --i) {
+      double xi = z[i];
+      for (int k = i + 1; k < kParams; ++k) xi -= l_[k][i] * x[k];
+      x[i] = xi * inv_diag_[i];
+    }
+    return x;
+  }
+  // The diagonal entry t of h^-1: |L^-1 e_t|^2 (a forward substitution from row t).
+  double InverseDiagonal(int t) const {
+    double z[kParams] = {};
+    double sum = 0;
+    for (int i = t; i < kParams; ++i) {
+      double zi = i == t ? 1.0 : 0.0;
+      for (int k = t; k < i; ++k) zi -= l_[i][k] * z[k];
+      z[i] = zi * inv_diag_[i];
+      sum += z[i] * z[i];
+    }
+    return sum;
+  }
+
+ private:
+  double l_[kParams][kParams];  // lower triangle below the diagonal
+  double inv_diag_[kParams];    // 1 / L(j, j)
+};
 
 }  // namespace
 
@@ -373,15 +420,33 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   const double iao2 = 1 / (ao * ao), ibo2 = 1 / (bo * bo);
   Pixels px(Padded(pixels.rect.area()));
   int n = 0;
+  // Each row's pixels inside lie in one run: its ends from the quadratic in dx (the outline
+  // P dx^2 + 2 Q dx dy + R dy^2 = 1), widened by a pixel, where the test above decides; the
+  // pixels between the ends' two are inside without a test (their value is below 1 by far more
+  // than rounding). A test of every pixel of the patch, branching on each, took a tenth of a
+  // warm-started fit.
+  const double qp = ct * ct * iao2 + st * st * ibo2, qq = ct * st * (iao2 - ibo2);
+  const double qr = st * st * iao2 + ct * ct * ibo2;
+  auto inside = [&](double dx, double dy) {
+    const double u = dx * ct + dy * st, v = -dx * st + dy * ct;
+    return u * u * iao2 + v * v * ibo2 <= 1;
+  };
   for (int y = 0; y < pixels.rect.height; ++y) {
+    const double dy = pixels.rect.y + y - s.y_px;
+    const double disc = qq * qq * dy * dy - qp * (qr * dy * dy - 1);
+    if (!(disc >= 0)) continue;
+    const double root = std::sqrt(disc);
+    const double x_c = s.x_px - pixels.rect.x;  // the centre in the row's pixel index
+    const double lo = x_c + (-qq * dy - root) / qp, hi = x_c + (-qq * dy + root) / qp;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(lo)) - 1);
+    const int x1 = std::min(pixels.rect.width - 1, static_cast<int>(std::floor(hi)) + 1);
     const float* d = pixels.residual.ptr<float>(y);
     const float* g = pixels.background.ptr<float>(y);
     const unsigned char* o = pixels.other.empty() ? nullptr : pixels.other.ptr<unsigned char>(y);
-    for (int x = 0; x < pixels.rect.width; ++x) {
+    for (int x = x0; x <= x1; ++x) {
+      const double dx = pixels.rect.x + x - s.x_px;
       if (o && o[x]) continue;
-      const double dx = pixels.rect.x + x - s.x_px, dy = pixels.rect.y + y - s.y_px;
-      const double u = dx * ct + dy * st, v = -dx * st + dy * ct;
-      if (u * u * iao2 + v * v * ibo2 > 1) continue;
+      if ((x <= x0 + 1 || x >= x1 - 1) && !inside(dx, dy)) continue;
       px.dx[n] = static_cast<float>(dx);
       px.dy[n] = static_cast<float>(dy);
       px.d[n] = d[x];
@@ -429,11 +494,11 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
     while (!accepted && lambda < 1e8) {
       Mat damped = h;
       damped.diagonal() *= 1 + lambda;
-      const Eigen::LDLT<Mat> ldlt(damped);
-      Vec step = ldlt.solve(grad);
+      const Cholesky chol(damped);
+      Vec step = chol.Solve(grad);
       // A step of the centre below kStopFraction of its standard error (from the damped
       // factorisation: the stop rule needs no exact inverse) ends the iteration.
-      const double h00 = ldlt.solve(Vec::Unit(0))[0], h11 = ldlt.solve(Vec::Unit(1))[1];
+      const double h00 = chol.InverseDiagonal(0), h11 = chol.InverseDiagonal(1);
       const double tiny =
           std::max(1e-4, kStopFraction * std::sqrt(s.noise_var * std::max(h00, h11)));
       if (q[5] + step[5] < kMinEdge) {
@@ -444,7 +509,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
         damped.col(5).setZero();
         damped(5, 5) = 1;
         rhs[5] = s5;
-        step = damped.ldlt().solve(rhs);
+        step = Cholesky(damped).Solve(rhs);
       }
       if (!step.allFinite()) return out;
       const bool small = std::max(std::fabs(step[0]), std::fabs(step[1])) < tiny;
@@ -501,8 +566,8 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   // chi2 would overstate the blurred seed's error 1.6 times.
   const double dof = std::max<double>(1.0, static_cast<double>(px.n) - kParams);
   out.chi2 = cost / (s.noise_var * dof);
-  double h00 = 0, h11 = 0;
-  Centre(h, &h00, &h11);
+  const Cholesky chol(h);
+  const double h00 = chol.InverseDiagonal(0), h11 = chol.InverseDiagonal(1);
   const double scale = s.noise_var * std::sqrt(std::max(1.0, out.chi2));
   const double var_x = scale * h00, var_y = scale * h11;
   if (!(var_x > 0 && var_y > 0 && std::isfinite(var_x) && std::isfinite(var_y))) return out;
