@@ -159,6 +159,26 @@
 //   (0.0156); dim, textured 0.0139 / 0.0133 (0.0230); dimmer still 0.0312 / 0.0280 (0.0694);
 //   dark 3 px seed, textured 0.0173 / 0.0168 (0.0279): 1.03-1.11x the bound (1.66-2.48x);
 //   RMS(error/sigma_px) per axis 0.92-0.99 (0.87-1.12).
+// The centroid fit's linear algebra and pixel selection (trk11, 2026-12-17): a fixed-size
+// Cholesky instead of Eigen's pivoted LDLT, and each row's run of fitted pixels from the
+// outline's quadratic instead of a test of every patch pixel; the same pixels and model.
+// A loop of warm fits (3 and 6.25 px seeds, starts 0.03 px off, 2.0 iterations each, as in
+// disctrack where 722 of 835 warm fits on the raw video take 2): 17.6 -> 12.4 us best (0.71x).
+// disctrack on the raw video: centres within 1e-14 sigma_px of before; --centroids unchanged
+// (1.071, 1.061, 1.047, 1.114, 1.044x the bound; RMS(error/sigma_px) 0.93-0.99). Sampled
+// (perf record -c 40000 --call-graph dwarf of disctrack --no-bursts, two runs each): the fit
+// 3.8-4.6 % -> 2.6-2.9 % of the reader's samples. `bench_tracking 1000 /tmp/trk10_bench 3 raw`,
+// adef072 and this build alternating, eight pairs at load 2.9-3.0 (the lead's builds running):
+// detection+linking 0.0360 -> 0.0351, 0.0275 -> 0.0231, 0.0400 -> 0.0308, 0.0388 -> 0.0353,
+// 0.0396 -> 0.0345, 0.0389 -> 0.0346, 0.0383 -> 0.0306, 0.0752 -> 0.0662 ms/frame (0.77-0.98
+// of before, median 0.875); 24-38 % -> 21-30 % of the raw reader; 4 tracks starting at frames
+// 0,0,0,516 in every run. Target 25 %: not met in most pairs; the fit at half its cost: not met.
+// Tried and not kept: sums of the pixels that stay off the edge formed once per fit (exact
+// bounds on the centre, the outline's radii and the edge half-width): only 32-39 % of the
+// pixels qualify (the edge's band, |e| < w + across, is most of the outline grown by 4 px), and
+// the partition, redone whenever a step left the bounds, cost more than it saved. A better
+// start cannot save an evaluation: from the true centre a warm fit still takes 2 (the fitted
+// centre is ~1 standard error from any start, above the stop rule's 0.25).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
