@@ -352,22 +352,25 @@ Evaluate(const Pixels& px, const Vec& q, Scratch* sc, Mat* h, Vec* grad, double*
   return off[0] + ed[0];
 }
 
-// Cholesky factorisation h = L L^T of a 10x10 symmetric positive definite matrix, written out
-// for the fixed size: Eigen's LDLT (pivoted, run-time loops) took a quarter of a warm-started
-// fit's time, three factorisations and their solves per fit (perf of a loop of fits). The
-// damped and the undamped curvature are positive definite where the fit is defined; a
-// non-positive pivot (a parameter the pixels do not determine) gives non-finite solutions, which
-// the caller rejects, as it did LDLT's.
+// Cholesky factorisation of a 10x10 symmetric positive definite matrix, written out for the
+// fixed size: Eigen's LDLT (pivoted, run-time loops) took a quarter of a warm-started fit's
+// time, three factorisations and their solves per fit (perf of a loop of fits). The damped and
+// the undamped curvature are positive definite where the fit is defined; a non-positive pivot (a
+// parameter the pixels do not determine) gives non-finite solutions, which the caller rejects,
+// as it did LDLT's. The parameters are factorised in the order 2-9, 0, 1 (L L^T = P h P^T):
+// the centre's entries of h^-1, all the stop rule and the standard errors need, are then those
+// of L's last two rows (h^-1 = P^T L^-T L^-1 P, and L^-1's last 2x2 block is that of L's
+// inverse), without a substitution.
 class Cholesky {
  public:
   explicit Cholesky(const Mat& h) {
     for (int j = 0; j < kParams; ++j) {
-      double djj = h(j, j);
+      double djj = h(kOrder[j], kOrder[j]);
       for (int k = 0; k < j; ++k) djj -= l_[j][k] * l_[j][k];
       const double ljj = std::sqrt(djj);  // NaN for a negative pivot: non-finite solutions
       inv_diag_[j] = 1 / ljj;
       for (int i = j + 1; i < kParams; ++i) {
-        double lij = h(i, j);
+        double lij = h(kOrder[i], kOrder[j]);
         for (int k = 0; k < j; ++k) lij -= l_[i][k] * l_[j][k];
         l_[i][j] = lij * inv_diag_[j];
       }
@@ -377,32 +380,30 @@ class Cholesky {
   Vec Solve(const Vec& b) const {
     double z[kParams];
     for (int i = 0; i < kParams; ++i) {
-      double zi = b[i];
+      double zi = b[kOrder[i]];
       for (int k = 0; k < i; ++k) zi -= l_[i][k] * z[k];
       z[i] = zi * inv_diag_[i];
     }
-    Vec x;
+    double y[kParams];
     for (int i = kParams - 1; i >= 0; --i) {
-      double xi = z[i];
-      for (int k = i + 1; k < kParams; ++k) xi -= l_[k][i] * x[k];
-      x[i] = xi * inv_diag_[i];
+      double yi = z[i];
+      for (int k = i + 1; k < kParams; ++k) yi -= l_[k][i] * y[k];
+      y[i] = yi * inv_diag_[i];
     }
+    Vec x;
+    for (int i = 0; i < kParams; ++i) x[kOrder[i]] = y[i];
     return x;
   }
-  // The diagonal entry t of h^-1: |L^-1 e_t|^2 (a forward substitution from row t).
-  double InverseDiagonal(int t) const {
-    double z[kParams] = {};
-    double sum = 0;
-    for (int i = t; i < kParams; ++i) {
-      double zi = i == t ? 1.0 : 0.0;
-      for (int k = t; k < i; ++k) zi -= l_[i][k] * z[k];
-      z[i] = zi * inv_diag_[i];
-      sum += z[i] * z[i];
-    }
-    return sum;
+  // The centre's diagonal entries of h^-1 (x: parameter 0, y: parameter 1, the last two rows):
+  // L^-1's last 2x2 block is [[1 / l88, 0], [-l98 / (l88 l99), 1 / l99]].
+  double InverseX() const {
+    const double a = inv_diag_[8], c = -l_[9][8] * inv_diag_[8] * inv_diag_[9];
+    return a * a + c * c;
   }
+  double InverseY() const { return inv_diag_[9] * inv_diag_[9]; }
 
  private:
+  static constexpr int kOrder[kParams] = {2, 3, 4, 5, 6, 7, 8, 9, 0, 1};
   double l_[kParams][kParams];  // lower triangle below the diagonal
   double inv_diag_[kParams];    // 1 / L(j, j)
 };
@@ -443,16 +444,31 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
     const float* d = pixels.residual.ptr<float>(y);
     const float* g = pixels.background.ptr<float>(y);
     const unsigned char* o = pixels.other.empty() ? nullptr : pixels.other.ptr<unsigned char>(y);
-    for (int x = x0; x <= x1; ++x) {
+    auto take = [&](int x, bool test) {
       const double dx = pixels.rect.x + x - s.x_px;
-      if (o && o[x]) continue;
-      if ((x <= x0 + 1 || x >= x1 - 1) && !inside(dx, dy)) continue;
+      if ((o && o[x]) || (test && !inside(dx, dy))) return;
       px.dx[n] = static_cast<float>(dx);
       px.dy[n] = static_cast<float>(dy);
       px.d[n] = d[x];
       px.g[n] = g[x];
       ++n;
+    };
+    // The ends' two pixels each side tested, the run between them not (in order of x).
+    for (int x = x0; x <= std::min(x0 + 1, x1); ++x) take(x, true);
+    if (o) {
+      for (int x = x0 + 2; x <= x1 - 2; ++x) take(x, false);
+    } else {
+      const float fdy = static_cast<float>(dy);
+      const double dx0 = pixels.rect.x - s.x_px;
+      for (int x = x0 + 2, k = n; x <= x1 - 2; ++x, ++k) {
+        px.dx[k] = static_cast<float>(dx0 + x);
+        px.dy[k] = fdy;
+        px.d[k] = d[x];
+        px.g[k] = g[x];
+      }
+      n += std::max(0, x1 - 3 - x0);
     }
+    for (int x = std::max(x0 + 2, x1 - 1); x <= x1; ++x) take(x, true);
   }
   px.n = n;
   if (n < 3 * kParams) return out;
@@ -498,7 +514,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
       Vec step = chol.Solve(grad);
       // A step of the centre below kStopFraction of its standard error (from the damped
       // factorisation: the stop rule needs no exact inverse) ends the iteration.
-      const double h00 = chol.InverseDiagonal(0), h11 = chol.InverseDiagonal(1);
+      const double h00 = chol.InverseX(), h11 = chol.InverseY();
       const double tiny =
           std::max(1e-4, kStopFraction * std::sqrt(s.noise_var * std::max(h00, h11)));
       if (q[5] + step[5] < kMinEdge) {
@@ -567,7 +583,7 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
   const double dof = std::max<double>(1.0, static_cast<double>(px.n) - kParams);
   out.chi2 = cost / (s.noise_var * dof);
   const Cholesky chol(h);
-  const double h00 = chol.InverseDiagonal(0), h11 = chol.InverseDiagonal(1);
+  const double h00 = chol.InverseX(), h11 = chol.InverseY();
   const double scale = s.noise_var * std::sqrt(std::max(1.0, out.chi2));
   const double var_x = scale * h00, var_y = scale * h11;
   if (!(var_x > 0 && var_y > 0 && std::isfinite(var_x) && std::isfinite(var_y))) return out;
