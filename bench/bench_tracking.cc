@@ -179,6 +179,19 @@
 // the partition, redone whenever a step left the bounds, cost more than it saved. A better
 // start cannot save an evaluation: from the true centre a warm fit still takes 2 (the fitted
 // centre is ~1 standard error from any start, above the stop rule's 0.25).
+// Then (trk11, the same day) the Cholesky in the order 2-9, 0, 1, the centre's entries of h^-1
+// from L's last two rows, and the row runs' middles copied without a branch: disctrack's
+// output again within 2e-14 sigma_px of adef072, --centroids unchanged. The loop of warm fits:
+// 11.3 -> 8.7 us best, 16.0 -> 11.4 us median of six alternating runs (17.6 -> 12.4 with the
+// first change alone, in other runs: this machine's speed moves 2x within minutes). Sampled
+// as above, three runs each alternating (plus two earlier runs of adef072): the fit 196, 209,
+// 293, 303, 304 -> 154, 162, 176 samples of 40 us (median 293 -> 162: 0.55x, ~7 us per fit
+// of the 835 warm and 48 cold ones); detection+linking 1088-1368 -> 1030-1075 samples, of it
+// the rest (854-913 samples) unchanged. `bench_tracking 1000 /tmp/trk10_bench 3 raw`, eight
+// pairs at load 1.0: detection+linking 0.0390 -> 0.0220, 0.0256 -> 0.0301, 0.0348 -> 0.0296,
+// 0.0377 -> 0.0322, 0.0241 -> 0.0210, 0.0240 -> 0.0321, 0.0245 -> 0.0218, 0.0256 -> 0.0318
+// ms/frame (0.56-1.34, median 0.877: the pairs do not resolve a change of a fifth of d+l);
+// 19-35 % -> 16-27 % of the raw reader; 4 tracks starting at frames 0,0,0,516 in every run.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
