@@ -455,7 +455,10 @@ DiscCentre FitDiscCentre(const BlobPixels& pixels, const DiscStart& s, int max_i
     };
     // The ends' two pixels each side tested, the run between them not (in order of x).
     for (int x = x0; x <= std::min(x0 + 1, x1); ++x) take(x, true);
-    if (o) {
+    // The middle without other blobs (nearly always): copied without a branch per pixel.
+    unsigned char any_other = 0;
+    for (int x = x0 + 2; o && x <= x1 - 2; ++x) any_other |= o[x];
+    if (any_other) {
       for (int x = x0 + 2; x <= x1 - 2; ++x) take(x, false);
     } else {
       const float fdy = static_cast<float>(dy);
