@@ -185,13 +185,24 @@
 // 11.3 -> 8.7 us best, 16.0 -> 11.4 us median of six alternating runs (17.6 -> 12.4 with the
 // first change alone, in other runs: this machine's speed moves 2x within minutes). Sampled
 // as above, three runs each alternating (plus two earlier runs of adef072): the fit 196, 209,
-// 293, 303, 304 -> 154, 162, 176 samples of 40 us (median 293 -> 162: 0.55x, ~7 us per fit
-// of the 835 warm and 48 cold ones); detection+linking 1088-1368 -> 1030-1075 samples, of it
-// the rest (854-913 samples) unchanged. `bench_tracking 1000 /tmp/trk10_bench 3 raw`, eight
-// pairs at load 1.0: detection+linking 0.0390 -> 0.0220, 0.0256 -> 0.0301, 0.0348 -> 0.0296,
+// 293, 303, 304 -> 154, 162, 176 samples of 40 us; but the sample counts follow the machine's
+// speed: as a share of the rest of detection+linking (the same code in both builds) the fit is
+// 0.22-0.33 (median 0.28) -> 0.17-0.21 of it, 0.7x, as the loop of fits says (the raw counts'
+// median 293 -> 162, 0.55x, overstates the gain). `bench_tracking 1000 /tmp/trk10_bench 3 raw`,
+// eight pairs at load 1.0: detection+linking 0.0390 -> 0.0220, 0.0256 -> 0.0301, 0.0348 -> 0.0296,
 // 0.0377 -> 0.0322, 0.0241 -> 0.0210, 0.0240 -> 0.0321, 0.0245 -> 0.0218, 0.0256 -> 0.0318
 // ms/frame (0.56-1.34, median 0.877: the pairs do not resolve a change of a fifth of d+l);
 // 19-35 % -> 16-27 % of the raw reader; 4 tracks starting at frames 0,0,0,516 in every run.
+// Then the row runs' middles copied without a branch also with an `other` mask (disctrack always
+// passes one). This build against adef072, sampled as above, four runs each alternating: the fit
+// 149, 270, 272, 254 -> 151, 135, 109, 176 samples, as a share of the rest 0.25, 0.30, 0.33,
+// 0.28 -> 0.19, 0.18, 0.22, 0.22 (0.72x). `bench_tracking 1000 /tmp/trk10_bench 3 raw`, six
+// pairs at load 0.8-0.9: detection+linking 0.0267 -> 0.0293, 0.0404 -> 0.0317, 0.0388 ->
+// 0.0250, 0.0417 -> 0.0226, 0.0401 -> 0.0330, 0.0387 -> 0.0229 ms/frame (0.54-1.09, median
+// 0.71, more than the fit's share of d+l can explain: noise); 24-32 % -> 18-27 % of the raw
+// reader; 4 tracks starting at frames 0,0,0,516 in every run. disctrack's output within 2e-14
+// sigma_px of adef072, --centroids unchanged. The goal, the fit at half its cost: not met
+// (about 0.7x); the target of 25 %: met in five of the six pairs (the start build: one).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
