@@ -159,6 +159,50 @@
 //   (0.0156); dim, textured 0.0139 / 0.0133 (0.0230); dimmer still 0.0312 / 0.0280 (0.0694);
 //   dark 3 px seed, textured 0.0173 / 0.0168 (0.0279): 1.03-1.11x the bound (1.66-2.48x);
 //   RMS(error/sigma_px) per axis 0.92-0.99 (0.87-1.12).
+// The centroid fit's linear algebra and pixel selection (trk11, 2026-12-17): a fixed-size
+// Cholesky instead of Eigen's pivoted LDLT, and each row's run of fitted pixels from the
+// outline's quadratic instead of a test of every patch pixel; the same pixels and model.
+// A loop of warm fits (3 and 6.25 px seeds, starts 0.03 px off, 2.0 iterations each, as in
+// disctrack where 722 of 835 warm fits on the raw video take 2): 17.6 -> 12.4 us best (0.71x).
+// disctrack on the raw video: centres within 1e-14 sigma_px of before; --centroids unchanged
+// (1.071, 1.061, 1.047, 1.114, 1.044x the bound; RMS(error/sigma_px) 0.93-0.99). Sampled
+// (perf record -c 40000 --call-graph dwarf of disctrack --no-bursts, two runs each): the fit
+// 3.8-4.6 % -> 2.6-2.9 % of the reader's samples. `bench_tracking 1000 /tmp/trk10_bench 3 raw`,
+// adef072 and this build alternating, eight pairs at load 2.9-3.0 (the lead's builds running):
+// detection+linking 0.0360 -> 0.0351, 0.0275 -> 0.0231, 0.0400 -> 0.0308, 0.0388 -> 0.0353,
+// 0.0396 -> 0.0345, 0.0389 -> 0.0346, 0.0383 -> 0.0306, 0.0752 -> 0.0662 ms/frame (0.77-0.98
+// of before, median 0.875); 24-38 % -> 21-30 % of the raw reader; 4 tracks starting at frames
+// 0,0,0,516 in every run. Target 25 %: not met in most pairs; the fit at half its cost: not met.
+// Tried and not kept: sums of the pixels that stay off the edge formed once per fit (exact
+// bounds on the centre, the outline's radii and the edge half-width): only 32-39 % of the
+// pixels qualify (the edge's band, |e| < w + across, is most of the outline grown by 4 px), and
+// the partition, redone whenever a step left the bounds, cost more than it saved. A better
+// start cannot save an evaluation: from the true centre a warm fit still takes 2 (the fitted
+// centre is ~1 standard error from any start, above the stop rule's 0.25).
+// Then (trk11, the same day) the Cholesky in the order 2-9, 0, 1, the centre's entries of h^-1
+// from L's last two rows, and the row runs' middles copied without a branch: disctrack's
+// output again within 2e-14 sigma_px of adef072, --centroids unchanged. The loop of warm fits:
+// 11.3 -> 8.7 us best, 16.0 -> 11.4 us median of six alternating runs (17.6 -> 12.4 with the
+// first change alone, in other runs: this machine's speed moves 2x within minutes). Sampled
+// as above, three runs each alternating (plus two earlier runs of adef072): the fit 196, 209,
+// 293, 303, 304 -> 154, 162, 176 samples of 40 us; but the sample counts follow the machine's
+// speed: as a share of the rest of detection+linking (the same code in both builds) the fit is
+// 0.22-0.33 (median 0.28) -> 0.17-0.21 of it, 0.7x, as the loop of fits says (the raw counts'
+// median 293 -> 162, 0.55x, overstates the gain). `bench_tracking 1000 /tmp/trk10_bench 3 raw`,
+// eight pairs at load 1.0: detection+linking 0.0390 -> 0.0220, 0.0256 -> 0.0301, 0.0348 -> 0.0296,
+// 0.0377 -> 0.0322, 0.0241 -> 0.0210, 0.0240 -> 0.0321, 0.0245 -> 0.0218, 0.0256 -> 0.0318
+// ms/frame (0.56-1.34, median 0.877: the pairs do not resolve a change of a fifth of d+l);
+// 19-35 % -> 16-27 % of the raw reader; 4 tracks starting at frames 0,0,0,516 in every run.
+// Then the row runs' middles copied without a branch also with an `other` mask (disctrack always
+// passes one). This build against adef072, sampled as above, four runs each alternating: the fit
+// 149, 270, 272, 254 -> 151, 135, 109, 176 samples, as a share of the rest 0.25, 0.30, 0.33,
+// 0.28 -> 0.19, 0.18, 0.22, 0.22 (0.72x). `bench_tracking 1000 /tmp/trk10_bench 3 raw`, six
+// pairs at load 0.8-0.9: detection+linking 0.0267 -> 0.0293, 0.0404 -> 0.0317, 0.0388 ->
+// 0.0250, 0.0417 -> 0.0226, 0.0401 -> 0.0330, 0.0387 -> 0.0229 ms/frame (0.54-1.09, median
+// 0.71, more than the fit's share of d+l can explain: noise); 24-32 % -> 18-27 % of the raw
+// reader; 4 tracks starting at frames 0,0,0,516 in every run. disctrack's output within 2e-14
+// sigma_px of adef072, --centroids unchanged. The goal, the fit at half its cost: not met
+// (about 0.7x); the target of 25 %: met in five of the six pairs (the start build: one).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
