@@ -33,6 +33,9 @@
 // discfit freed a block that Ceres's copy of MatrixXd::resize had allocated and crashed
 // (valgrind: a read 8 bytes before a malloc block). With Eigen's vectorisation off
 // (EIGEN_DONT_VECTORIZE, which keeps the allocation as Ceres's) and -march=native only 1.1x.
+// Again at the end of the session (17:04, the machine in its slow phase: the start's figures
+// those of session 7's slow phase), three alternating pairs: 1.29 -> 0.80, 1.14 -> 0.85, 1.16 ->
+// 0.73 s.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

@@ -150,6 +150,15 @@
 // 0.0363, 0.0435 -> 0.0394, 0.0366 -> 0.0241, 0.0501 -> 0.0368, 0.0362 -> 0.0244 ms/frame
 // (0.66-0.93 of before in each pair, median 0.73); 35-53 % -> 27-42 % of the raw reader; 4
 // tracks starting at frames 0,0,0,516 in every run. Target 25 %: not met.
+// All three session-8 changes together (trk9, trk10, trk11; the lead, after the merges, no helper
+// running, 17:00-17:05), `bench_tracking 1000 /tmp/trk10_bench 3 raw`, the session's start
+// (349f387) and this build alternating, ten pairs, the new path with the read-ahead thread:
+// detection+linking 0.0658 -> 0.0352, 0.0687 -> 0.0229, 0.0663 -> 0.0315, 0.0671 -> 0.0227,
+// 0.0640 -> 0.0326, 0.0618 -> 0.0207, 0.0585 -> 0.0334, 0.0596 -> 0.0212, 0.0658 -> 0.0223,
+// 0.0636 -> 0.0309 ms/frame (0.33-0.57 of before in each pair, median 0.42); as a share of the
+// raw reader (0.12-0.13 ms/frame) 45-54 % -> 15.7-26.9 %, median 21 %, at most 25 % in 7 of the
+// 10 runs (26.0, 26.1 and 26.9 % in the other three); 4 tracks starting at frames 0,0,0,516 in
+// every run. Target 25 %: met at the median, not in every run.
 // The burst video (BenchBursts; `bench_tracking --bursts [frames] [dir]` runs it alone), measured
 // 2026-12-17, 1000 frames: 3 tracks starting at frames 4, 4, 4 (true first frames 4, 4, 4), one
 // burst; without the burst handling 3 tracks starting at frames 6, 14, 14.
