@@ -1093,6 +1093,37 @@ void ApplyMetadataMorphology(const std::vector<std::pair<std::string, std::strin
   }
 }
 
+bool FlaggedPoints::Keep(double q, bool has_sigma) {
+  if (!std::isfinite(q)) return true;
+  const int bits = static_cast<int>(q);
+  if (bits & 1) {
+    ++edge_;
+    return false;
+  }
+  if (bits & 2) {
+    if (!has_sigma) {
+      ++merged_;
+      return false;
+    }
+    ++merged_kept_;
+  }
+  return true;
+}
+
+std::string FlaggedPoints::Note() const {
+  std::string note;
+  if (edge_ + merged_ > 0) {
+    note = std::to_string(edge_ + merged_) + " point(s) flagged by disctrack left out (" +
+           std::to_string(edge_) + " touching the frame edge, " + std::to_string(merged_) +
+           " merged with another blob: column quality)";
+  }
+  if (merged_kept_ > 0) {
+    note += std::string(note.empty() ? "" : "; ") + std::to_string(merged_kept_) +
+            " merged-blob point(s) (quality bit 2) kept, weighted by their sigma_m";
+  }
+  return note;
+}
+
 Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double spin_hz_default,
                       const DiscParams& used_disc, std::vector<std::string>* morphology_notes,
                       std::vector<std::pair<std::string, std::string>>* metadata) {
@@ -1127,11 +1158,8 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
   const int iz = has_z ? table.Column(cm.z) : -1;
   // Per-point uncertainty (disctrack's sigma_m, in the positions' length unit): weights.
   const int is = table.Column("sigma_m");
-  // disctrack's quality bits: 1 touches the frame edge, 2 several seeds as one blob, 4 no
-  // ellipse. An edge point's centroid is not the seed's: left out. A merged point is left out
-  // too, unless the file gives its (larger) sigma_m, which then down-weights it. 4 is kept.
-  const int iq = table.Column("quality");
-  std::size_t n_edge = 0, n_merged = 0, n_merged_kept = 0;
+  const int iq = table.Column("quality");  // disctrack's flags (FlaggedPoints)
+  FlaggedPoints flagged;
   Track t;
   t.name = path;
   t.has_z = has_z;
@@ -1145,20 +1173,7 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
                        "column " + cm.t + ": time " + FormatSig(row[it], 10) +
                            " is not after the previous row's: time must be strictly increasing");
     }
-    if (iq >= 0 && std::isfinite(row[iq])) {
-      const int q = static_cast<int>(row[iq]);
-      if (q & 1) {
-        ++n_edge;
-        continue;
-      }
-      if (q & 2) {
-        if (is < 0) {
-          ++n_merged;
-          continue;
-        }
-        ++n_merged_kept;
-      }
-    }
+    if (iq >= 0 && !flagged.Keep(row[iq], is >= 0)) continue;
     t.t_s.push_back(time);
     t.r_m.emplace_back(row[ix] * lscale, row[iy] * lscale, iz >= 0 ? row[iz] * lscale : 0.0);
     if (is >= 0) {
@@ -1171,15 +1186,7 @@ Track ReadTrackForFit(const std::string& path, const DiscfitOptions& o, double s
       t.sigma_m.push_back(row[is] * lscale);
     }
   }
-  if (n_edge + n_merged > 0) {
-    t.input_note = std::to_string(n_edge + n_merged) + " point(s) flagged by disctrack left out (" +
-                   std::to_string(n_edge) + " touching the frame edge, " +
-                   std::to_string(n_merged) + " merged with another blob: column quality)";
-  }
-  if (n_merged_kept > 0) {
-    t.input_note += std::string(t.input_note.empty() ? "" : "; ") + std::to_string(n_merged_kept) +
-                    " merged-blob point(s) (quality bit 2) kept, weighted by their sigma_m";
-  }
+  t.input_note = flagged.Note();
   ApplyMetadataMorphology(table.metadata, path, o, used_disc, &t, morphology_notes);
   if (t.t_s.size() < o.min_points) {
     throw InputError(path, 0,

@@ -102,6 +102,22 @@ void ApplyMetadataMorphology(const std::vector<std::pair<std::string, std::strin
                              const DiscParams& used_disc, Track* track,
                              std::vector<std::string>* morphology_notes);
 
+// disctrack's quality bits in a track to fit, the same for a track file (ReadTrackForFit) and a
+// track given in memory (the Python module): 1 touches the frame edge, 2 several seeds as one
+// blob, 4 no ellipse. An edge point's centroid is not the seed's (1.5-3 px off on
+// bench_tracking's video, where sigma_px says 0.01-0.05): left out. A merged point is left out
+// too, unless the track gives its (larger) sigma_m, which then down-weights it. 4 is kept.
+class FlaggedPoints {
+ public:
+  // Whether a row of quality q (NaN: no value) is fitted; has_sigma: the track has sigma_m.
+  bool Keep(double q, bool has_sigma);
+  // The track's input note on what was left out or kept ("" when nothing was flagged).
+  std::string Note() const;
+
+ private:
+  std::size_t edge_ = 0, merged_ = 0, merged_kept_ = 0;
+};
+
 // Reads one track CSV into a Track, applying the column mapping and units (exposed for tests).
 // `spin_hz_default` is used when the file has no `# spin_hz:` metadata line. Metadata mass_kg,
 // radius_m and thickness_m become the track's own morphology unless the option is given; where

@@ -410,7 +410,17 @@ disc::Track TrackFromTable(const py::handle& table, const py::dict& meta, const 
     throw disc::InputError(name, 0, "columns of different lengths");
   }
   t.has_z = has_z;
+  // disctrack's per-point sigma_m (weights) and quality flags, as in a track file
+  // (disc::FlaggedPoints: edge points left out, merged ones unless sigma_m is given).
+  const bool has_sigma = HasColumn(table, "sigma_m"), has_quality = HasColumn(table, "quality");
+  const std::vector<double> ss = has_sigma ? Column(table, "sigma_m") : std::vector<double>();
+  const std::vector<double> qs = has_quality ? Column(table, "quality") : std::vector<double>();
+  if ((has_sigma && ss.size() != ts.size()) || (has_quality && qs.size() != ts.size())) {
+    throw disc::InputError(name, 0, "columns of different lengths");
+  }
+  disc::FlaggedPoints flagged;
   for (std::size_t i = 0; i < ts.size(); ++i) {
+    if (has_quality && !flagged.Keep(qs[i], has_sigma)) continue;
     for (double v : {ts[i], xs[i], ys[i], has_z ? zs[i] : 0.0}) {
       if (!std::isfinite(v)) {
         throw disc::InputError(name, 0, "row " + std::to_string(i + 1) + ": not a finite number");
@@ -425,7 +435,18 @@ disc::Track TrackFromTable(const py::handle& table, const py::dict& meta, const 
     }
     t.t_s.push_back(ts[i]);
     t.r_m.emplace_back(xs[i], ys[i], has_z ? zs[i] : 0.0);
+    if (has_sigma) {
+      if (!(ss[i] > 0)) {
+        throw disc::InputError(name, 0,
+                               "row " + std::to_string(i + 1) +
+                                   ": column sigma_m: " + disc::FormatSig(ss[i]) +
+                                   ": must be > 0 (a standard deviation; drop the column to fit "
+                                   "unweighted)");
+      }
+      t.sigma_m.push_back(ss[i]);
+    }
   }
+  t.input_note = flagged.Note();
   if (t.t_s.size() < o.min_points) {
     throw disc::InputError(name, 0,
                            std::to_string(t.t_s.size()) + " samples: need at least " +

@@ -91,3 +91,28 @@ def test_fit_in_a_second_thread(cli_fit):
 def test_fitted_dict_feeds_fly(cli_fit):
     r = discflight.fly(coefficients=discflight.fit(TRACK), trajectory=False)
     assert r["parameters"]["c_d"] == cli_fit["coefficients"]["c_d"]["value"]
+
+
+def test_flagged_points_and_sigma_from_a_tuple_as_from_the_file(tmp_path):
+    """A disctrack track in memory is fitted as its file is: quality bit 1 (the frame edge, a
+    biased centroid) left out, sigma_m as weights (disc::FlaggedPoints)."""
+    data, meta = discflight.read_track(TRACK)
+    n = len(data["t_s"])
+    cols = {k: list(data[k]) for k in ("t_s", "x_m", "y_m")}
+    cols["quality"] = [0.0] * n
+    cols["sigma_m"] = [5e-5 if i % 2 else 8e-5 for i in range(n)]
+    cols["quality"][10] = 1.0
+    cols["x_m"][10] += 5e-3  # the cut-off seed's centroid, far inside
+    path = tmp_path / "flagged.csv"
+    discflight.write_track(str(path), cols, meta)
+    out = tmp_path / "c.json"
+    run([tool("discfit"), str(path), "-q", "-o", str(out)])
+    cli = json.loads(out.read_text())
+    note = "1 point(s) flagged by disctrack left out (1 touching the frame edge"
+    assert cli["tracks"][0]["input_note"].startswith(note)
+    py = discflight.fit([discflight.read_track(str(path))])
+    assert comparable(py) == comparable(cli)
+    # Without the flags and weights the fit is another one: the test can tell.
+    bare = {k: cols[k] for k in ("t_s", "x_m", "y_m")}
+    other = discflight.fit([(bare, meta)])
+    assert other["coefficients"]["c_d"]["value"] != py["coefficients"]["c_d"]["value"]
