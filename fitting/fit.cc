@@ -1771,8 +1771,8 @@ FinalFit SolveIdentifiable(const std::vector<Track>& tracks, const FitOptions& o
       if (ja && ja->WellConditioned()) {
         // Well conditioned (certified by the arrow inverse, or the column-scaled J^T J's smallest
         // eigenvalue above 1e-8 of its largest: no null direction, and the pseudo-inverse is the
-        // inverse to ~1e-8): the
-        // covariance from the analysis already made instead of Ceres's second factorisation
+        // inverse to ~1e-8): the covariance from the analysis already made instead of Ceres's
+        // second factorisation
         // (SPARSE_QR of J, serial: 64 of the ~1100 ms of bench_fitting's 50-track 3-D fit on 2
         // threads). The two agreed to 1.4e-10 of the standard errors squared over 191 fits of
         // bench_fit_testbed and bench_fitting's joint fits (condition down to 1e-6).

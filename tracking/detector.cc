@@ -113,6 +113,13 @@ Scratch& ThreadScratch() {
   return s;
 }
 
+// Asks for the cache lines of `bytes` bytes from `p` (a hint: no fault, no effect on results).
+void Prefetch(const void* p, std::size_t bytes) {
+  const char* c = static_cast<const char*>(p);
+  for (std::size_t i = 0; i < bytes; i += 64) __builtin_prefetch(c + i);
+  if (bytes > 0) __builtin_prefetch(c + bytes - 1);
+}
+
 // A continuous rows x cols Mat of `type` over `buf`, grown as needed (no copy, no ownership).
 template <typename T>
 cv::Mat View(std::vector<T>* buf, int rows, int cols, int type) {
@@ -412,9 +419,8 @@ void Detector::ScanRows(const cv::Mat& frame, const std::vector<cv::Rect>& exclu
     // for the hardware prefetcher to ramp up (a loop of scans over frames evicted from the
     // caches, on this machine: 90-100 -> 50-65 us per 1024x512 scan; 35 -> 18 us in the cache).
     if (j + 2 < thr.rows) {
-      const char* next = reinterpret_cast<const char*>(frame.ptr<T>(y + 2 * s) + C * region_.x);
-      const int bytes = C * w * static_cast<int>(sizeof(T));
-      for (int b = 0; b < bytes; b += 64) __builtin_prefetch(next + b);
+      Prefetch(frame.ptr<T>(y + 2 * s) + C * region_.x,
+               sizeof(T) * C * static_cast<std::size_t>(w));
     }
     // Most rows hold no above-threshold pixel: one pass over the whole row rules them out (the
     // chunk tests below find the same hits, so a row without one gives none; 58 -> 35 us per
@@ -582,15 +588,8 @@ std::vector<Detection> Detector::DetectIn(const cv::Mat& frame, const cv::Rect& 
   // too short for the hardware prefetcher (3 windows of 39x39 noise pixels after evicting the
   // caches, in a loop: 8.4-9.2 -> 7.4-7.6 us).
   for (int y = window.y; y < window.y + window.height; ++y) {
-    const char* b = reinterpret_cast<const char*>(background_.ptr<float>(y) + window.x);
-    const int bb = window.width * static_cast<int>(sizeof(float));
-    for (int i = 0; i < bb; i += 64) __builtin_prefetch(b + i);
-    __builtin_prefetch(b + bb - 1);
-    const char* f = reinterpret_cast<const char*>(frame.ptr(y)) +
-                    static_cast<std::size_t>(window.x) * frame.elemSize();
-    const int fb = window.width * static_cast<int>(frame.elemSize());
-    for (int i = 0; i < fb; i += 64) __builtin_prefetch(f + i);
-    __builtin_prefetch(f + fb - 1);
+    Prefetch(background_.ptr<float>(y) + window.x, sizeof(float) * window.width);
+    Prefetch(frame.ptr(y) + window.x * frame.elemSize(), window.width * frame.elemSize());
   }
   Scratch& sc = ThreadScratch();
   const cv::Mat d = View(&sc.residual, window.height, window.width, CV_32F);
